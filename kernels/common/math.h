@@ -1,0 +1,28 @@
+/* Small vector helpers. float3 is used in private code only, never in buffers. */
+#pragma once
+
+#define PI_F 3.14159265358979323846f
+#define INV_PI_F 0.31830988618379067154f
+#define INV_4PI_F 0.07957747154594766788f
+#define RAY_EPS 1e-4f
+
+inline float luminance(float3 c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }
+inline float max3(float3 c) { float m = c.x > c.y ? c.x : c.y; return m > c.z ? m : c.z; }
+inline float3 exp3(float3 x) { return (float3)(exp(x.x), exp(x.y), exp(x.z)); }
+
+/* An orthonormal basis (s, t, n) around unit n (Duff et al. 2017). */
+inline void make_frame(float3 n, float3* s, float3* t)
+{
+    float sign = n.z >= 0.0f ? 1.0f : -1.0f;
+    float a = -1.0f / (sign + n.z);
+    float b = n.x * n.y * a;
+    *s = (float3)(1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    *t = (float3)(b, sign + n.y * n.y * a, -n.y);
+}
+
+/* A point offset off a surface along its geometric normal, to the side of direction d. */
+inline float3 offset_ray(float3 p, float3 n, float3 d)
+{
+    float scale = RAY_EPS * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
+    return p + (dot(n, d) >= 0.0f ? scale : -scale) * n;
+}

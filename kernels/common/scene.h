@@ -1,0 +1,36 @@
+/* The scene as the kernels see it: one private struct of pointers to the scene buffers, filled
+ * by SCENE_INIT from the kernel arguments SCENE_ARGS (the host passes DeviceScene.args() in
+ * exactly this order). Layouts: structs in "types.h" (generated from vrlcl/cl/dtypes.py); BVH
+ * nodes and triangles in geometry/bvh.h. */
+#pragma once
+#include "types.h"
+
+typedef struct {
+    __global const float* nodes;        /* BVH nodes, layout in geometry/bvh.h */
+    __global const float* tris;         /* triangles in BVH order, layout in geometry/bvh.h */
+    __global const int* tri_shape;      /* shape index per stored triangle (-1: padding) */
+    __global const float* spheres;      /* cx, cy, cz, r per sphere; r < 0 flips the normal */
+    __global const int* sphere_shape;   /* shape index per sphere */
+    __global const Shape* shapes;
+    __global const Bsdf* bsdfs;
+    __global const Medium* media;
+    __global const Emitter* emitters;
+    __global const float* emitter_cdf;  /* running CDF over emitters by power, last = 1 */
+    __global const EmitTri* emit_tris;
+    SceneInfo info;
+} Scene;
+
+#define SCENE_ARGS                                                                              \
+    __global const float* scene_nodes, __global const float* scene_tris,                         \
+    __global const int* scene_tri_shape, __global const float* scene_spheres,                    \
+    __global const int* scene_sphere_shape, __global const Shape* scene_shapes,                  \
+    __global const Bsdf* scene_bsdfs, __global const Medium* scene_media,                        \
+    __global const Emitter* scene_emitters, __global const float* scene_emitter_cdf,             \
+    __global const EmitTri* scene_emit_tris, __global const SceneInfo* scene_info
+
+#define SCENE_INIT(s)                                                                           \
+    Scene s;                                                                                    \
+    s.nodes = scene_nodes; s.tris = scene_tris; s.tri_shape = scene_tri_shape;                  \
+    s.spheres = scene_spheres; s.sphere_shape = scene_sphere_shape; s.shapes = scene_shapes;    \
+    s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
+    s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris; s.info = *scene_info

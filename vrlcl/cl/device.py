@@ -1,0 +1,88 @@
+"""Device choice.
+
+Default: the PoCL CPU device (from ``pocl-binary-distribution``). ``--device`` or the
+``VRLCL_DEVICE`` environment variable picks another: an index from ``vrlcl devices`` or a
+case-insensitive substring of "platform name / device name".
+"""
+import os
+import warnings
+
+import pyopencl as cl
+
+from ..errors import VrlclError
+
+
+def _all_devices():
+    out = []
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error as e:  # no ICD at all
+        raise VrlclError(f"no OpenCL platform found ({e}); install pocl-binary-distribution")
+    for p in platforms:
+        try:
+            devs = p.get_devices()
+        except cl.Error:
+            continue
+        for d in devs:
+            out.append((p, d))
+    return out
+
+
+def describe(platform, device):
+    return f"{platform.name.strip()} / {device.name.strip()} ({device.version.strip()})"
+
+
+def list_devices():
+    """Return ``[(index, description)]`` of every OpenCL device."""
+    return [(i, describe(p, d)) for i, (p, d) in enumerate(_all_devices())]
+
+
+def choose_device(spec=None):
+    """Return the ``pyopencl.Device`` named by ``spec`` (index or substring), ``VRLCL_DEVICE``,
+    or the PoCL CPU device by default."""
+    spec = spec if spec is not None else os.environ.get("VRLCL_DEVICE")
+    devs = _all_devices()
+    if not devs:
+        raise VrlclError("no OpenCL device found; install pocl-binary-distribution")
+    if spec is None or str(spec).strip() == "":
+        for p, d in devs:
+            if "portable computing language" in p.name.lower() or "pocl" in p.name.lower():
+                return d
+        return devs[0][1]
+    spec = str(spec).strip()
+    if spec.isdigit():
+        i = int(spec)
+        if i >= len(devs):
+            raise VrlclError(f"device index {i} out of range (found {len(devs)} devices; see `vrlcl devices`)")
+        return devs[i][1]
+    matches = [d for p, d in devs if spec.lower() in describe(p, d).lower()]
+    if not matches:
+        raise VrlclError(f"no OpenCL device matches '{spec}' (see `vrlcl devices`)")
+    return matches[0]
+
+
+class DeviceContext:
+    """A context and in-order queue on one device, shared by every stage of a renderer."""
+
+    def __init__(self, device=None):
+        if not isinstance(device, cl.Device):
+            device = choose_device(device)
+        self.device = device
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self.ctx = cl.Context([device])
+        self.queue = cl.CommandQueue(self.ctx)
+        self.description = f"{device.platform.name.strip()} / {device.name.strip()}"
+        self._programs = {}
+
+    @property
+    def is_cpu(self):
+        return bool(self.device.type & cl.device_type.CPU)
+
+    def program(self, entry, options=()):
+        """The built program of kernel file ``entry`` (e.g. ``"trace_eye.cl"``), built once."""
+        from .program import build_program
+        key = (entry, tuple(options))
+        if key not in self._programs:
+            self._programs[key] = build_program(self, entry, options)
+        return self._programs[key]

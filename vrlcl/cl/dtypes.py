@@ -1,0 +1,121 @@
+"""Device structs, declared once: these numpy dtypes are the single source of every struct shared
+between host and device. :func:`c_declarations` generates the C ``typedef``s that kernels get from
+the virtual header ``"types.h"``; ``tests/test_layout.py`` probes ``sizeof``/``offsetof`` on the
+device and checks them against these dtypes.
+
+Rules: only 4-byte scalars (float32, int32, uint32) and fixed arrays of them; vectors are explicit
+``x, y, z`` fields (never ``float3``, which is 16 bytes in OpenCL); structs padded to 16 bytes where
+kernels load them as vectors. Units: scene units (whatever the XML uses), radiance in W/(m² sr)
+RGB, coefficients in 1/scene-unit.
+"""
+import numpy as np
+
+F, I, U = np.float32, np.int32, np.uint32
+
+
+def _xyz(prefix):
+    return [(prefix + "x", F), (prefix + "y", F), (prefix + "z", F)]
+
+
+def _struct(fields):
+    return np.dtype(fields, align=True)
+
+
+# Enumerations shared with the kernels (emitted as #defines).
+ENUMS = {
+    "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
+    "EMITTER_AREA": 0, "EMITTER_POINT": 1,
+    "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
+    "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
+    "NO_MEDIUM": -1, "NO_INDEX": -1,
+}
+
+STRUCTS = {}
+
+
+def struct(name, fields):
+    dt = _struct(fields)
+    STRUCTS[name] = dt
+    return dt
+
+
+# --- scene ----------------------------------------------------------------------------------------
+# Perspective camera. A pixel at normalised film position (u, v) in [0,1]² (v down) looks along
+#   d + (2u-1)·r + (1-2v)·up, where r and up are already scaled by tan(fov/2) and the aspect ratio.
+CAMERA = struct("Camera", _xyz("o") + _xyz("d") + _xyz("r") + _xyz("u") + [
+    ("width", I), ("height", I), ("medium", I), ("_pad", I)])
+
+# One shape (a mesh or an analytic sphere). Media follow Mitsuba 3: `exterior` on the side the
+# geometric normal points to, `interior` on the other; NO_MEDIUM (-1) where unnamed.
+SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior", I),
+                         ("emitter", I), ("has_media", I), ("_pad0", I), ("_pad1", I)])
+
+# BSDF. reflectance: diffuse albedo / conductor specular reflectance; eta = int_ior / ext_ior.
+BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("_pad0", I), ("_pad1", I)] + [
+    ("r", F), ("g", F), ("b", F), ("eta", F)])
+
+# Homogeneous medium. sigma_s = albedo·sigma_t, sigma_t already multiplied by `scale`.
+MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3,)), ("g", F)])
+
+# Emitter. Area: `radiance` over the triangles [first_tri, first_tri + num_tri) of the emitter
+# triangle table (EmitTri), `area` their total area. Point: `position`, `intensity` (in `radiance`).
+# `power` is the emitted flux's luminance (used to sample emitters by power).
+EMITTER = struct("Emitter", [("type", I), ("shape", I), ("first_tri", I), ("num_tri", I)] + [
+    ("radiance", F, (3,)), ("area", F)] + _xyz("p") + [("power", F), ("medium", I),
+    ("_pad0", I), ("_pad1", I), ("_pad2", I)])
+
+# A triangle of an area emitter: p0 and edges e1 = p1 - p0, e2 = p2 - p0; n is the unit geometric
+# normal (the emitting side, Mitsuba's one-sided area light), cdf the running area CDF within its
+# emitter (last one 1.0). Spheres that emit are sampled analytically instead (num_tri = 0).
+EMIT_TRI = struct("EmitTri", _xyz("p0") + _xyz("e1") + _xyz("e2") + _xyz("n") + [("cdf", F),
+                  ("emitter", I), ("_pad0", I), ("_pad1", I)])
+
+# Scene-wide numbers. The bounding sphere cuts rays that escape inside an unbounded medium.
+SCENE_INFO = struct("SceneInfo", [("num_tris", I), ("num_spheres", I), ("num_nodes", I),
+                                  ("num_emitters", I), ("num_emit_tris", I), ("max_depth", I),
+                                  ("rr_depth", I), ("_pad0", I)] + _xyz("bc") + [("br", F)])
+
+# --- light tracing --------------------------------------------------------------------------------
+# A Virtual Ray Light (§2): segment start s, unit direction d, length, medium, RGB power Φ
+# already divided by the number of light paths N_p of the pass.
+VRL = struct("Vrl", _xyz("s") + _xyz("d") + [("length", F), ("medium", I), ("pr", F), ("pg", F),
+                                              ("pb", F), ("_pad", I)])
+
+# --- eye pass -------------------------------------------------------------------------------------
+# A straight piece of the eye chain inside a scattering medium (Part A.1): origin, unit direction,
+# length, medium and the chain throughput up to its origin (delta weights and earlier
+# transmittance), RGB.
+EYE_SEGMENT = struct("EyeSegment", _xyz("o") + _xyz("d") + [("length", F), ("medium", I),
+                                                            ("tr", F), ("tg", F), ("tb", F), ("pixel", I)])
+
+# The end of the eye chain of one pixel: the first non-delta surface hit x_s (shape >= 0) with
+# geometric normal n, direction wo towards the eye, the medium the chain arrives in, the chain
+# throughput up to x_s (transmittance included), and the number of eye segments of the pixel.
+EYE_HIT = struct("EyeHit", _xyz("p") + _xyz("n") + _xyz("wo") + [("shape", I), ("medium", I),
+                 ("nseg", I)] + [("tr", F), ("tg", F), ("tb", F), ("_pad", I)])
+
+
+_CTYPE = {np.dtype(F): "float", np.dtype(I): "int", np.dtype(U): "uint"}
+
+
+def c_struct(name, dt):
+    lines = ["typedef struct {"]
+    for fname in dt.names:
+        sub, _off = dt.fields[fname][:2]
+        if sub.subdtype is not None:
+            base, shape = sub.subdtype
+            dims = "".join(f"[{n}]" for n in shape)
+            lines.append(f"    {_CTYPE[base]} {fname}{dims};")
+        else:
+            lines.append(f"    {_CTYPE[sub]} {fname};")
+    lines.append(f"}} {name};")
+    return "\n".join(lines)
+
+
+def c_declarations():
+    """The C text of the virtual header ``types.h``: enums as #defines plus every struct."""
+    out = ["/* Generated from vrlcl/cl/dtypes.py: do not edit. Host and device share these. */",
+           "#pragma once"]
+    out += [f"#define {k} ({v})" for k, v in ENUMS.items()]
+    out += [c_struct(n, dt) for n, dt in STRUCTS.items()]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,156 @@
+"""The host-side scene: what the Mitsuba XML loader produces and what
+:class:`vrlcl.scene.device.DeviceScene` flattens into device buffers.
+
+All geometry is in world space (transforms applied), float64. Colours are linear RGB.
+``source`` fields hold ``(file, line)`` of the XML element, for error messages.
+"""
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+
+@dataclass(eq=False)
+class Medium:
+    """Homogeneous medium (Mitsuba ``homogeneous``); sigma_t already multiplied by ``scale``."""
+    sigma_t: np.ndarray                 # (3,) 1/scene-unit
+    albedo: np.ndarray                  # (3,) in [0, 1]
+    phase: str = "isotropic"            # "isotropic" | "hg"
+    g: float = 0.0
+    id: Optional[str] = None
+    source: tuple = (None, None)
+
+    @property
+    def sigma_s(self):
+        return self.albedo * self.sigma_t
+
+    @property
+    def sigma_a(self):
+        return (1.0 - self.albedo) * self.sigma_t
+
+
+@dataclass(eq=False)
+class Bsdf:
+    """``diffuse`` | ``conductor`` (perfect mirror) | ``dielectric`` | ``null``."""
+    type: str
+    reflectance: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
+    int_ior: float = 1.5046
+    ext_ior: float = 1.000277
+    twosided: bool = False
+    id: Optional[str] = None
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
+class AreaEmitter:
+    radiance: np.ndarray                # (3,) one-sided, on the side of the geometric normal
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
+class PointEmitter:
+    position: np.ndarray                # (3,)
+    intensity: np.ndarray               # (3,) W/sr
+    medium: Optional[Medium] = None
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
+class Shape:
+    """A triangle mesh (``kind == "mesh"``: vertices (n,3), faces (m,3), geometric normals from the
+    winding, cross(p1-p0, p2-p0)) or an analytic sphere (``kind == "sphere"``: center, radius;
+    ``flip_normals`` points its normal inwards)."""
+    kind: str
+    bsdf: Bsdf
+    vertices: Optional[np.ndarray] = None
+    faces: Optional[np.ndarray] = None
+    center: Optional[np.ndarray] = None
+    radius: float = 0.0
+    flip_normals: bool = False
+    interior: Optional[Medium] = None
+    exterior: Optional[Medium] = None
+    emitter: Optional[AreaEmitter] = None
+    id: Optional[str] = None
+    source: tuple = (None, None)
+
+    @property
+    def num_triangles(self):
+        return 0 if self.faces is None else len(self.faces)
+
+
+@dataclass(eq=False)
+class Camera:
+    """Perspective camera; ``to_world`` maps camera space (+Z forward, +Y up, +X left, as in
+    Mitsuba 3) to world space."""
+    to_world: np.ndarray                # (4,4)
+    fov: float                          # degrees, along fov_axis
+    fov_axis: str = "x"                 # x | y | diagonal | smaller | larger
+    width: int = 256
+    height: int = 256
+    medium: Optional[Medium] = None
+    near_clip: float = 0.01
+    source: tuple = (None, None)
+
+    def basis(self):
+        """Return (origin, forward, right, up) with right/up scaled so that the pixel at normalised
+        film position (u, v) (v down) looks along forward + (2u-1)·right + (1-2v)·up."""
+        w, h = self.width, self.height
+        axis = self.fov_axis
+        if axis == "smaller":
+            axis = "x" if w <= h else "y"
+        elif axis == "larger":
+            axis = "x" if w >= h else "y"
+        t = np.tan(np.radians(self.fov) / 2.0)
+        if axis == "x":
+            tx, ty = t, t * h / w
+        elif axis == "y":
+            tx, ty = t * w / h, t
+        else:  # diagonal
+            diag = np.hypot(w, h)
+            tx, ty = t * w / diag, t * h / diag
+        m = np.asarray(self.to_world, dtype=np.float64)
+        # Camera space is +X left, +Y up, +Z forward; film x grows to the right, film y downwards.
+        return m[:3, 3].copy(), m[:3, 2].copy(), -m[:3, 0] * tx, m[:3, 1] * ty
+
+
+@dataclass(eq=False)
+class Scene:
+    shapes: list
+    camera: Camera
+    point_emitters: list = field(default_factory=list)
+    max_depth: int = -1                 # from the <integrator>, -1 = unlimited
+    path: Optional[str] = None
+
+    @property
+    def media(self):
+        """Every distinct medium referenced by shapes, the camera or emitters, in first-use order."""
+        seen, out = set(), []
+        for m in ([s.interior for s in self.shapes] + [s.exterior for s in self.shapes]
+                  + [self.camera.medium] + [e.medium for e in self.point_emitters]):
+            if m is not None and id(m) not in seen:
+                seen.add(id(m))
+                out.append(m)
+        return out
+
+    @property
+    def bsdfs(self):
+        seen, out = set(), []
+        for s in self.shapes:
+            if id(s.bsdf) not in seen:
+                seen.add(id(s.bsdf))
+                out.append(s.bsdf)
+        return out
+
+    def bounds(self):
+        """(lo, hi) world AABB of every shape."""
+        pts = []
+        for s in self.shapes:
+            if s.kind == "mesh":
+                pts.append(s.vertices.min(0)); pts.append(s.vertices.max(0))
+            else:
+                pts.append(s.center - abs(s.radius)); pts.append(s.center + abs(s.radius))
+        for e in self.point_emitters:
+            pts.append(e.position)
+        pts.append(self.camera.to_world[:3, 3])
+        pts = np.array(pts)
+        return pts.min(0), pts.max(0)
