@@ -50,35 +50,35 @@ def expand_source(entry, defines=None):
     for k, v in (defines or {}).items():
         out.append(f"#define {k} {v}")
 
-    def emit(name, text):
-        lines = text.splitlines()
+    def emit(name, text, folder):
         out.append(f'#line 1 "{name}"')
-        for n, line in enumerate(lines, 1):
+        for n, line in enumerate(text.splitlines(), 1):
             m = _INCLUDE.match(line)
             if m:
-                inc = m.group(1)
-                include(inc, name, n)
+                include(m.group(1), name, n, folder)
                 out.append(f'#line {n + 1} "{name}"')
             elif line.strip() == "#pragma once":
                 out.append("")
             else:
                 out.append(line)
 
-    def include(inc, parent, lineno):
-        if inc in seen:
-            return
-        seen.add(inc)
+    def include(inc, parent, lineno, folder):
         if inc in virtual:
-            emit(inc, virtual[inc])
+            if inc not in seen:
+                seen.add(inc)
+                emit(inc, virtual[inc], None)
             return
-        for d in paths:
-            p = d / inc
+        # relative to the including file first, then the search path
+        for d in ([folder] if folder else []) + paths:
+            p = (d / inc).resolve()
             if p.is_file():
-                emit(inc, p.read_text())
+                if p not in seen:
+                    seen.add(p)
+                    emit(inc, p.read_text(), p.parent)
                 return
         raise VrlclError(f"{parent}:{lineno}: cannot find included file '{inc}'")
 
-    include(entry, None, 0)
+    include(entry, None, 0, None)
     return "\n".join(out) + "\n"
 
 
