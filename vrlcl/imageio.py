@@ -1,0 +1,407 @@
+"""Image and sidecar output: OpenEXR layers, sRGB PNG previews, false colour, JSON sidecars.
+
+Pure host code (numpy, ``zlib``, ``struct``, the ``OpenEXR`` 3.5 binding); no OpenCL.
+
+EXR layer naming
+----------------
+:func:`write_exr` takes a ``dict`` of *layers*, ``name -> array``, each ``(H, W, 3)`` RGB or
+``(H, W)`` (also ``(H, W, 1)``) single channel, and writes one float32 channel per component:
+
+==========================  ==================================  ===============================
+layer key                   EXR channels                        meaning (as written by the film)
+==========================  ==================================  ===============================
+``"beauty"``                ``R``, ``G``, ``B``                 the image every viewer shows
+``"variance"``              ``variance.R/G/B``                  variance of the beauty's mean
+``"<layer>"``               ``<layer>.R/G/B``                   e.g. ``direct``, ``vrl``,
+                                                                ``residual``
+``"<layer>.variance"``      ``<layer>.variance.R/G/B``          variance of that layer's mean
+``"<aux>"`` (single)        ``<aux>.Y``                         e.g. ``slice_id``, ``clusters``
+==========================  ==================================  ===============================
+
+So the beauty is the default (unprefixed) ``R, G, B`` and everything else is an EXR *layer*
+(the prefix before the last ``.``), which is how Nuke, Blender, tev and Mitsuba 3 name AOVs.
+Variances are ordinary layers whose name ends in ``.variance`` (the beauty's is plain
+``variance``). The film writes the *variance of the mean* (per-pass sample variance divided by
+the number of passes, in radiance² units), so a per-pixel Z test against another render is
+``(a - b) / sqrt(var_a + var_b)`` with no further scaling. A single-channel beauty would be
+written as ``Y``.
+
+:func:`read_exr` is the inverse: channels are grouped by the prefix before the last ``.``; a
+group holding ``R, G, B`` becomes an ``(H, W, 3)`` array under the prefix (``"beauty"`` for the
+unprefixed group), a lone ``Y`` an ``(H, W)`` array; any other channel (``A``, ``vrl.A``, ``Z``)
+comes back on its own as ``(H, W)`` under its full channel name. Arrays come back as float32.
+
+OpenEXR 3.5 binding pitfalls handled here (found by experiment, see the tests): it silently
+writes wrong pixels for non-contiguous arrays (``img[..., 0]``, transposes, strided slices), so
+every channel is passed through :func:`numpy.ascontiguousarray`; it rejects float64; it mutates
+the header dict it is given (adds ``dataWindow``), so a fresh header is built per file; and it
+groups ``R, G, B`` into one ``RGB`` array on read unless ``separate_channels=True``.
+
+PNG previews
+------------
+:func:`write_png` writes an 8-bit sRGB PNG (zlib + struct, no PIL) from *linear* radiance:
+``rgb * 2**exposure``, NaN → 0, clip to [0, 1], the piecewise sRGB transfer function, round.
+A ``uint8`` array is taken as already display-encoded (what :func:`false_colour` returns) and
+written as is. :func:`false_colour` maps scalar inspection data to colours: ``viridis``
+(perceptual, for magnitudes), ``diverging`` (blue-white-red, symmetric about 0, for signed
+values) or ``categorical`` (distinct colours for integer ids such as slices or clusters).
+
+Sidecars
+--------
+:func:`write_sidecar` writes a JSON file (atomically), converting numpy scalars and arrays,
+paths, sets and tuples; non-finite floats become the strings ``"NaN"``, ``"Infinity"``,
+``"-Infinity"`` so the file stays standard JSON. :func:`read_sidecar` reads one back.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+import tempfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "BEAUTY",
+    "write_exr",
+    "read_exr",
+    "write_png",
+    "encode_png",
+    "srgb_encode",
+    "false_colour",
+    "write_sidecar",
+    "read_sidecar",
+    "to_jsonable",
+    "atomic_write_bytes",
+]
+
+#: The layer key written as the unprefixed R, G, B channels.
+BEAUTY = "beauty"
+
+_RGB = ("R", "G", "B")
+
+
+# --------------------------------------------------------------------------------------------
+# Atomic file writes
+# --------------------------------------------------------------------------------------------
+def _atomic_write(path, write):
+    """Call ``write(fileobj)`` on a temporary file next to ``path``, then ``os.replace`` it."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def atomic_write_bytes(path, data: bytes):
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder + os.replace)."""
+    _atomic_write(path, lambda f: f.write(data))
+
+
+# --------------------------------------------------------------------------------------------
+# OpenEXR
+# --------------------------------------------------------------------------------------------
+def _channels_of(name, arr):
+    """Split one layer into EXR channel name -> contiguous float32 (H, W) array."""
+    a = np.asarray(arr)
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[..., 0]
+    prefix = "" if name == BEAUTY else name + "."
+    if a.ndim == 2:
+        return {prefix + "Y": np.ascontiguousarray(a, dtype=np.float32)}
+    if a.ndim == 3 and a.shape[2] == 3:
+        return {prefix + c: np.ascontiguousarray(a[..., i], dtype=np.float32)
+                for i, c in enumerate(_RGB)}
+    raise ValueError(f"layer {name!r}: expected shape (H, W) or (H, W, 3), got {a.shape}")
+
+
+def write_exr(path, layers: dict, metadata: dict | None = None, compression: str = "zip"):
+    """Write ``layers`` (name -> (H, W, 3) or (H, W) array) as a float32 scanline OpenEXR.
+
+    ``layers["beauty"]`` becomes the default ``R, G, B`` channels, every other layer
+    ``<name>.R/G/B`` or ``<name>.Y`` (see the module docstring). ``metadata`` (optional) is
+    stored as string header attributes (values JSON-encoded unless already strings).
+    ``compression``: ``"zip"`` (default, lossless), ``"piz"`` or ``"none"``.
+    The file is written to a temporary name and renamed, so readers never see half a file.
+    """
+    import OpenEXR
+
+    if not layers:
+        raise ValueError("write_exr: no layers")
+    channels = {}
+    shape = None
+    for name, arr in layers.items():
+        if not isinstance(name, str) or not name or name.startswith(".") or name.endswith("."):
+            raise ValueError(f"write_exr: bad layer name {name!r}")
+        for cname, c in _channels_of(name, arr).items():
+            if shape is None:
+                shape = c.shape
+            elif c.shape != shape:
+                raise ValueError(f"write_exr: layer {name!r} is {c.shape[1]}x{c.shape[0]}, "
+                                 f"others are {shape[1]}x{shape[0]}")
+            if cname in channels:
+                raise ValueError(f"write_exr: channel {cname!r} given twice")
+            channels[cname] = c
+    comp = {"zip": OpenEXR.ZIP_COMPRESSION, "piz": OpenEXR.PIZ_COMPRESSION,
+            "none": OpenEXR.NO_COMPRESSION}[compression]
+    # A fresh header per file: the binding adds dataWindow/displayWindow to the dict it is given.
+    header = {"compression": comp, "type": OpenEXR.scanlineimage}
+    for key, value in (metadata or {}).items():
+        header[str(key)] = value if isinstance(value, str) else json.dumps(to_jsonable(value))
+
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".exr", dir=directory)
+    os.close(fd)
+    try:
+        with OpenEXR.File(header, channels) as f:
+            f.write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def read_exr(path, with_header: bool = False):
+    """Read an OpenEXR file written by :func:`write_exr` (or Mitsuba, tev, ...) into layers.
+
+    Returns ``dict name -> float32 array`` ((H, W, 3) for R/G/B groups, (H, W) otherwise);
+    see the module docstring for the grouping. With ``with_header=True`` returns
+    ``(layers, header_dict)``.
+    """
+    import OpenEXR
+
+    path = str(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(path)
+    with OpenEXR.File(path, separate_channels=True) as f:
+        header = dict(f.header())
+        raw = {name: np.array(ch.pixels, dtype=np.float32, copy=True)
+               for name, ch in f.channels().items()}
+
+    groups: dict[str, dict[str, np.ndarray]] = {}
+    for name, pix in raw.items():
+        prefix, _, comp = name.rpartition(".")
+        groups.setdefault(prefix, {})[comp] = pix
+    out = {}
+    for prefix, comps in groups.items():
+        key = prefix if prefix else BEAUTY
+        rest = dict(comps)
+        if all(c in comps for c in _RGB):
+            out[key] = np.stack([rest.pop(c) for c in _RGB], axis=-1)
+        elif set(comps) == {"Y"}:
+            out[key] = rest.pop("Y")
+        for comp, pix in rest.items():
+            out[f"{prefix}.{comp}" if prefix else comp] = pix
+    return (out, header) if with_header else out
+
+
+# --------------------------------------------------------------------------------------------
+# PNG
+# --------------------------------------------------------------------------------------------
+def srgb_encode(linear):
+    """The sRGB transfer function (IEC 61966-2-1) on values clipped to [0, 1]; NaN -> 0."""
+    x = np.clip(np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+
+
+def _to_uint8(rgb, exposure):
+    a = np.asarray(rgb)
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[..., 0]
+    if a.ndim == 2:
+        a = np.repeat(a[..., None], 3, axis=2)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise ValueError(f"write_png: expected (H, W), (H, W, 3) or (H, W, 4), got {a.shape}")
+    if a.dtype == np.uint8:
+        if exposure:
+            raise ValueError("write_png: exposure applies to linear float images, not uint8")
+        return np.ascontiguousarray(a[..., :3])
+    lin = a[..., :3].astype(np.float64) * (2.0 ** float(exposure))
+    return np.ascontiguousarray(np.round(srgb_encode(lin) * 255.0).astype(np.uint8))
+
+
+def encode_png(rgb8) -> bytes:
+    """Encode a (H, W, 3) uint8 array as PNG bytes (8-bit RGB, filter 0, zlib)."""
+    rgb8 = np.ascontiguousarray(rgb8, dtype=np.uint8)
+    h, w, _ = rgb8.shape
+
+    def chunk(tag, data):
+        return (struct.pack(">I", len(data)) + tag + data
+                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
+
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), rgb8.reshape(h, w * 3)], axis=1)
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)   # 8 bit, truecolour, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"sRGB", b"\x00")
+            + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6)) + chunk(b"IEND", b""))
+
+
+def write_png(path, rgb, exposure: float = 0.0):
+    """Write an 8-bit sRGB preview PNG.
+
+    ``rgb``: linear radiance, (H, W, 3) or (H, W) float; scaled by ``2**exposure`` (stops),
+    clipped to [0, 1] and sRGB-encoded. A uint8 array is written unchanged (already encoded).
+    """
+    atomic_write_bytes(path, encode_png(_to_uint8(rgb, exposure)))
+
+
+# --------------------------------------------------------------------------------------------
+# False colour
+# --------------------------------------------------------------------------------------------
+# Polynomial fit of matplotlib's viridis (Matt Zucker, 2020), max error well below 1/255.
+_VIRIDIS = np.array([
+    [0.2777273272234177, 0.005407344544966578, 0.3340998053353061],
+    [0.1050930431085774, 1.404613529898575, 1.384590162594685],
+    [-0.3308618287255563, 0.214847559468213, 0.09509516302823659],
+    [-4.634230498983486, -5.799100973351585, -19.33244095627987],
+    [6.228269936347081, 14.17993336680509, 56.69055260068105],
+    [4.776384997670288, -13.74514537774601, -65.35303263337234],
+    [-5.435455855934631, 4.645852612178535, 26.3124352495832],
+])
+# Blue - white - red (endpoints of Moreland's cool-warm map), display-encoded.
+_DIVERGING = np.array([[0.230, 0.299, 0.754], [0.865, 0.865, 0.865], [0.706, 0.016, 0.150]])
+_NONFINITE_COLOUR = np.array([1.0, 0.0, 1.0])   # magenta marks NaN / Inf
+
+
+def _viridis(t):
+    t = np.clip(t, 0.0, 1.0)[..., None]
+    c = np.zeros(t.shape[:-1] + (3,))
+    for coeff in _VIRIDIS[::-1]:          # Horner
+        c = c * t + coeff
+    return np.clip(c, 0.0, 1.0)
+
+
+def _diverging(t):
+    """t in [0, 1]; 0.5 is white."""
+    t = np.clip(t, 0.0, 1.0)[..., None]
+    lo = _DIVERGING[0] + (_DIVERGING[1] - _DIVERGING[0]) * (t / 0.5)
+    hi = _DIVERGING[1] + (_DIVERGING[2] - _DIVERGING[1]) * ((t - 0.5) / 0.5)
+    return np.where(t < 0.5, lo, hi)
+
+
+def _categorical(ids):
+    """Distinct, stable colours per integer id (golden-ratio hue walk, HSV -> RGB)."""
+    k = ids.astype(np.int64)
+    h = np.mod(k * 0.6180339887498949, 1.0)
+    s = 0.55 + 0.35 * np.mod(k * 0.37, 1.0)
+    v = 0.65 + 0.3 * np.mod(k * 0.71, 1.0)
+    i = np.floor(h * 6.0).astype(np.int64) % 6
+    f = h * 6.0 - np.floor(h * 6.0)
+    p, q, r = v * (1 - s), v * (1 - s * f), v * (1 - s * (1 - f))
+    table = [(v, r, p), (q, v, p), (p, v, r), (p, q, v), (r, p, v), (v, p, q)]
+    out = np.zeros(ids.shape + (3,))
+    for j, (a, b, c) in enumerate(table):
+        m = i == j
+        out[m] = np.stack([a[m], b[m], c[m]], axis=-1)
+    return out
+
+
+def false_colour(values, vmin=None, vmax=None, cmap: str = "viridis", log: bool = False):
+    """Map a scalar image to a display-encoded (H, W, 3) uint8 RGB image for inspection PNGs.
+
+    ``values``: (H, W) array (an (H, W, 3) array is reduced to its channel mean).
+    ``cmap``: ``"viridis"`` maps [vmin, vmax] (default: the finite min / max) through viridis;
+    ``log=True`` maps log10 of the positive values instead. ``"diverging"`` maps signed values
+    through blue-white-red with white at 0 and the range symmetric, ±max(|vmin|, |vmax|)
+    (default ±max |value|). ``"categorical"`` gives each integer id its own stable colour
+    (negative ids, e.g. "none", are black). NaN / Inf pixels are magenta in every map.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim == 3:
+        v = v.mean(axis=2)
+    if v.ndim != 2:
+        raise ValueError(f"false_colour: expected (H, W) or (H, W, 3), got {np.shape(values)}")
+    bad = ~np.isfinite(v)
+    if log and cmap != "viridis":
+        raise ValueError("false_colour: log=True needs cmap='viridis'")
+    if cmap == "categorical":
+        ids = np.where(bad, -1, np.round(np.where(bad, 0.0, v)))
+        rgb = _categorical(np.maximum(ids, 0))
+        rgb[ids < 0] = 0.0
+    elif cmap in ("viridis", "diverging"):
+        ok = ~bad
+        if log:
+            ok &= v > 0           # non-positive values get the bottom of the map
+            v = np.log10(np.where(ok, v, 1.0))
+            vmin = None if vmin is None else math.log10(vmin)
+            vmax = None if vmax is None else math.log10(vmax)
+        fv = v[ok]
+        if cmap == "viridis":
+            lo = vmin if vmin is not None else (float(fv.min()) if fv.size else 0.0)
+            hi = vmax if vmax is not None else (float(fv.max()) if fv.size else 1.0)
+            t = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+            rgb = _viridis(np.where(ok, t, 0.0))
+        else:
+            if vmin is None and vmax is None:
+                m = float(np.abs(fv).max()) if fv.size else 1.0
+            else:
+                m = max(abs(vmin or 0.0), abs(vmax or 0.0))
+            t = 0.5 + 0.5 * v / m if m > 0 else np.full_like(v, 0.5)
+            rgb = _diverging(np.where(ok, t, 0.5))
+    else:
+        raise ValueError(f"false_colour: unknown cmap {cmap!r} (viridis, diverging, categorical)")
+    rgb[bad] = _NONFINITE_COLOUR
+    return np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+# --------------------------------------------------------------------------------------------
+# JSON sidecar
+# --------------------------------------------------------------------------------------------
+def _float(x):
+    x = float(x)
+    if math.isfinite(x):
+        return x
+    return "NaN" if math.isnan(x) else ("Infinity" if x > 0 else "-Infinity")
+
+
+def to_jsonable(obj):
+    """Recursively convert numpy scalars/arrays, paths, tuples and sets to plain JSON types."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _float(obj)
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, bytes):
+        return obj.decode("utf-8", "replace")
+    raise TypeError(f"cannot convert {type(obj).__name__} to JSON")
+
+
+def write_sidecar(path, data: dict):
+    """Write ``data`` as indented, standard JSON (numpy types converted), atomically."""
+    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def read_sidecar(path) -> dict:
+    """Read a JSON sidecar written by :func:`write_sidecar`."""
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
