@@ -34,3 +34,16 @@ typedef struct {
     s.spheres = scene_spheres; s.sphere_shape = scene_sphere_shape; s.shapes = scene_shapes;    \
     s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
     s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris; s.info = *scene_info
+
+/* Distance along unit d from o to where the ray leaves the scene's bounding sphere (0 if o is
+ * already outside and moving away). Rays escaping inside an unbounded medium stop there (A.4). */
+inline float scene_exit_distance(const Scene* s, float3 o, float3 d)
+{
+    float3 oc = o - (float3)(s->info.bcx, s->info.bcy, s->info.bcz);
+    float b = dot(oc, d);
+    float c = dot(oc, oc) - s->info.br * s->info.br;
+    float disc = b * b - c;
+    if (disc <= 0.0f) return 0.0f;
+    float t = -b + sqrt(disc);
+    return t > 0.0f ? t : 0.0f;
+}

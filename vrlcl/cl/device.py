@@ -86,3 +86,17 @@ class DeviceContext:
         if key not in self._programs:
             self._programs[key] = build_program(self, entry, options)
         return self._programs[key]
+
+
+LOCAL_SIZE = 64
+
+
+def launch(queue, kernel, n, *args):
+    """Enqueue a 1-D ``kernel`` over ``n`` work-items (kernels bounds-check their id).
+
+    The global size is rounded up to a multiple of a fixed local size: PoCL specialises and
+    compiles a kernel per work-group size, so letting it choose one per launch size would
+    recompile (~0.4 s) whenever the size changes, e.g. for every pass' sample matrix."""
+    n = max(1, int(n))
+    g = -(-n // LOCAL_SIZE) * LOCAL_SIZE
+    return kernel(queue, (g,), (LOCAL_SIZE,), *args)

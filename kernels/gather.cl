@@ -1,0 +1,41 @@
+/* Stage: the gather (ALGORITHM.md Part B §12): every pixel sums its slice's representatives.
+ *
+ * Work-item = pixel. list = pixel_list[pixel] selects a CSR range [offsets[list],
+ * offsets[list+1]) of (VRL index, weight W_C / w_rep) entries: a slice's clustering, the fallback
+ * clustering, or (unclustered) every VRL with weight 1. Output: rgb[3*pixel + c], the VRL term
+ * L_j = Σ weight · F̂(j, rep) (W/(m² sr)), with fresh K_vv + K_vs samples per pair (§4.3).
+ * Non-finite pair estimates are left out and counted in nonfinite[0].
+ * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl). */
+#include "vrl/pair.h"
+
+#define STREAM_GATHER 4u
+
+__kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSegment* segs,
+                     __global const EyeHit* hits, int max_seg, int num_pixels,
+                     __global const int* pixel_list, __global const int* offsets,
+                     __global const int* list_vrl, __global const float* list_weight,
+                     uint seed, uint pass, int kvv, int kvs, __global float* rgb,
+                     __global int* nonfinite)
+{
+    int pix = get_global_id(0);
+    if (pix >= num_pixels) return;
+    SCENE_INIT(s);
+    EyeHit eh = hits[pix];
+    float3 L = (float3)(0.0f);
+    if (eh.nseg > 0 || eh.shape >= 0) {
+        int list = pixel_list[pix];
+        int a = offsets[list], b = offsets[list + 1];
+        __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
+        for (int e = a; e < b; ++e) {
+            int l = list_vrl[e];
+            Rng rng = rng_init(seed, pass, (uint)pix, STREAM_GATHER, (uint)l);
+            PairEstimate pe = pair_estimate(&s, vrls[l], mysegs, &eh, kvv, kvs, &rng);
+            float3 c = pe.rgb * list_weight[e];
+            if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
+            else atomic_inc(nonfinite);
+        }
+    }
+    rgb[3 * pix + 0] = L.x;
+    rgb[3 * pix + 1] = L.y;
+    rgb[3 * pix + 2] = L.z;
+}

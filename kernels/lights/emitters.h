@@ -1,0 +1,59 @@
+/* Emitter sampling (area triangles, emitting spheres, point lights), chosen by power.
+ * Inputs: the Emitter/EmitTri tables of the Scene (types.h, filled by vrlcl/scene/device.py).
+ * Units: radiance W/(m² sr), intensity W/sr, returned flux weights in W. */
+#pragma once
+#include "common/scene.h"
+#include "common/sampling.h"
+
+typedef struct {
+    float3 p;        /* point on the emitter */
+    float3 n;        /* emitting-side unit normal (zero for point lights) */
+    float3 le;       /* radiance (area) or intensity (point) */
+    float pdf_area;  /* pdf of p per unit area times the emitter choice (1 for point: a delta) */
+    int emitter;
+    int medium;      /* medium on the emitting side */
+} EmitterSample;
+
+/* Choose an emitter ∝ power and a point on it, uniform by area. */
+inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, float u2)
+{
+    EmitterSample es;
+    int e = sample_cdf(s->emitter_cdf, s->info.num_emitters, u0);
+    float prev = e > 0 ? s->emitter_cdf[e - 1] : 0.0f;
+    float pe = s->emitter_cdf[e] - prev;
+    __global const Emitter* em = &s->emitters[e];
+    es.emitter = e;
+    es.le = (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
+    es.medium = em->medium;
+    if (em->type == EMITTER_POINT) {
+        es.p = (float3)(em->px, em->py, em->pz);
+        es.n = (float3)(0.0f);
+        es.pdf_area = pe;
+        return es;
+    }
+    if (em->num_tri == 0) {            /* emitting sphere: centre p, area 4πr² */
+        float3 c = (float3)(em->px, em->py, em->pz);
+        float r = sqrt(em->area / (4.0f * PI_F));
+        float3 dir = sample_uniform_sphere(u1, u2);
+        es.n = dir;
+        es.p = c + r * dir;
+        es.pdf_area = pe / em->area;
+        return es;
+    }
+    /* pick a triangle by area (reuse u0's remaining precision) */
+    float ut = (u0 - prev) / pe;
+    ut = ut < 0.99999994f ? ut : 0.99999994f;
+    int lo = em->first_tri, hi = em->first_tri + em->num_tri - 1;
+    while (lo < hi) {
+        int mid = (lo + hi) >> 1;
+        if (s->emit_tris[mid].cdf > ut) hi = mid; else lo = mid + 1;
+    }
+    __global const EmitTri* t = &s->emit_tris[lo];
+    float su = sqrt(u1);
+    float b1 = 1.0f - su, b2 = u2 * su;
+    es.p = (float3)(t->p0x, t->p0y, t->p0z) + b1 * (float3)(t->e1x, t->e1y, t->e1z)
+         + b2 * (float3)(t->e2x, t->e2y, t->e2z);
+    es.n = (float3)(t->nx, t->ny, t->nz);
+    es.pdf_area = pe / em->area;
+    return es;
+}

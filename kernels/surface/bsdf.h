@@ -1,0 +1,106 @@
+/* Surface scattering shared by the light tracer and the eye pass (Mitsuba 3 semantics).
+ *
+ * Inputs: the Bsdf struct (types.h), the unit geometric normal n of the hit (Mitsuba: the
+ * exterior side), the unit propagation direction d of the arriving ray.
+ * diffuse and conductor are one-sided (black from the back) unless `twosided`; dielectric and
+ * null are two-sided by nature. Light tracing carries importance (no eta² radiance scaling);
+ * the eye pass carries radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3. */
+#pragma once
+#include "types.h"
+#include "common/math.h"
+#include "common/rng.h"
+
+/* Which side of the surface a direction points to: +1 the normal's (exterior), -1 the other. */
+inline float side_of(float3 n, float3 d) { return dot(n, d) >= 0.0f ? 1.0f : -1.0f; }
+
+/* The medium after leaving the surface along `d_out` (ALGORITHM.md A.4). */
+inline int medium_after(__global const Shape* sh, float3 n, float3 d_out, int current)
+{
+    if (!sh->has_media) return current;
+    return dot(n, d_out) >= 0.0f ? sh->exterior : sh->interior;
+}
+
+/* Unpolarised Fresnel reflectance for cos_i = cos of the incident angle (> 0) and relative
+ * index eta = eta_t / eta_i. Returns 1 on total internal reflection; *cos_t the refracted cos. */
+inline float fresnel_dielectric(float cos_i, float eta, float* cos_t)
+{
+    float sin2_t = (1.0f - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0f) { *cos_t = 0.0f; return 1.0f; }
+    float ct = sqrt(1.0f - sin2_t);
+    *cos_t = ct;
+    float rs = (cos_i - eta * ct) / (cos_i + eta * ct);
+    float rp = (eta * cos_i - ct) / (eta * cos_i + ct);
+    return 0.5f * (rs * rs + rp * rp);
+}
+
+inline float3 reflect_dir(float3 d, float3 n) { return d - 2.0f * dot(d, n) * n; }
+
+/* Cosine-weighted direction about unit n (pdf cos/pi). */
+inline float3 sample_cosine(float3 n, float u1, float u2)
+{
+    float r = sqrt(u1), phi = 2.0f * PI_F * u2;
+    float3 s, t;
+    make_frame(n, &s, &t);
+    float z = sqrt(1.0f - u1 > 0.0f ? 1.0f - u1 : 0.0f);
+    return normalize(r * cos(phi) * s + r * sin(phi) * t + z * n);
+}
+
+inline float3 bsdf_reflectance(__global const Bsdf* b) { return (float3)(b->r, b->g, b->b); }
+
+/* True for the delta/null events that the eye chain follows (Part A.1). */
+inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE; }
+
+/* Sample the continuation of a ray arriving along d at a surface with geometric normal n.
+ * Returns 0 if the path is absorbed (one-sided surface seen from the back). On success *d_out is
+ * the new direction and *weight the throughput factor f·|cos|/pdf (with the Fresnel choice made
+ * with probability F for dielectrics). radiance != 0 applies the eye pass' eta² factor. */
+inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, float u2,
+                       int radiance, float3* d_out, float3* weight)
+{
+    float cos_d = dot(n, d);           /* < 0: arriving on the normal (exterior) side */
+    if (b->type == BSDF_NULL) {
+        *d_out = d;
+        *weight = (float3)(1.0f);
+        return 1;
+    }
+    if (b->type == BSDF_DIELECTRIC) {
+        int entering = cos_d < 0.0f;
+        float eta = entering ? b->eta : 1.0f / b->eta;     /* eta_t / eta_i */
+        float3 nf = entering ? n : -n;                     /* normal on the incident side */
+        float cos_i = entering ? -cos_d : cos_d;
+        float cos_t;
+        float F = fresnel_dielectric(cos_i, eta, &cos_t);
+        if (u1 < F) {
+            *d_out = reflect_dir(d, nf);
+            *weight = (float3)(1.0f);
+        } else {
+            *d_out = normalize(d / eta + (cos_i / eta - cos_t) * nf);
+            float s = radiance ? 1.0f / (eta * eta) : 1.0f;
+            *weight = (float3)(s);
+        }
+        return 1;
+    }
+    /* diffuse and conductor: one-sided unless twosided */
+    float3 nf = n;
+    if (cos_d > 0.0f) {
+        if (!b->twosided) return 0;
+        nf = -n;
+    }
+    if (b->type == BSDF_CONDUCTOR) {
+        *d_out = reflect_dir(d, nf);
+    } else {
+        *d_out = sample_cosine(nf, u1, u2);
+    }
+    *weight = bsdf_reflectance(b);
+    return 1;
+}
+
+/* Diffuse BSDF value f (without cosine) for light arriving from direction wi (pointing away
+ * from the surface, towards the light) and leaving towards wo (pointing to the viewer). */
+inline float3 diffuse_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+{
+    float ci = dot(n, wi), co = dot(n, wo);
+    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; } }
+    if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
+    return bsdf_reflectance(b) * INV_PI_F;
+}

@@ -1,0 +1,89 @@
+/* Stage: the eye pass (ALGORITHM.md Part A.1, Part B §3 "delta surfaces on the eye path").
+ *
+ * One work-item per pixel. A camera ray, jittered in the pixel (box filter) unless `centre`,
+ * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces) to the
+ * first non-delta surface hit x_s. Inputs: scene, camera, seed/pass (RNG key), max_seg.
+ * Outputs: segs[pixel * max_seg + k], k < hits[pixel].nseg, the eye segments inside scattering
+ * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
+ * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
+ * of every piece of the chain); emitted[pixel] (RGB), the emission term E: Le × throughput of
+ * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3). */
+#include "common/scene.h"
+#include "common/rng.h"
+#include "geometry/intersect.h"
+#include "vrl/media.h"
+#include "surface/bsdf.h"
+
+#define STREAM_EYE 2u
+#define MAX_CHAIN 32
+
+__kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass,
+                        int centre, int max_seg, __global EyeSegment* segs,
+                        __global EyeHit* hits, __global float* emitted)
+{
+    int pix = get_global_id(0);
+    SCENE_INIT(s);
+    Camera cam = *cam_in;
+    if (pix >= cam.width * cam.height) return;
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, 0u);
+    float jx = centre ? 0.5f : rng_next(&rng), jy = centre ? 0.5f : rng_next(&rng);
+    float u = ((pix % cam.width) + jx) / cam.width, v = ((pix / cam.width) + jy) / cam.height;
+    float3 o = (float3)(cam.ox, cam.oy, cam.oz);
+    float3 d = normalize((float3)(cam.dx, cam.dy, cam.dz) + (2.0f * u - 1.0f) * (float3)(cam.rx, cam.ry, cam.rz)
+                         + (1.0f - 2.0f * v) * (float3)(cam.ux, cam.uy, cam.uz));
+    int medium = cam.medium;
+    float3 beta = (float3)(1.0f), le = (float3)(0.0f);
+    int nseg = 0;
+    __global EyeSegment* myseg = segs + (size_t)pix * max_seg;
+    EyeHit eh;
+    eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh._pad = 0;
+    eh.px = eh.py = eh.pz = 0.0f; eh.nx = eh.ny = eh.nz = 0.0f; eh.wox = eh.woy = eh.woz = 0.0f;
+
+    for (int depth = 0; depth < MAX_CHAIN; ++depth) {
+        Hit hit;
+        int found = scene_intersect(&s, o, d, INFINITY, &hit);
+        float t = found ? hit.t : (medium != NO_MEDIUM ? scene_exit_distance(&s, o, d) : 0.0f);
+        if (medium != NO_MEDIUM && t > 0.0f) {
+            Medium m = s.media[medium];
+            float3 ss = medium_sigma_s(m);
+            if ((ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f) && nseg < max_seg) {
+                __global EyeSegment* sg = myseg + nseg++;
+                sg->ox = o.x; sg->oy = o.y; sg->oz = o.z; sg->dx = d.x; sg->dy = d.y; sg->dz = d.z;
+                sg->length = t; sg->medium = medium; sg->tr = beta.x; sg->tg = beta.y; sg->tb = beta.z;
+                sg->pixel = pix;
+            }
+            beta *= hom_transmittance(medium_sigma_t(m), t);
+        }
+        if (!found) break;                                   /* escaped */
+        __global const Shape* sh = &s.shapes[hit.shape];
+        __global const Bsdf* b = &s.bsdfs[sh->bsdf];
+        float3 x = o + hit.t * d;
+        if (sh->emitter >= 0 && dot(hit.n, d) < 0.0f) {      /* E: one-sided area emitter */
+            __global const Emitter* em = &s.emitters[sh->emitter];
+            le += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
+        }
+        if (!bsdf_is_delta(b->type)) {                       /* x_s: the first non-delta hit */
+            eh.shape = hit.shape; eh.medium = medium;
+            eh.px = x.x; eh.py = x.y; eh.pz = x.z;
+            eh.nx = hit.n.x; eh.ny = hit.n.y; eh.nz = hit.n.z;
+            eh.wox = -d.x; eh.woy = -d.y; eh.woz = -d.z;
+            break;
+        }
+        float3 d_out, w;
+        if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 1, &d_out, &w)) break;
+        beta *= w;
+        medium = medium_after(sh, hit.n, d_out, medium);
+        o = offset_ray(x, hit.n, d_out);
+        d = d_out;
+        if (depth >= 8) {                                    /* Russian roulette on long chains */
+            float q = max3(beta);
+            q = q < 0.95f ? q : 0.95f;
+            if (rng_next(&rng) >= q) { beta = (float3)(0.0f); break; }
+            beta /= q;
+        }
+    }
+    eh.nseg = nseg;
+    eh.tr = beta.x; eh.tg = beta.y; eh.tb = beta.z;
+    hits[pix] = eh;
+    emitted[3 * pix + 0] = le.x; emitted[3 * pix + 1] = le.y; emitted[3 * pix + 2] = le.z;
+}

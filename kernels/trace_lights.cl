@@ -1,0 +1,113 @@
+/* Stage: light tracing -> Virtual Ray Lights (ALGORITHM.md Part B §2).
+ *
+ * One work-item per light path p < num_paths. Inputs: the scene (SCENE_ARGS), seed and pass
+ * (RNG key), the number of light paths N_p of the pass (every VRL power is divided by it, §2.5).
+ * Outputs: vrls[p * max_vrls + k] for k < counts[p], the short VRLs of path p in order (start,
+ * unit direction, length, medium, power Φ/N_p in W); counts[p]; nonfinite[0] += paths dropped
+ * because their throughput became NaN/Inf. Units: scene units, W. */
+#include "common/scene.h"
+#include "common/rng.h"
+#include "common/sampling.h"
+#include "geometry/intersect.h"
+#include "vrl/media.h"
+#include "surface/bsdf.h"
+#include "lights/emitters.h"
+
+#define STREAM_LIGHT 1u
+
+inline void store_vrl(__global Vrl* out, float3 s, float3 d, float len, int medium, float3 power)
+{
+    out->sx = s.x; out->sy = s.y; out->sz = s.z;
+    out->dx = d.x; out->dy = d.y; out->dz = d.z;
+    out->length = len; out->medium = medium;
+    out->pr = power.x; out->pg = power.y; out->pb = power.z;
+    out->_pad = 0;
+}
+
+__kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int max_vrls,
+                           float inv_num_paths, __global Vrl* vrls, __global int* counts,
+                           __global int* nonfinite)
+{
+    int p = get_global_id(0);
+    if (p >= num_paths) return;
+    SCENE_INIT(s);
+    Rng rng = rng_init(seed, pass, (uint)p, STREAM_LIGHT, 0u);
+    __global Vrl* out = vrls + (size_t)p * max_vrls;
+    int count = 0;
+
+    /* emission (§2.1): Φ0 = Le·|cos| / (p_pos·p_dir), cosine-weighted directions */
+    float u0 = rng_next(&rng), u1 = rng_next(&rng), u2 = rng_next(&rng);
+    EmitterSample es = sample_emitter_point(&s, u0, u1, u2);
+    float3 o = es.p, d;
+    float3 phi0;
+    float v1 = rng_next(&rng), v2 = rng_next(&rng);
+    if (es.pdf_area <= 0.0f) { counts[p] = 0; return; }
+    if (s.emitters[es.emitter].type == EMITTER_POINT) {
+        d = sample_uniform_sphere(v1, v2);
+        phi0 = es.le * (4.0f * PI_F) / es.pdf_area;
+    } else {
+        d = sample_cosine(es.n, v1, v2);
+        phi0 = es.le * PI_F / es.pdf_area;
+        o = offset_ray(o, es.n, d);
+    }
+    int medium = es.medium;
+    float3 beta = (float3)(1.0f);          /* path throughput (§2.2) */
+    int max_bounces = s.info.max_depth < 0 ? 1 << 20 : s.info.max_depth;
+
+    int bounce = 0, nulls = 0;
+    while (bounce < max_bounces && nulls < 64) {
+        Hit hit;
+        int found = scene_intersect(&s, o, d, INFINITY, &hit);
+        float t_surf = found ? hit.t : (medium != NO_MEDIUM ? scene_exit_distance(&s, o, d) : 0.0f);
+        if (!found && medium == NO_MEDIUM) break;           /* escaped (§2.3) */
+        float3 pend = beta * phi0 * inv_num_paths;           /* power of the pending VRL */
+        int medium_event = 0;
+
+        if (medium != NO_MEDIUM) {
+            Medium m = s.media[medium];
+            float3 st = medium_sigma_t(m), ss = medium_sigma_s(m);
+            int scatters = ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f;
+            /* channel-mixture free flight (§2 RGB note); absorbing-only media are not sampled */
+            float t = scatters ? ff_sample(st, rng_next(&rng), rng_next(&rng)) : INFINITY;
+            medium_event = t < t_surf;
+            float len = medium_event ? t : t_surf;
+            int store = scatters && (pend.x > 0.0f || pend.y > 0.0f || pend.z > 0.0f);
+            if (store && count < max_vrls && len > 0.0f) store_vrl(out + count++, o, d, len, medium, pend);
+            if (medium_event) {
+                /* medium event: beta *= T(t)·σs / pdf_t(t); the short VRL ends here (§2.3) */
+                beta *= ff_event_weight(st, ss, t);
+                o = o + t * d;
+                d = m.phase == PHASE_HG ? sample_hg(d, m.g, rng_next(&rng), rng_next(&rng))
+                                        : sample_uniform_sphere(rng_next(&rng), rng_next(&rng));
+            } else {
+                /* reached the surface: beta *= T(t_surf) / P_surv(t_surf) */
+                beta *= scatters ? ff_pass_weight(st, t_surf) : hom_transmittance(st, t_surf);
+                if (!found) break;                           /* cut at the bounding sphere */
+            }
+        }
+        if (!medium_event) {
+            /* surface event: sample the BSDF, open the next VRL in the outgoing medium */
+            __global const Shape* sh = &s.shapes[hit.shape];
+            __global const Bsdf* b = &s.bsdfs[sh->bsdf];
+            float3 x = o + hit.t * d, d_out, w;
+            if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 0, &d_out, &w)) break;
+            beta *= w;
+            medium = medium_after(sh, hit.n, d_out, medium);
+            o = offset_ray(x, hit.n, d_out);
+            d = d_out;
+            if (b->type == BSDF_NULL) { ++nulls; continue; }  /* null interfaces are no bounce */
+        }
+        ++bounce;
+        if (!(isfinite(beta.x) && isfinite(beta.y) && isfinite(beta.z))) {
+            atomic_inc(nonfinite);
+            break;
+        }
+        if (bounce >= s.info.rr_depth) {                    /* Russian roulette (§2.3) */
+            float q = max3(beta);
+            q = q < 0.95f ? q : 0.95f;
+            if (rng_next(&rng) >= q) break;
+            beta /= q;
+        }
+    }
+    counts[p] = count;
+}

@@ -1,0 +1,46 @@
+"""Stage: the eye pass, host side of ``kernels/trace_eye.cl`` (ALGORITHM.md Part A.1).
+
+Per pass every pixel gets one jittered camera ray followed through delta events; the eye segments
+and chain ends stay on the device for the matrix and gather stages. A pixel-centre pass (no
+jitter) gives the first surface hits from which the slices are built (§6).
+"""
+import numpy as np
+import pyopencl as cl
+
+from .cl.device import launch
+
+from .cl.dtypes import EYE_HIT, EYE_SEGMENT
+
+STREAM_CENTRE_PASS = 0xFFFFFFFF
+
+
+class EyePass:
+    def __init__(self, dctx, dscene, max_segments=8):
+        self.dctx, self.dscene = dctx, dscene
+        cam = dscene.camera
+        self.width, self.height = int(cam["width"]), int(cam["height"])
+        self.num_pixels = self.width * self.height
+        self.max_segments = max_segments
+        mf = cl.mem_flags
+        self.camera = cl.Buffer(dctx.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.atleast_1d(cam))
+        self.segments = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * max_segments * EYE_SEGMENT.itemsize)
+        self.hits = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * EYE_HIT.itemsize)
+        self.emitted = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * 3 * 4)
+        self.kernel = dctx.program("trace_eye.cl").kernel("trace_eye")
+
+    def trace(self, seed, pass_index, centre=False):
+        """Trace the eye chains of one pass into the device buffers."""
+        launch(self.dctx.queue, self.kernel, self.num_pixels, *self.dscene.args(), self.camera,
+                    np.uint32(seed), np.uint32(STREAM_CENTRE_PASS if centre else pass_index),
+                    np.int32(1 if centre else 0), np.int32(self.max_segments),
+                    self.segments, self.hits, self.emitted)
+
+    def read_hits(self):
+        h = np.empty(self.num_pixels, EYE_HIT)
+        cl.enqueue_copy(self.dctx.queue, h, self.hits)
+        return h
+
+    def read_emitted(self):
+        e = np.empty((self.height, self.width, 3), np.float32)
+        cl.enqueue_copy(self.dctx.queue, e, self.emitted)
+        return e

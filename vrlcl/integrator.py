@@ -1,0 +1,334 @@
+"""The per-pass pipeline: light tracing → eye pass → sample matrix → clustering → gather → film.
+
+:class:`Renderer` is the Python API that the CLI, the notebooks and the benchmarks drive::
+
+    import vrlcl
+    scene = vrlcl.load_scene("scenes/cornell-fog.xml", {"res": "128"})
+    r = vrlcl.Renderer(scene, method="adaptive", vrls=300, seed=1)
+    r.run(passes=16)                     # or r.run(seconds=60); progress shows on a terminal/notebook
+    vrl = r.film.mean("vrl")             # (H, W, 3) float64
+    r.save("out.exr")                    # EXR layers + PNG preview + JSON sidecar
+
+Methods (issue 4 / ALGORITHM.md Part B): ``adaptive`` (§11 stopping rule), ``fixed`` (N_repr =
+N/β per slice), ``unclustered`` (every VRL for every pixel, the paper's baseline).
+"""
+import logging
+import time
+from dataclasses import dataclass, field, asdict
+
+import numpy as np
+
+from .cl import DeviceContext
+from .errors import VrlclError
+
+log = logging.getLogger("vrlcl")
+METHODS = ("adaptive", "fixed", "unclustered")
+
+
+@dataclass
+class Settings:
+    method: str = "adaptive"
+    vrls: int = 300             # N, VRLs per pass (A.5)
+    slices: int = 100           # target slice count (§6)
+    alpha: float = 64.0         # pixel undersampling, P_repr = max(2, P/α) (§7)
+    beta: float = None          # fixed VRL undersampling (method "fixed")
+    seed: int = 0
+    k_vv: int = 2               # samples per (pixel, VRL) pair, medium→medium part (§4.3)
+    k_vs: int = 2               # samples per pair, medium→surface part
+    max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
+    debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
+
+    def validate(self):
+        if self.method not in METHODS:
+            raise VrlclError(f"unknown method '{self.method}' (choose from {', '.join(METHODS)})")
+        if self.method == "fixed" and (self.beta is None or self.beta < 1):
+            raise VrlclError("method 'fixed' needs --beta B with B >= 1")
+        for name in ("vrls", "slices", "k_vv", "k_vs", "max_segments"):
+            if getattr(self, name) < (2 if name.startswith("k_") else 1):
+                raise VrlclError(f"--{name.replace('_', '-')} must be at least "
+                                 f"{2 if name.startswith('k_') else 1}")
+        if self.alpha < 1:
+            raise VrlclError("--alpha must be at least 1")
+
+
+@dataclass
+class PassStats:
+    seconds: dict = field(default_factory=dict)
+    vrls: int = 0
+    n_prep: int = 0
+    n_rend: int = 0
+    mean_clusters: float = 0.0
+    c_estimate: float = 0.0
+
+
+def state_path_for(output):
+    """Where ``--resume`` keeps the state of a render written to ``output`` (an EXR path)."""
+    from pathlib import Path
+    output = Path(output)
+    return output.with_name(output.name + ".state.npz")
+
+
+class _Clock:
+    """Seconds per named stage; the queue is drained at each stage end so times are honest."""
+
+    def __init__(self, queue):
+        self.queue, self.seconds = queue, {}
+
+    def stage(self, name):
+        clock = self
+
+        class _Stage:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+
+            def __exit__(self, *exc):
+                clock.queue.finish()
+                clock.seconds[name] = clock.seconds.get(name, 0.0) + time.perf_counter() - self.t0
+        return _Stage()
+
+
+class Renderer:
+    """Progressive VRL renderer of one scene on one OpenCL device (see the module docstring)."""
+
+    LAYERS = ("vrl",)
+
+    def __init__(self, scene, settings=None, device=None, scene_info=None, **overrides):
+        import pyopencl as cl
+        from .eyepass import EyePass
+        from .film import Film
+        from .gather import Gather
+        from .lighttrace import LightTracer
+        from .matrix import SampleMatrix
+        from .scene.device import DeviceScene
+        from . import slicing
+
+        settings = settings or Settings()
+        for k, v in overrides.items():
+            if not hasattr(settings, k):
+                raise TypeError(f"Renderer: unknown setting '{k}'")
+            setattr(settings, k, v)
+        settings.validate()
+        self.settings, self.scene = settings, scene
+        self.scene_info = dict(scene_info or {})
+        t0 = time.perf_counter()
+        self.dctx = device if isinstance(device, DeviceContext) else DeviceContext(device)
+        self.dscene = DeviceScene(self.dctx, scene)
+        self.setup_seconds = {"scene": time.perf_counter() - t0}
+        t0 = time.perf_counter()
+        self.lights = LightTracer(self.dctx, self.dscene)
+        self.eye = EyePass(self.dctx, self.dscene, settings.max_segments)
+        self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye)
+        self.gather = Gather(self.dctx, self.dscene, self.eye)
+        self.setup_seconds["kernels"] = time.perf_counter() - t0
+        self.width, self.height = self.eye.width, self.eye.height
+        self.film = Film(self.width, self.height, layers=self.LAYERS)
+        self.history = []
+
+        # slices from the pixel-centre first hits (§6), once per render
+        t0 = time.perf_counter()
+        self.eye.trace(settings.seed, 0, centre=True)
+        hits = self.eye.read_hits()
+        pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
+        nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
+        lo, hi = scene.bounds()
+        self.slice_id = slicing.build_slices(pos, nrm, hits["shape"] >= 0,
+                                             float(np.linalg.norm(hi - lo)), target=settings.slices)
+        self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
+        self.setup_seconds["slices"] = time.perf_counter() - t0
+
+        # N_p fixed for the render from a pilot pass (A.5)
+        t0 = time.perf_counter()
+        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls)
+        self.setup_seconds["pilot"] = time.perf_counter() - t0
+        if self.num_paths == 0:
+            log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
+                        "the vrl layer will be black")
+        self._vrl_buf = None
+        self._cl = cl
+
+    # --- one pass ---------------------------------------------------------------------------------
+    def render_pass(self):
+        """Render one pass and add it to the film; returns its :class:`PassStats`."""
+        from .clustering import cluster_pass
+        from . import slicing
+        cl, s = self._cl, self.settings
+        k = self.film.passes
+        seed = s.seed
+        clock = _Clock(self.dctx.queue)
+        st = PassStats()
+
+        with clock.stage("light_tracing"):
+            vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
+            N = len(vrls)
+            if N:
+                self._vrl_buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                                          hostbuf=vrls)
+        with clock.stage("eye_pass"):
+            self.eye.trace(seed, k)
+        P = self.width * self.height
+        if N == 0:
+            img = np.zeros((self.height, self.width, 3), np.float32)
+            nf = 0
+        else:
+            if s.method == "unclustered":
+                pixel_list = np.zeros(P, np.int32)
+                offsets = np.array([0, N], np.int32)
+                list_vrl = np.arange(N, dtype=np.int32)
+                list_weight = np.ones(N, np.float32)
+                st.mean_clusters = float(N)
+                st.n_rend = N * P
+            else:
+                rng = np.random.default_rng([seed, k, 0xC1])
+                with clock.stage("representatives"):
+                    rows, row_slice, sizes = slicing.pick_representatives(
+                        self.slice_id, s.alpha, rng, num_slices=self.num_slices)
+                    if (self.slice_id < 0).any() and len(rows) < 2:
+                        # every pixel missed: the fallback rows come from all pixels
+                        rows, row_slice, sizes = slicing.pick_representatives(
+                            np.zeros(P, np.int32), s.alpha, rng, num_slices=1)
+                        row_slice[:] = -1
+                with clock.stage("matrix"):
+                    A, xi2 = self.matrix.evaluate(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
+                with clock.stage("clustering"):
+                    c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
+                                     rng=rng, debiased=s.debiased_cost,
+                                     need_fallback=bool((self.slice_id < 0).any()))
+                S = len(sizes)
+                pixel_list = np.where(self.slice_id >= 0, self.slice_id, S).astype(np.int32)
+                offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
+                per_pixel = np.diff(offsets)[pixel_list]
+                st.n_prep = int(N * len(rows))
+                st.n_rend = int(per_pixel.sum())
+                st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
+                st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
+                self.last_clustering = c
+            with clock.stage("gather"):
+                img, nf = self.gather.render(self._vrl_buf, pixel_list, offsets, list_vrl, list_weight,
+                                             seed, k, s.k_vv, s.k_vs)
+        with clock.stage("film"):
+            self.film.add_pass({"vrl": img}, nonfinite={"vrl": nf})
+        st.vrls = N
+        st.seconds = clock.seconds
+        self.history.append(st)
+        return st
+
+    # --- driving ----------------------------------------------------------------------------------
+    def run(self, passes=None, seconds=None, progress=None, callback=None):
+        """Render ``passes`` passes, or for ``seconds`` seconds (whichever is given; both: the
+        first reached). ``progress``: None = on a terminal or notebook only, False = never.
+        ``callback(renderer, stats)`` runs after every pass. Ctrl-C stops after whole passes:
+        the film holds every finished pass."""
+        from .progress import Progress
+        if passes is None and seconds is None:
+            passes = 1
+        bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
+                       enable=None if progress is None else bool(progress))
+        t0 = time.perf_counter()
+        done = 0
+        with bar:
+            while True:
+                if passes is not None and done >= passes:
+                    break
+                if seconds is not None and time.perf_counter() - t0 >= seconds:
+                    break
+                st = self.render_pass()
+                done += 1
+                bar.update(1, work=st.n_prep + st.n_rend)
+                if callback is not None:
+                    callback(self, st)
+        return self
+
+    # --- results ----------------------------------------------------------------------------------
+    @property
+    def nonfinite_paths(self):
+        return self.lights.nonfinite_paths
+
+    def totals(self):
+        """Sums over the passes rendered so far: pair evaluations and seconds per stage."""
+        secs = {}
+        for h in self.history:
+            for k, v in h.seconds.items():
+                secs[k] = secs.get(k, 0.0) + v
+        return {"passes": self.film.passes,
+                "n_prep": int(sum(h.n_prep for h in self.history)),
+                "n_rend": int(sum(h.n_rend for h in self.history)),
+                "vrls": int(sum(h.vrls for h in self.history)),
+                "seconds": secs}
+
+    def sidecar(self):
+        t = self.totals()
+        return {
+            "scene": self.scene_info,
+            "settings": asdict(self.settings),
+            "device": self.dctx.description,
+            "resolution": [self.width, self.height],
+            "passes": self.film.passes,
+            "light_paths_per_pass": self.num_paths,
+            "vrls_total": t["vrls"],
+            "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
+                                 "total": t["n_prep"] + t["n_rend"]},
+            "seconds": {"setup": self.setup_seconds, "stages": t["seconds"]},
+            "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
+                          "matrix_entries": self.matrix.nonfinite, "gather_pairs": self.gather.nonfinite},
+            "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
+                          "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
+                          "seconds": h.seconds} for h in self.history],
+        }
+
+    def save(self, path, png=True, sidecar=True, aux=False):
+        """Write the EXR (beauty, layers, variances), a PNG preview and a JSON sidecar; returns
+        the paths written."""
+        from pathlib import Path
+        from . import imageio
+        path = Path(path)
+        if aux:
+            self._set_aux_layers()
+        self.film.write_exr(path, aux=aux, metadata={"vrlcl.passes": self.film.passes})
+        written = [path]
+        if png:
+            p = path.with_suffix(".png")
+            imageio.write_png(p, self.film.beauty())
+            written.append(p)
+        if sidecar:
+            p = path.with_suffix(".json")
+            imageio.write_sidecar(p, self.sidecar())
+            written.append(p)
+        return written
+
+    def _set_aux_layers(self):
+        sid = self.slice_id.reshape(self.height, self.width).astype(np.float32)
+        self.film.set_aux("slice_id", sid)
+        c = getattr(self, "last_clustering", None)
+        if c is not None:
+            S = c.num_slices
+            lst = np.where(self.slice_id >= 0, self.slice_id, S)
+            for name, arr in (("clusters", c.clusters_per_slice), ("v_trace", c.v_trace),
+                              ("v_clust", c.v_clust), ("v_int", c.v_int)):
+                self.film.set_aux(name, np.asarray(arr, np.float64)[lst].reshape(self.height, self.width))
+
+    # --- resume -----------------------------------------------------------------------------------
+    def save_state(self, path):
+        self.film.metadata.update({"settings": asdict(self.settings), "num_paths": self.num_paths,
+                                   "scene": self.scene_info, "totals": self.totals(),
+                                   "resolution": [self.width, self.height]})
+        self.film.save_state(path)
+
+    @classmethod
+    def resume(cls, path, scene, device=None):
+        """Continue the render saved at ``path`` (by :meth:`save_state`) of the same scene."""
+        from .film import Film
+        film = Film.load_state(path)
+        meta = film.metadata
+        settings = Settings(**meta["settings"])
+        if [scene.camera.width, scene.camera.height] != list(meta.get("resolution", [])):
+            raise VrlclError(f"{path}: saved render is {meta.get('resolution')}, the scene is "
+                             f"{scene.camera.width}x{scene.camera.height}")
+        r = cls(scene, settings, device=device, scene_info=meta.get("scene"))
+        if r.num_paths != meta["num_paths"]:
+            log.info("resume: keeping the saved N_p = %d light paths per pass", meta["num_paths"])
+            r.num_paths = meta["num_paths"]
+        r.film = film
+        tot = meta.get("totals", {})
+        r.history.append(PassStats(seconds=tot.get("seconds", {}), vrls=tot.get("vrls", 0),
+                                   n_prep=tot.get("n_prep", 0), n_rend=tot.get("n_rend", 0)))
+        return r
