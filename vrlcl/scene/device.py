@@ -1,0 +1,286 @@
+"""Flatten a host :class:`vrlcl.scene.model.Scene` into the device buffers of
+``kernels/common/scene.h`` (``SCENE_ARGS``), and keep numpy host copies of every table.
+
+Indices: shapes in ``Scene.shapes`` order; BSDFs in ``Scene.bsdfs`` order and media in
+``Scene.media`` order (both looked up by object identity); emitters: one area emitter per
+emitting shape (shape order), then the point emitters (``Scene.point_emitters`` order).
+
+Geometry: every mesh's triangles go into one BVH (:mod:`vrlcl.bvh`) in their original winding
+(a mesh with ``flip_normals`` has its winding reversed here, so its geometric normal flips as in
+Mitsuba; the loader should therefore not flip faces itself); spheres are stored as
+(cx, cy, cz, r) with r < 0 for ``flip_normals``.
+
+Emitters (dtypes.EMITTER):
+  * area, mesh: its triangles in ``emit_tris[first_tri : first_tri + num_tri]`` with the running
+    area CDF, ``area`` their total, ``power = luminance(radiance)·area·π``, ``medium`` the shape's
+    exterior medium (the emitting side is the normal's side);
+  * area, sphere: ``num_tri = 0``, ``first_tri`` = its index in the sphere table, ``p`` its centre,
+    ``area = 4πr²`` (sampled analytically on the device);
+  * point: ``p`` the position, ``radiance`` the intensity, ``power = 4π·luminance(intensity)``,
+    ``medium`` its medium.
+``emitter_cdf`` is the running CDF of the emitters by power (uniform if every power is 0), last 1.
+
+OpenCL cannot allocate zero-size buffers: an empty table is uploaded as one zeroed dummy element
+(the counts in SceneInfo say how many are real).
+"""
+import numpy as np
+import pyopencl as cl
+
+from ..bvh import build_bvh
+from ..cl import dtypes
+from ..errors import VrlclError
+
+E = dtypes.ENUMS
+BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
+              "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"]}
+PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
+LUM = np.array([0.212671, 0.715160, 0.072169])
+RR_DEPTH = 5
+BOUND_MARGIN = 1e-3     # relative margin of the bounding sphere
+
+
+def luminance(rgb):
+    return float(np.dot(LUM, np.asarray(rgb, dtype=np.float64).reshape(3)))
+
+
+def _rgb(x):
+    a = np.asarray(x, dtype=np.float64).reshape(-1)
+    return np.repeat(a, 3) if a.size == 1 else a[:3]
+
+
+class DeviceScene:
+    """The scene on one device. Host copies: ``shapes``, ``bsdfs``, ``media``, ``emitters``,
+    ``emitter_cdf``, ``emit_tris``, ``info``, ``camera`` (numpy structured arrays of the dtypes),
+    ``bvh`` (:class:`vrlcl.bvh.Bvh`), ``tri_shape`` (shape per stored slot), ``triangles``
+    (T, 3, 3) in input order with ``tri_shape_input`` / ``tri_face`` (shape and face per input
+    triangle), ``spheres`` (S, 4), ``sphere_shape``."""
+
+    def __init__(self, dctx, scene):
+        self.dctx = dctx
+        self.scene = scene
+        self._media = {id(m): i for i, m in enumerate(scene.media)}
+        self._bsdfs = {id(b): i for i, b in enumerate(scene.bsdfs)}
+        self._flatten_geometry()
+        self.shapes = self._shape_table()
+        self.bsdfs = self._bsdf_table()
+        self.media = self._medium_table()
+        self._emitter_tables()
+        self.info = self._scene_info()
+        self.camera = self._camera()
+        self._upload()
+
+    # --- lookups ----------------------------------------------------------------------------------
+    def medium_index(self, m):
+        """Index of medium ``m`` in ``media`` (NO_MEDIUM for None)."""
+        if m is None:
+            return E["NO_MEDIUM"]
+        try:
+            return self._media[id(m)]
+        except KeyError:
+            raise VrlclError("a medium is used that no shape, camera or emitter of the scene names",
+                             *(getattr(m, "source", (None, None)) or (None, None))) from None
+
+    def bsdf_index(self, b):
+        return self._bsdfs[id(b)]
+
+    # --- geometry ---------------------------------------------------------------------------------
+    def _flatten_geometry(self):
+        tris, tshape, tface, sph, sshape = [], [], [], [], []
+        self.sphere_of_shape = {}
+        for si, sh in enumerate(self.scene.shapes):
+            if sh.kind == "mesh":
+                if sh.faces is None or len(sh.faces) == 0:
+                    continue
+                f = np.asarray(sh.faces, dtype=np.int64)
+                if sh.flip_normals:
+                    f = f[:, [0, 2, 1]]
+                tris.append(np.asarray(sh.vertices, dtype=np.float64)[f])
+                tshape.append(np.full(len(f), si, dtype=np.int32))
+                tface.append(np.arange(len(f), dtype=np.int32))
+            elif sh.kind == "sphere":
+                r = abs(float(sh.radius))
+                self.sphere_of_shape[si] = len(sph)
+                sph.append([*np.asarray(sh.center, dtype=np.float64), -r if sh.flip_normals else r])
+                sshape.append(si)
+            else:
+                raise VrlclError(f"unknown shape kind '{sh.kind}'", *sh.source)
+        self.triangles = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
+        self.tri_shape_input = np.concatenate(tshape) if tshape else np.zeros(0, np.int32)
+        self.tri_face = np.concatenate(tface) if tface else np.zeros(0, np.int32)
+        self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
+        self.sphere_shape = np.array(sshape, dtype=np.int32)
+        self.bvh = build_bvh(self.triangles, self.spheres)
+        ti = self.bvh.tri_index
+        self.tri_shape = np.where(ti >= 0, self.tri_shape_input[np.maximum(ti, 0)] if len(ti) else ti,
+                                  -1).astype(np.int32)
+
+    def _shape_table(self):
+        shapes = self.scene.shapes
+        t = np.zeros(len(shapes), dtype=dtypes.SHAPE)
+        for i, sh in enumerate(shapes):
+            t[i]["kind"] = E["SHAPE_MESH"] if sh.kind == "mesh" else E["SHAPE_SPHERE"]
+            t[i]["bsdf"] = self.bsdf_index(sh.bsdf)
+            t[i]["interior"] = self.medium_index(sh.interior)
+            t[i]["exterior"] = self.medium_index(sh.exterior)
+            t[i]["emitter"] = E["NO_INDEX"]
+            t[i]["has_media"] = int(sh.interior is not None or sh.exterior is not None)
+        return t
+
+    def _bsdf_table(self):
+        bs = self.scene.bsdfs
+        t = np.zeros(len(bs), dtype=dtypes.BSDF)
+        for i, b in enumerate(bs):
+            if b.type not in BSDF_TYPES:
+                raise VrlclError(f"unsupported bsdf type '{b.type}'", *b.source)
+            t[i]["type"] = BSDF_TYPES[b.type]
+            t[i]["twosided"] = int(bool(b.twosided))
+            r = _rgb(b.reflectance) if b.reflectance is not None else np.zeros(3)
+            t[i]["r"], t[i]["g"], t[i]["b"] = r
+            t[i]["eta"] = float(b.int_ior) / float(b.ext_ior) if b.type == "dielectric" else 1.0
+        return t
+
+    def _medium_table(self):
+        ms = self.scene.media
+        t = np.zeros(len(ms), dtype=dtypes.MEDIUM)
+        for i, m in enumerate(ms):
+            st = _rgb(m.sigma_t)
+            t[i]["sigma_t"] = st
+            t[i]["sigma_s"] = _rgb(m.albedo) * st
+            if m.phase not in PHASES:
+                raise VrlclError(f"unsupported phase function '{m.phase}'", *m.source)
+            t[i]["phase"] = PHASES[m.phase]
+            t[i]["g"] = float(m.g) if m.phase == "hg" else 0.0
+        return t
+
+    # --- emitters ---------------------------------------------------------------------------------
+    def _emitter_tables(self):
+        em, etris = [], []
+        n_etri = 0
+        for si, sh in enumerate(self.scene.shapes):
+            if sh.emitter is None:
+                continue
+            rad = _rgb(sh.emitter.radiance)
+            e = np.zeros((), dtype=dtypes.EMITTER)
+            e["type"] = E["EMITTER_AREA"]
+            e["shape"] = si
+            e["radiance"] = rad
+            e["medium"] = self.medium_index(sh.exterior)
+            if sh.kind == "mesh":
+                f = np.asarray(sh.faces, dtype=np.int64)
+                if sh.flip_normals:
+                    f = f[:, [0, 2, 1]]
+                v = np.asarray(sh.vertices, dtype=np.float64)[f]
+                e1 = v[:, 1] - v[:, 0]
+                e2 = v[:, 2] - v[:, 0]
+                c = np.cross(e1, e2)
+                ln = np.linalg.norm(c, axis=1)
+                area = 0.5 * ln
+                n = np.where(ln[:, None] > 0, c / np.where(ln > 0, ln, 1.0)[:, None], [0.0, 0.0, 1.0])
+                total = float(area.sum())
+                cdf = np.cumsum(area) / total if total > 0 else (np.arange(len(f)) + 1.0) / max(1, len(f))
+                if len(cdf):
+                    cdf[-1] = 1.0
+                et = np.zeros(len(f), dtype=dtypes.EMIT_TRI)
+                for k, name in enumerate("xyz"):
+                    et["p0" + name] = v[:, 0, k]
+                    et["e1" + name] = e1[:, k]
+                    et["e2" + name] = e2[:, k]
+                    et["n" + name] = n[:, k]
+                et["cdf"] = cdf
+                et["emitter"] = len(em)
+                e["first_tri"] = n_etri
+                e["num_tri"] = len(f)
+                e["area"] = total
+                etris.append(et)
+                n_etri += len(f)
+            else:
+                r = abs(float(sh.radius))
+                e["first_tri"] = self.sphere_of_shape[si]
+                e["num_tri"] = 0
+                e["area"] = 4.0 * np.pi * r * r
+                e["px"], e["py"], e["pz"] = np.asarray(sh.center, dtype=np.float64)
+                total = e["area"]
+            e["power"] = luminance(rad) * float(e["area"]) * np.pi
+            self.shapes[si]["emitter"] = len(em)
+            em.append(e)
+        for pe in self.scene.point_emitters:
+            e = np.zeros((), dtype=dtypes.EMITTER)
+            e["type"] = E["EMITTER_POINT"]
+            e["shape"] = E["NO_INDEX"]
+            e["first_tri"] = E["NO_INDEX"]
+            e["num_tri"] = 0
+            inten = _rgb(pe.intensity)
+            e["radiance"] = inten
+            e["px"], e["py"], e["pz"] = np.asarray(pe.position, dtype=np.float64)
+            e["power"] = 4.0 * np.pi * luminance(inten)
+            e["medium"] = self.medium_index(pe.medium)
+            em.append(e)
+        self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
+        self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)
+        p = self.emitters["power"].astype(np.float64)
+        if len(p) and p.sum() > 0:
+            cdf = np.cumsum(p) / p.sum()
+        else:
+            cdf = (np.arange(len(p)) + 1.0) / max(1, len(p))
+        if len(cdf):
+            cdf[-1] = 1.0
+        self.emitter_cdf = cdf.astype(np.float32)
+
+    # --- scene-wide -------------------------------------------------------------------------------
+    def _scene_info(self):
+        info = np.zeros((), dtype=dtypes.SCENE_INFO)
+        info["num_tris"] = self.bvh.num_slots
+        info["num_spheres"] = len(self.spheres)
+        info["num_nodes"] = self.bvh.num_nodes
+        info["num_emitters"] = len(self.emitters)
+        info["num_emit_tris"] = len(self.emit_tris)
+        info["max_depth"] = int(self.scene.max_depth)
+        info["rr_depth"] = RR_DEPTH
+        lo, hi = self.scene.bounds()
+        c = 0.5 * (lo + hi)
+        r = 0.5 * float(np.linalg.norm(hi - lo))
+        info["bcx"], info["bcy"], info["bcz"] = c
+        info["br"] = r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+        return info
+
+    def _camera(self):
+        cam = self.scene.camera
+        o, d, r, u = cam.basis()
+        c = np.zeros((), dtype=dtypes.CAMERA)
+        for k, name in enumerate("xyz"):
+            c["o" + name], c["d" + name], c["r" + name], c["u" + name] = o[k], d[k], r[k], u[k]
+        c["width"], c["height"] = cam.width, cam.height
+        c["medium"] = self.medium_index(cam.medium)
+        return c
+
+    # --- device buffers ---------------------------------------------------------------------------
+    def _buf(self, arr, dtype):
+        a = np.ascontiguousarray(np.asarray(arr, dtype=dtype).reshape(-1))
+        if a.size == 0:
+            a = np.zeros(1, dtype=dtype)
+        return cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=a)
+
+    def _upload(self):
+        b = self.bvh
+        self.buffers = {
+            "nodes": self._buf(b.nodes, np.float32),
+            "tris": self._buf(b.tris, np.float32),
+            "tri_shape": self._buf(self.tri_shape, np.int32),
+            "spheres": self._buf(b.spheres, np.float32),
+            "sphere_shape": self._buf(self.sphere_shape, np.int32),
+            "shapes": self._buf(self.shapes, dtypes.SHAPE),
+            "bsdfs": self._buf(self.bsdfs, dtypes.BSDF),
+            "media": self._buf(self.media, dtypes.MEDIUM),
+            "emitters": self._buf(self.emitters, dtypes.EMITTER),
+            "emitter_cdf": self._buf(self.emitter_cdf, np.float32),
+            "emit_tris": self._buf(self.emit_tris, dtypes.EMIT_TRI),
+            "info": self._buf(self.info, dtypes.SCENE_INFO),
+        }
+        self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
+
+    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "shapes", "bsdfs",
+                 "media", "emitters", "emitter_cdf", "emit_tris", "info")
+
+    def args(self):
+        """The buffers in ``SCENE_ARGS`` order."""
+        return [self.buffers[k] for k in self.ARG_ORDER]

@@ -1,0 +1,145 @@
+"""Shape geometry for the Mitsuba loader: the built-in ``rectangle`` and ``cube`` meshes, ``obj`` /
+``ply`` files through trimesh, and the analytic ``sphere``.
+
+Everything is returned in world space, float64 vertices and int64 faces. The geometric normal of a
+triangle is cross(p1 - p0, p2 - p0) of its *world-space* vertices, so the winding carries the
+orientation; ``flip_normals`` reverses the winding.
+
+In Mitsuba 3 (checked against 3.9.1) ``rectangle`` and ``cube`` are meshes too, so under a
+mirroring ``to_world`` (negative determinant) their geometric normals follow the transformed
+winding, exactly as here; the analytic ``sphere``'s normal then points inwards (see
+:func:`sphere_params`).
+"""
+import os
+
+import numpy as np
+
+from ..errors import VrlclError
+from . import transform as tf
+
+# rectangle: [-1,1]^2 in the XY plane, facing +Z
+RECT_VERTICES = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
+RECT_FACES = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+
+# cube: [-1,1]^3, outward normals (4 vertices per face, as Mitsuba's cube, so faces stay separate)
+_CUBE_FACES_AXES = [  # (normal axis, sign)
+    (0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0)]
+
+
+def _cube():
+    verts, faces = [], []
+    for axis, sign in _CUBE_FACES_AXES:
+        u, v = [a for a in range(3) if a != axis]
+        quad = []
+        for cu, cv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            p = np.zeros(3)
+            p[axis], p[u], p[v] = sign, cu, cv
+            quad.append(p)
+        quad = np.array(quad)
+        base = len(verts) * 4
+        n = np.cross(quad[1] - quad[0], quad[2] - quad[0])
+        tri = [[0, 1, 2], [0, 2, 3]]
+        if n[axis] * sign < 0:
+            tri = [[0, 2, 1], [0, 3, 2]]
+        verts.append(quad)
+        faces.extend([[base + a, base + b, base + c] for a, b, c in tri])
+    return np.concatenate(verts), np.array(faces, dtype=np.int64)
+
+
+CUBE_VERTICES, CUBE_FACES = _cube()
+
+
+def face_normals(vertices, faces):
+    """Unnormalised geometric normals cross(p1-p0, p2-p0), (m,3)."""
+    p0, p1, p2 = (vertices[faces[:, k]] for k in range(3))
+    return np.cross(p1 - p0, p2 - p0)
+
+
+def place_mesh(vertices, faces, to_world, flip_normals=False):
+    """World-space copy of a mesh; ``flip_normals`` reverses the winding."""
+    v = tf.transform_points(to_world, vertices)
+    f = np.array(faces, dtype=np.int64, copy=True)
+    if flip_normals:
+        f = f[:, [0, 2, 1]]
+    return v, f
+
+
+def load_mesh_file(path, kind, file=None, line=None, display=None):
+    """Read an obj/ply file with trimesh, keeping vertex and face order (multiple OBJ groups are
+    concatenated). Returns (vertices (n,3) float64, faces (m,3) int64) in object space.
+    ``file``/``line`` locate the XML element for errors; ``display`` is the name shown."""
+    shown = display or path
+    if not os.path.isfile(path):
+        raise VrlclError(f"mesh file '{shown}' not found", file, line)
+    try:
+        import trimesh
+        kwargs = {"maintain_order": True} if kind == "obj" else {}
+        mesh = trimesh.load(path, file_type=kind, force="mesh", process=False, **kwargs)
+    except Exception as e:  # trimesh raises many different exception types
+        raise VrlclError(f"could not read {kind} mesh '{shown}': {e}", file, line) from None
+    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
+    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if faces.ndim != 2 or len(faces) == 0 or faces.shape[1] != 3:
+        raise VrlclError(f"{kind} mesh '{shown}' contains no triangles", file, line)
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise VrlclError(f"{kind} mesh '{shown}' has face indices out of range", file, line)
+    if not np.all(np.isfinite(vertices)):
+        raise VrlclError(f"{kind} mesh '{shown}' has NaN or infinite vertex positions", file, line)
+    return vertices, faces
+
+
+def sphere_params(center, radius, to_world, file=None, line=None):
+    """World (center, radius, mirrored) of Mitsuba's sphere: to_world · translate(center) ·
+    scale(radius). A non-uniform scale or shear is an error (it would be an ellipsoid).
+    ``mirrored`` is True when to_world has a negative determinant: Mitsuba 3 (3.9.1) then reports
+    inward normals, as if flip_normals were set."""
+    m = to_world @ tf.translate(center) @ tf.scale(radius)
+    s = tf.uniform_scale(m)
+    if s is None:
+        raise VrlclError("sphere 'to_world' contains a non-uniform scale (an ellipsoid is not "
+                         "supported; use a mesh)", file, line)
+    if not s > 0:
+        raise VrlclError("sphere radius must be positive", file, line)
+    return m[:3, 3].copy(), s, bool(np.linalg.det(m[:3, :3]) < 0)
+
+
+# --- tiny brute-force intersector (used by the loader's placement warnings) -------------------
+
+def ray_mesh_hits(origin, dirs, vertices, faces, eps=1e-9):
+    """Nearest hit of rays (origin, dirs (k,3)) with triangles: returns (t (k,), face index (k,)),
+    t = inf where a ray misses. Vectorised over triangles, looped over the few rays."""
+    p0 = vertices[faces[:, 0]]
+    e1 = vertices[faces[:, 1]] - p0
+    e2 = vertices[faces[:, 2]] - p0
+    s = origin - p0
+    ts = np.full(len(dirs), np.inf)
+    idx = np.full(len(dirs), -1, dtype=np.int64)
+    for k, d in enumerate(dirs):
+        pv = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, pv)
+        ok = np.abs(det) > eps
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        u = np.einsum("ij,ij->i", s, pv) * inv
+        qv = np.cross(s, e1)
+        v = (qv @ d) * inv
+        t = np.einsum("ij,ij->i", e2, qv) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-7)
+        if hit.any():
+            t = np.where(hit, t, np.inf)
+            j = int(np.argmin(t))
+            ts[k], idx[k] = t[j], j
+    return ts, idx
+
+
+def ray_sphere_hits(origin, dirs, center, radius):
+    """Nearest positive t of unit-direction rays with a sphere, and whether the hit is on the
+    inside (the ray starts inside the sphere)."""
+    oc = origin - center
+    b = dirs @ oc
+    c = oc @ oc - radius * radius
+    disc = b * b - c
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    t0, t1 = -b - sq, -b + sq
+    t = np.where(t0 > 1e-7, t0, np.where(t1 > 1e-7, t1, np.inf))
+    t = np.where(disc >= 0, t, np.inf)
+    return t, np.full(len(dirs), c < 0)
