@@ -1,0 +1,460 @@
+"""Unit tests of vrlcl.clustering (numpy only): the variance model, the prefix-sum split, the
+stopping rule, representative sampling, the zero cluster, the fallback, fixed-β and unclustered.
+
+Every statistical tolerance is 5 standard errors of the quantity compared, with the standard
+error measured from the simulated samples themselves (never tuned); with fixed seeds the tests
+are deterministic, and a 5σ miss would have probability ~6e-7 per comparison.
+"""
+import itertools
+import time
+
+import numpy as np
+import pytest
+
+from vrlcl.clustering import (
+    LocalMatrix, best_split, cluster_cost, cluster_pass, column_weights, refine_adaptive,
+    refine_fixed, representative_table, sample_representatives, split_costs, trace_variance)
+
+Z5 = 5.0   # tolerance in standard errors
+
+
+def structured_matrix(rng, rows=6, groups=4, per_group=10, rel_noise=0.3, n_zero=0):
+    """A, ξ² with `groups` families of VRLs whose columns share a shape over the rows (the
+    structure clustering can exploit), K = 2 style integration noise, and `n_zero` all-zero
+    columns appended."""
+    shapes = rng.random((groups, rows)) ** 3 + 0.01
+    cols = [shapes[g] * rng.lognormal(0.0, 0.5, per_group)[:, None] for g in range(groups)]
+    A = np.concatenate(cols).T                               # rows × (groups·per_group)
+    xi2 = (rel_noise * A) ** 2 * rng.uniform(0.5, 1.5, A.shape)
+    A = np.concatenate([A, np.zeros((rows, n_zero))], axis=1)
+    xi2 = np.concatenate([xi2, np.zeros((rows, n_zero))], axis=1)
+    return A, xi2
+
+
+def brute_force_split_cost(A, xi2, w, order, lam, debiased):
+    """U+I of head + tail for every split point by the direct formula (no prefix sums)."""
+    out = []
+    for k in range(1, len(order)):
+        out.append(sum(sum(cluster_cost(A, xi2, w, part, lam, debiased))
+                       for part in (order[:k], order[k:])))
+    return np.array(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# §10: the prefix-sum split cost
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("debiased", [False, True])
+def test_prefix_split_cost_equals_brute_force(debiased):
+    rng = np.random.default_rng(1)
+    for trial in range(20):
+        rows, N = rng.integers(1, 9), rng.integers(2, 25)
+        A = rng.random((rows, N)) * (rng.random((rows, N)) < 0.7)
+        xi2 = 0.1 * rng.random((rows, N)) * (A > 0)
+        lam = rng.random(rows) + 0.1
+        lam /= lam.sum()
+        local = LocalMatrix(A, xi2, lam, debiased=debiased)
+        order = rng.permutation(N)
+        fast = split_costs(local, order)
+        slow = brute_force_split_cost(A, xi2, local.w, order, lam, debiased)
+        scale = np.abs(slow).max() + 1e-300
+        assert np.max(np.abs(fast - slow)) <= 1e-11 * scale
+        assert best_split(local, order) == int(np.argmin(slow)) + 1 or \
+            np.isclose(slow.min(), slow[best_split(local, order) - 1], rtol=1e-12)
+
+
+def test_local_cost_matches_direct_formula_and_singletons():
+    rng = np.random.default_rng(2)
+    A, xi2 = structured_matrix(rng)
+    for debiased in (False, True):
+        local = LocalMatrix(A, xi2, debiased=debiased)
+        members = rng.choice(A.shape[1], 7, replace=False)
+        tot, I = local.cost(members)
+        U_d, I_d = cluster_cost(A, xi2, local.w, members, debiased=debiased)
+        assert np.isclose(tot, U_d + I_d, rtol=1e-12) and np.isclose(I, I_d, rtol=1e-12)
+        if not debiased:                   # plug-in: U ≥ 0 (Cauchy–Schwarz); debiased U may be < 0
+            assert U_d >= -1e-12 * tot
+        assert tot >= local.Xi[members].sum() * (1 - 1e-12)           # U+I ≥ Σ Ξ (the bound of §11)
+        l = members[0]
+        assert local.cost([l]) == (local.Xi[l], local.Xi[l])          # singleton: U = 0, I = Ξ_l
+
+
+def test_cost_identity_at_optimal_weights():
+    # §8: with w_l = g_l exactly (no floor), U + I = W² − Σ_i λ_i S_i²
+    rng = np.random.default_rng(3)
+    A, xi2 = structured_matrix(rng)
+    local = LocalMatrix(A, xi2, floor=0.0)
+    members = np.arange(A.shape[1])
+    W = local.w.sum()
+    S = A.sum(axis=1)
+    assert np.isclose(sum(cluster_cost(A, xi2, local.w, members)), W * W - np.mean(S * S), rtol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# §8: the variance model against simulation, and the estimator's expectation
+# ---------------------------------------------------------------------------------------------
+
+def test_predicted_variance_matches_simulated_estimator():
+    """V_clust + V_int predicted from the true A, ξ² equals the λ-mean over rows of the variance
+    of Y_i = Σ_C (W_C/w_r)(A_ir + ε), r ∝ w, ε ~ N(0, ξ²_ir)."""
+    rng = np.random.default_rng(4)
+    A, xi2 = structured_matrix(rng, rows=5, groups=3, per_group=8, rel_noise=0.5)
+    local = LocalMatrix(A, xi2)                      # true values: the plug-in model is exact
+    # an arbitrary clustering that mixes the families (so that U matters) plus a singleton
+    perm = np.random.default_rng(5).permutation(A.shape[1])
+    clusters = [perm[:1], perm[1:6], perm[6:14], perm[14:]]
+    U = sum(cluster_cost(A, xi2, local.w, m)[0] for m in clusters)
+    I = sum(cluster_cost(A, xi2, local.w, m)[1] for m in clusters)
+    predicted = U + I
+    assert U > 0.1 * predicted and I > 0.1 * predicted          # both parts matter here
+
+    M = 200_000
+    Y = np.zeros((M, A.shape[0]))
+    for members in clusters:
+        p, weight = representative_table(local.w, members)
+        pick = rng.choice(len(members), size=M, p=p)
+        rep = members[pick]
+        noise = rng.standard_normal((M, A.shape[0])) * np.sqrt(xi2[:, rep].T)
+        Y += weight[pick][:, None] * (A[:, rep].T + noise)
+    d = ((Y - A.sum(axis=1)) ** 2).mean(axis=1)     # Σ_i λ_i (Y_i − μ_i)², λ = 1/rows, μ exact
+    se = d.std(ddof=1) / np.sqrt(M)
+    assert abs(d.mean() - predicted) < Z5 * se, (d.mean(), predicted, se)
+
+
+def test_estimator_expectation_is_the_unclustered_sum_exactly():
+    rng = np.random.default_rng(6)
+    A, xi2 = structured_matrix(rng, rows=4, groups=2, per_group=5)
+    A[:, 0] = 0.0                                    # a locally zero VRL: only the floor keeps it
+    xi2[:, 0] = 0.0
+    local = LocalMatrix(A, xi2)
+    res = refine_fixed(local, np.zeros(A.shape[1], bool), 3, np.random.default_rng(7))
+    tables = [(m, *representative_table(local.w, m)) for m in res.clusters]
+    expect = np.zeros(A.shape[0])
+    total_p = 0.0
+    for draw in itertools.product(*[range(len(m)) for m, _, _ in tables]):
+        prob = np.prod([p[j] for (_, p, _), j in zip(tables, draw)])
+        value = sum(wt[j] * A[:, m[j]] for (m, _, wt), j in zip(tables, draw))
+        expect += prob * value
+        total_p += prob
+    assert np.isclose(total_p, 1.0, rtol=1e-12)
+    assert np.allclose(expect, A.sum(axis=1), rtol=1e-12, atol=0)
+
+
+def test_sampler_draws_with_the_table_probabilities():
+    rng = np.random.default_rng(8)
+    A, xi2 = structured_matrix(rng, rows=4, groups=2, per_group=4, n_zero=2)
+    local = LocalMatrix(A, xi2)
+    clusters = [np.array([0, 1, 2]), np.array([3]), np.array([4, 5, 6, 7, 8, 9])]
+    M = 10_000
+    counts = np.zeros(A.shape[1])
+    tables = [representative_table(local.w, c) for c in clusters]
+    for it in range(M):
+        vrl, weight = sample_representatives(local.w, clusters, rng)
+        counts[vrl] += 1
+        if it < 200:                       # the weight that goes with each drawn VRL
+            for c, (_, tw), v, wt in zip(clusters, tables, vrl, weight):
+                assert v in c and np.isclose(wt, tw[list(c).index(v)], rtol=1e-12)
+    for c in clusters:
+        p, _ = representative_table(local.w, c)
+        f = counts[c] / M
+        se = np.sqrt(p * (1 - p) / M) + 1e-300
+        assert np.all(np.abs(f - p) <= Z5 * se)
+        assert np.all(p > 0)
+
+
+def test_debiased_cost_is_unbiased_and_plugin_bias_is_as_predicted():
+    """For fixed w and a fixed cluster, E[debiased cost(Â, ξ̂²)] = true cost, and the plug-in
+    cost exceeds it by Σ_l Ξ_l (W/w_l − 1) [§8]."""
+    rng = np.random.default_rng(9)
+    A, xi2 = structured_matrix(rng, rows=5, groups=2, per_group=6, rel_noise=0.6)
+    local = LocalMatrix(A, xi2)
+    w, members = local.w, np.arange(A.shape[1])
+    truth = sum(cluster_cost(A, xi2, w, members))
+    K = 4                                            # K samples per pair: ξ̂² ~ ξ² χ²_{K−1}/(K−1)
+    M = 10_000
+    deb, plug = np.empty(M), np.empty(M)
+    for m in range(M):
+        Ah = A + np.sqrt(xi2) * rng.standard_normal(A.shape)
+        xh = xi2 * rng.chisquare(K - 1, A.shape) / (K - 1)
+        deb[m] = sum(cluster_cost(Ah, xh, w, members, debiased=True))
+        plug[m] = sum(cluster_cost(Ah, xh, w, members, debiased=False))
+    Xi = xi2.mean(axis=0)
+    bias = (Xi * (w.sum() / w - 1)).sum()
+    for est, target in ((deb, truth), (plug, truth + bias)):
+        se = est.std(ddof=1) / np.sqrt(M)
+        assert abs(est.mean() - target) < Z5 * se, (est.mean(), target, se)
+
+
+def test_trace_variance_is_unbiased_with_the_paper_factor():
+    """E[raw V_trace] = N·Var(C/N) for iid VRLs observed with integration noise [paper §3]."""
+    rng = np.random.default_rng(10)
+    rows, N, M = 3, 12, 20_000
+    scale = np.array([1.0, 0.5, 2.0])[:, None]
+    v = np.empty(M)
+    for m in range(M):
+        C = rng.exponential(1.0, (1, N)) * scale / N          # exact contributions C(X_l, i)/N
+        sd = 0.3 * C
+        Ah = C + sd * rng.standard_normal(C.shape)
+        xh = sd ** 2 * rng.chisquare(1, C.shape)              # K = 2: unbiased for sd²
+        v[m] = trace_variance(Ah, xh, clamp=False)
+    target = np.mean((scale[:, 0] ** 2) * 1.0 / N)            # N·Var(C/N), Var(Exp(1)) = 1
+    se = v.std(ddof=1) / np.sqrt(M)
+    assert abs(v.mean() - target) < Z5 * se, (v.mean(), target, se)
+    # and the clamp [§15.9]: pure noise gives a negative raw value, clamped to 0
+    Ah = np.ones((2, 10))
+    assert trace_variance(Ah, np.ones((2, 10))) == 0.0
+    assert trace_variance(Ah, np.ones((2, 10)), clamp=False) < 0
+
+
+# ---------------------------------------------------------------------------------------------
+# §11: the stopping rule
+# ---------------------------------------------------------------------------------------------
+
+def test_stopping_rule_stops_at_the_minimum_of_c():
+    rng = np.random.default_rng(11)
+    A, xi2 = structured_matrix(rng, rows=8, groups=5, per_group=12, rel_noise=0.4, n_zero=3)
+    zero = np.zeros(A.shape[1], bool)
+    zero[-3:] = True
+    local = LocalMatrix(A, xi2)
+    rho = 0.05
+    base = A.shape[1] * rho
+    full = refine_adaptive(local, zero, rho, np.random.default_rng(12), early_exit=False)
+    fast = refine_adaptive(local, zero, rho, np.random.default_rng(12), early_exit=True)
+    c_all = np.array(full.c_trace)
+    K_all = full.K0 + np.arange(len(c_all))
+    assert K_all[-1] == A.shape[1] - 3 + 1          # split to singletons; the zero cluster stays whole
+    k_best = int(np.argmin(c_all))                  # first minimum
+    assert 0 < k_best < len(c_all) - 1              # an interior optimum: the example means something
+    # the early-exit run follows the same split sequence and picks the global arg-min
+    assert np.allclose(fast.c_trace, c_all[:len(fast.c_trace)], rtol=1e-12)
+    assert len(fast.c_trace) < len(c_all)           # it did exit early
+    assert fast.K == K_all[k_best]
+    # the lower bound (Nρ + K) V_unc is never violated, anywhere along the sequence
+    assert np.all(c_all >= (base + K_all) * local.v_unc * (1 - 1e-12))
+    # Σ (U + I) never increases with a split
+    sig = c_all / (base + K_all) - local.v_trace
+    assert np.all(np.diff(sig) <= 1e-12 * sig[0])
+    # the chosen state's c, recomputed from its clusters by the direct formula
+    sig_direct = sum(sum(cluster_cost(A, xi2, local.w, m)) for m in fast.clusters)
+    assert np.isclose((base + fast.K) * (local.v_trace + sig_direct), c_all[k_best], rtol=1e-9)
+    assert np.isclose(fast.U.sum() + fast.I.sum(), sig_direct, rtol=1e-9)
+    # a partition of all VRLs, the zero cluster kept whole
+    allv = np.sort(np.concatenate(fast.clusters))
+    assert np.array_equal(allv, np.arange(A.shape[1]))
+    assert any(set(m) == {A.shape[1] - 3, A.shape[1] - 2, A.shape[1] - 1} for m in fast.clusters)
+
+
+# ---------------------------------------------------------------------------------------------
+# cluster_pass: the CSR lists, zero cluster, fallback, fixed-β, unclustered
+# ---------------------------------------------------------------------------------------------
+
+def make_pass(rng, S=6, rows_per=5, N=60, zero_vrls=(), dark_slices=()):
+    """A small pass: slice s sees VRL family s % 4 strongly; `zero_vrls` are zero everywhere,
+    `dark_slices` get all-zero rows."""
+    R = S * rows_per
+    rows_slice = np.repeat(np.arange(S), rows_per)
+    fam = np.arange(N) % 4
+    A = rng.random((R, N)) * 0.05
+    A += (fam[None, :] == (rows_slice[:, None] % 4)) * rng.random((R, N))
+    xi2 = (0.3 * A) ** 2
+    A[:, list(zero_vrls)] = 0
+    xi2[:, list(zero_vrls)] = 0
+    for s in dark_slices:
+        A[rows_slice == s] = 0
+        xi2[rows_slice == s] = 0
+    sizes = np.full(S, rows_per * 40)
+    return A.astype(np.float32), xi2.astype(np.float32), rows_slice, sizes
+
+
+def check_csr(cl, N, w_of=None):
+    S = cl.num_slices
+    assert cl.offsets.shape == (S + 2,) and cl.offsets[0] == 0
+    assert np.all(np.diff(cl.offsets) == cl.clusters_per_slice)
+    assert cl.vrl.dtype == np.int32 and cl.weight.dtype == np.float32 and cl.offsets.dtype == np.int32
+    for s in range(S + 1):
+        clusters = cl.clusters[s]
+        assert np.array_equal(np.sort(np.concatenate(clusters)), np.arange(N))  # a partition
+        vrl, wt = cl.entries(s)
+        assert len(vrl) == len(clusters) == cl.n_rend_per_pixel[s]
+        for m, v, x in zip(clusters, vrl, wt):
+            assert v in m
+            assert (x == 1.0) if len(m) == 1 else (x >= 1.0)
+
+
+@pytest.mark.parametrize("debiased", [False, True])
+def test_cluster_pass_adaptive_structure(debiased):
+    rng = np.random.default_rng(13)
+    N = 60
+    A, xi2, rs, sizes = make_pass(rng, N=N, zero_vrls=(5, 17, 33))
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(14), debiased=debiased)
+    check_csr(cl, N)
+    assert set(cl.zero_vrls) == {5, 17, 33}
+    S = cl.num_slices
+    assert not cl.used_fallback.any()
+    assert np.all(cl.v_trace >= 0) and np.all(cl.c > 0)
+    assert np.array_equal(cl.n_prep, N * np.array([5] * S + [5 * S]))
+    assert cl.clusters_per_slice[S] == round(N / 5)                   # fallback target N/5
+    for s in range(S + 1):
+        # the zero cluster: kept whole, one representative with weight |Z| (uniform floor weights)
+        zc = [i for i, m in enumerate(cl.clusters[s]) if set(m) == {5, 17, 33}]
+        assert len(zc) == 1
+        vrl, wt = cl.entries(s)
+        assert vrl[zc[0]] in (5, 17, 33) and np.isclose(wt[zc[0]], 3.0)
+        # estimates recomputed from the clusters on the slice's rows
+        rows = np.flatnonzero(rs == s) if s < S else np.arange(len(rs))
+        local = LocalMatrix(A[rows].astype(float), xi2[rows].astype(float), debiased=debiased)
+        sig = sum(sum(cluster_cost(A[rows].astype(float), xi2[rows].astype(float), local.w, m,
+                                   debiased=debiased)) for m in cl.clusters[s])
+        assert np.isclose(cl.v_clust[s] + cl.v_int[s], sig, rtol=1e-9)
+        assert np.isclose(cl.v_trace[s], local.v_trace, rtol=1e-12)
+        rho = len(rows) / (sizes[s] if s < S else sizes.sum())
+        assert np.isclose(cl.c[s], (N * rho + len(cl.clusters[s])) * (local.v_trace + sig), rtol=1e-9)
+
+
+def test_zero_weight_vrls_keep_positive_probability():
+    rng = np.random.default_rng(15)
+    N = 40
+    A, xi2, rs, sizes = make_pass(rng, N=N)
+    A[rs == 0, 7] = 0                      # VRL 7 is zero in slice 0 only
+    xi2[rs == 0, 7] = 0
+    rows = np.flatnonzero(rs == 0)
+    w = column_weights(A[rows].astype(float), xi2[rows].astype(float))
+    floor = 0.01 * np.sqrt(((A[rows].astype(float) ** 2 + xi2[rows]).mean(axis=0))).mean()
+    assert w[7] > 0 and np.isclose(w[7], floor, rtol=1e-6)        # exactly the 1 % floor
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(16))
+    local = LocalMatrix(A[rows].astype(float), xi2[rows].astype(float))
+    for m in cl.clusters[0]:
+        p, _ = representative_table(local.w, m)
+        assert np.all(p > 0)
+    # all weights zero: the floor is 0.01 and sampling is uniform
+    assert np.allclose(column_weights(np.zeros((3, 5)), np.zeros((3, 5))), 0.01)
+
+
+def test_all_zero_slices_use_the_fallback():
+    rng = np.random.default_rng(17)
+    N = 50
+    A, xi2, rs, sizes = make_pass(rng, N=N, dark_slices=(2, 4))
+    sizes = sizes.copy()
+    sizes = np.append(sizes, 30)           # slice 6: pixels but no rows (an empty matrix)
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(18))
+    S = cl.num_slices
+    assert S == 7
+    assert list(np.flatnonzero(cl.used_fallback)) == [2, 4, 6]
+    fb_vrl, fb_w = cl.entries(S)
+    for s in (2, 4, 6):
+        vrl, wt = cl.entries(s)
+        assert np.array_equal(vrl, fb_vrl) and np.array_equal(wt, fb_w)
+        assert cl.v_unc[s] == 0
+    check_csr(cl, N)
+
+
+def test_no_rows_at_all_gives_one_uniform_cluster():
+    N = 12
+    cl = cluster_pass(np.zeros((0, N), np.float32), np.zeros((0, N), np.float32),
+                      np.zeros(0, np.int32), np.zeros(0, np.int64), N, rng=np.random.default_rng(0))
+    assert cl.num_slices == 0 and cl.clusters_per_slice.tolist() == [1]
+    vrl, wt = cl.entries(0)
+    assert wt[0] == N                       # uniform pick among all N, weight N: still unbiased
+
+
+def test_fixed_beta_gives_n_over_beta_clusters():
+    rng = np.random.default_rng(19)
+    N = 100
+    A, xi2, rs, sizes = make_pass(rng, N=N, zero_vrls=(3, 4))
+    for beta in (4, 10, 25):
+        cl = cluster_pass(A, xi2, rs, sizes, N, method="fixed", beta=beta, rng=np.random.default_rng(20))
+        assert np.all(cl.clusters_per_slice[:-1] == N // beta)
+        check_csr(cl, N)
+    # fewer splittable VRLs than asked: stops at all singletons (plus the zero cluster)
+    cl = cluster_pass(A[:, :6], xi2[:, :6], rs, sizes, 6, method="fixed", beta=0.5,
+                      rng=np.random.default_rng(21))
+    assert np.all(cl.clusters_per_slice[:-1] == 5)
+    with pytest.raises(ValueError):
+        cluster_pass(A, xi2, rs, sizes, N, method="fixed")
+
+
+def test_unclustered_is_the_identity():
+    rng = np.random.default_rng(22)
+    N = 30
+    A, xi2, rs, sizes = make_pass(rng, N=N, zero_vrls=(1,))
+    cl = cluster_pass(A, xi2, rs, sizes, N, method="unclustered", rng=np.random.default_rng(23))
+    check_csr(cl, N)
+    for s in range(cl.num_slices + 1):
+        vrl, wt = cl.entries(s)
+        assert np.array_equal(vrl, np.arange(N)) and np.all(wt == 1.0)
+    assert np.all(cl.v_clust == 0)
+    assert np.allclose(cl.v_trace + cl.v_int, cl.v_unc)
+
+
+def test_nonfinite_entries_are_counted_not_propagated():
+    rng = np.random.default_rng(24)
+    N = 20
+    A, xi2, rs, sizes = make_pass(rng, N=N)
+    A[0, 3] = np.nan
+    xi2[2, 4] = np.inf
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(25))
+    assert cl.n_nonfinite == 2
+    assert np.all(np.isfinite(cl.weight)) and np.all(np.isfinite(cl.c))
+
+
+def synthetic_pass(rng, S=100, N=300, R=1024, P_s=655, rel=0.5, K=2):
+    """A pass shaped like the paper's setting: 256² pixels in 100 slices, ~1024 rows, 300 VRLs
+    with inverse-square falloff, random occlusion per slice, K = 2 integration noise."""
+    rows_per = np.full(S, R // S)
+    rows_per[: R - rows_per.sum()] += 1
+    rows_slice = np.repeat(np.arange(S), rows_per)
+    x = rng.random((S, 3))[rows_slice] + 0.03 * rng.normal(size=(R, 3))
+    y, phi = rng.random((N, 3)), rng.exponential(1.0, N)
+    d2 = ((x[:, None, :] - y[None]) ** 2).sum(-1)
+    A = phi * (rng.random((S, N)) < 0.7)[rows_slice] / (d2 + 0.02) / N
+    xi2 = (rel * A) ** 2 / K * rng.chisquare(K - 1, A.shape) / (K - 1)
+    A = (A * (1 + rel / np.sqrt(K) * rng.normal(size=A.shape))).clip(0)
+    A[:, :7] = 0
+    xi2[:, :7] = 0
+    return A.astype(np.float32), xi2.astype(np.float32), rows_slice, np.full(S, P_s)
+
+
+def test_cluster_pass_speed_paper_setting():
+    # target < 0.15 s on the 2-core dev machine; asserted loosely so a loaded CI box passes
+    A, xi2, rs, sizes = synthetic_pass(np.random.default_rng(26))
+    best = np.inf
+    for seed in range(3):
+        t = time.perf_counter()
+        cl = cluster_pass(A, xi2, rs, sizes, 300, rng=np.random.default_rng(seed))
+        best = min(best, time.perf_counter() - t)
+    check_csr(cl, 300)
+    assert 2 <= cl.clusters_per_slice[:-1].mean() <= 100
+    assert best < 1.0, best
+
+
+def test_fallback_built_only_when_needed():
+    rng = np.random.default_rng(27)
+    N = 40
+    A, xi2, rs, sizes = make_pass(rng, N=N)
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(28), need_fallback=False)
+    assert cl.clusters_per_slice[-1] == 0 and cl.offsets[-1] == cl.offsets[-2]
+    A, xi2, rs, sizes = make_pass(rng, N=N, dark_slices=(1,))
+    cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(29), need_fallback=False)
+    assert cl.used_fallback[1] and cl.clusters_per_slice[-1] == round(N / 5)
+    assert np.array_equal(cl.entries(1)[0], cl.entries(cl.num_slices)[0])
+
+
+def test_gather_of_the_csr_lists_is_unbiased_over_passes():
+    """Σ_entries weight · A[row, vrl], as the gather kernel computes it, averages to Σ_l A[row, l]
+    over passes (fresh clustering and draws each pass), for every slice and for the fallback."""
+    rng = np.random.default_rng(30)
+    N = 40
+    A, xi2, rs, sizes = make_pass(rng, N=N, zero_vrls=(2, 9))
+    A64 = A.astype(float)
+    truth = A64.sum(axis=1)
+    passes = 300
+    est = np.zeros((passes, 2, len(rs)))               # [slice list, fallback list] per row
+    for p in range(passes):
+        cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(1000 + p))
+        for i, s in enumerate(rs):
+            for j, entry in enumerate((s, cl.num_slices)):
+                vrl, wt = cl.entries(entry)
+                est[p, j, i] = (wt.astype(float) * A64[i, vrl]).sum()
+    mean = est.mean(axis=0)
+    se = est.std(axis=0, ddof=1) / np.sqrt(passes)
+    assert np.all(np.abs(mean - truth) <= Z5 * se + 1e-6 * truth)   # + float32 weight rounding
