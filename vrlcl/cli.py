@@ -117,7 +117,7 @@ def cmd_render(args):
     interrupted = False
     try:
         renderer.run(passes=passes if not args.time else None, seconds=args.time,
-                     progress=not args.quiet)
+                     progress=False if args.quiet else None)
     except KeyboardInterrupt:
         interrupted = True
     written = renderer.save(out, aux=args.aux)

@@ -1,0 +1,140 @@
+"""End-to-end tests of the pass pipeline on PoCL: light-tracing energy, reproducibility, and the
+three methods (adaptive, fixed-β, unclustered) converging to the same VRL image."""
+import numpy as np
+import pytest
+from scipy import stats
+
+import vrlcl
+from vrlcl.integrator import Renderer, Settings
+from vrlcl.lighttrace import LightTracer
+from vrlcl.scene.device import DeviceScene
+
+CORNELL = "scenes/cornell-fog.xml"
+
+FURNACE_XML = """<scene version="3.0.0">
+    <medium type="homogeneous" id="fog">
+        <rgb name="sigma_t" value="{st}"/>
+        <float name="scale" value="2"/>
+        <rgb name="albedo" value="{alb}"/>
+    </medium>
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 2" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <ref id="fog"/>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+    </sensor>
+    <shape type="sphere">
+        <float name="radius" value="{radius}"/>
+        <bsdf type="null"/>
+        <ref name="interior" id="fog"/>
+    </shape>
+    <emitter type="point">
+        <point name="position" x="0" y="0" z="0"/>
+        <rgb name="intensity" value="1, 2, 3"/>
+        <ref id="fog"/>
+    </emitter>
+</scene>
+"""
+
+
+def _short_vrl_integral(vrls, sigma_t, nodes=48):
+    """Σ_l Φ_l ∫_0^ℓ T_l(v) dv per channel, T_l = T_c / P_surv of the channel mixture (§3),
+    by Gauss–Legendre quadrature on each VRL."""
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    L = vrls["length"].astype(np.float64)
+    v = 0.5 * (x[None, :] + 1.0) * L[:, None]                      # (V, nodes)
+    T = np.exp(-sigma_t[None, None, :] * v[..., None])             # (V, nodes, 3)
+    tl = T / T.mean(axis=-1, keepdims=True)                        # T_c / P_surv
+    integ = 0.5 * L[:, None] * np.einsum("n,vnc->vc", w, tl)
+    phi = np.stack([vrls["pr"], vrls["pg"], vrls["pb"]], 1).astype(np.float64)
+    return phi * integ
+
+
+def test_light_tracing_energy_in_an_absorbing_furnace(tmp_path, dctx):
+    """A point light of intensity I deep inside a medium ball (escape ~ e^-30): every watt is
+    absorbed, so ∫ fluence dV = 4πI / σa per channel, and the short-VRL track-length sum
+    Σ Φ_l ∫ T_l dv is an unbiased estimator of it (ALGORITHM.md §2–§3)."""
+    st = np.array([1.0, 1.5, 2.0])
+    alb = np.array([0.5, 0.6, 0.7])
+    radius = 40.0
+    path = tmp_path / "furnace.xml"
+    path.write_text(FURNACE_XML.format(st=", ".join(map(str, st / 2)), alb=", ".join(map(str, alb)),
+                                       radius=radius))
+    scene = vrlcl.load_scene(path)
+    ds = DeviceScene(dctx, scene)
+    lt = LightTracer(dctx, ds)
+    n_paths, batches = 4096, 8
+    per_batch = []
+    for b in range(batches):
+        v = lt.trace(seed=7, pass_index=b, num_paths=n_paths)
+        per_batch.append(_short_vrl_integral(v, st).sum(axis=0))
+    per_batch = np.array(per_batch)                                   # each already / N_p
+    mean = per_batch.mean(0)
+    se = per_batch.std(0, ddof=1) / np.sqrt(batches)
+    expected = 4 * np.pi * np.array([1.0, 2.0, 3.0]) / ((1 - alb) * st)
+    # 4 standard errors per channel (3 channels): a false alarm rate below 2e-4
+    assert np.all(np.abs(mean - expected) < 4 * se), (mean, expected, se)
+    assert np.all(se / expected < 0.05), "the test has too little power"
+    assert lt.nonfinite_paths == 0
+
+
+def _renderer(method, seed=3, res=24, **kw):
+    scene = vrlcl.load_scene(CORNELL, {"res": str(res)})
+    return Renderer(scene, Settings(method=method, seed=seed, vrls=100, **kw))
+
+
+def test_render_is_reproducible_bit_for_bit():
+    a = _renderer("adaptive").run(passes=2, progress=False)
+    b = _renderer("adaptive").run(passes=2, progress=False)
+    assert np.array_equal(a.film.mean("vrl"), b.film.mean("vrl"))
+    assert np.array_equal(a.film.variance("vrl"), b.film.variance("vrl"))
+    c = _renderer("adaptive", seed=4).run(passes=2, progress=False)
+    assert not np.array_equal(a.film.mean("vrl"), c.film.mean("vrl"))
+
+
+@pytest.fixture(scope="module")
+def three_methods():
+    out = {}
+    for method, kw in (("unclustered", {}), ("adaptive", {}), ("fixed", {"beta": 10})):
+        r = _renderer(method, seed=11, res=24, alpha=16, slices=16, **kw)
+        r.run(passes=24, progress=False)
+        out[method] = r
+    return out
+
+
+@pytest.mark.parametrize("method", ["adaptive", "fixed"])
+def test_clustered_methods_converge_to_the_unclustered_image(three_methods, method):
+    """Per-pixel Z test of the clustered image against the unclustered one, with the variance
+    of both means; Bonferroni-corrected over pixels and channels at α = 0.01 overall. Plus the
+    image mean: within 4 combined standard errors."""
+    a, b = three_methods[method].film, three_methods["unclustered"].film
+    z = (a.mean("vrl") - b.mean("vrl")) / np.sqrt(a.variance_of_mean("vrl") + b.variance_of_mean("vrl") + 1e-30)
+    n = z.size
+    z_crit = stats.norm.isf(0.01 / (2 * n))
+    assert np.abs(z).max() < z_crit, f"max |Z| {np.abs(z).max():.2f} >= {z_crit:.2f}"
+    ma, mb = a.mean("vrl").mean(), b.mean("vrl").mean()
+    # standard error of an image mean from the per-pass image means' spread
+    se = np.sqrt(a.variance_of_mean("vrl").mean() / n * 3 + b.variance_of_mean("vrl").mean() / n * 3)
+    assert abs(ma - mb) < 4 * max(se, 1e-3 * mb), (ma, mb, se)
+
+
+def test_adaptive_has_a_lower_convergence_constant_than_unclustered(three_methods):
+    """c = pair evaluations per pass × mean per-pixel variance of one pass (passes are
+    independent, so the variance over passes estimates the MSE of an unbiased pass)."""
+    def c(r):
+        t = r.totals()
+        return (t["n_prep"] + t["n_rend"]) / t["passes"] * r.film.variance("vrl").mean()
+    ca, cu = c(three_methods["adaptive"]), c(three_methods["unclustered"])
+    assert ca < cu, (ca, cu)
+
+
+def test_sidecar_counts_pairs_per_stage(three_methods):
+    r = three_methods["adaptive"]
+    sc = r.sidecar()
+    assert sc["pair_evaluations"]["preprocessing"] > 0
+    assert sc["pair_evaluations"]["rendering"] > 0
+    assert sc["passes"] == 24 and len(sc["per_pass"]) == 24
+    assert all(p["mean_clusters_per_slice"] >= 1 for p in sc["per_pass"])
+    assert {"matrix", "clustering", "gather", "light_tracing", "eye_pass"} <= set(sc["seconds"]["stages"])
+    u = three_methods["unclustered"].sidecar()
+    assert u["pair_evaluations"]["preprocessing"] == 0
