@@ -1,0 +1,275 @@
+/* Test-only entry kernels for the VRL estimator (vrl/estimator.h) and the media helpers
+ * (vrl/media.h); driven by tests/test_vrl_estimator.py. Every work-item owns its own RNG stream
+ * rng_init(seed, 0, gid, tag, 0), so every result is reproducible. */
+#include "common/rng.h"
+#include "vrl/estimator.h"
+
+inline float3 ld3(__global const float* p) { return (float3)(p[0], p[1], p[2]); }
+
+/* Geometry records for the sampler tests, 16 floats each:
+ * vv: s[3] d[3] len e[3] w[3] U h_min pad; out: u, v, G per sample. */
+__kernel void sample_vv(__global const float* geo, int nper, uint seed, __global float* out)
+{
+    int gid = get_global_id(0);
+    __global const float* g = geo + 16 * (gid / nper);
+    VrlGeom l;
+    l.s = ld3(g);
+    l.d = ld3(g + 3);
+    l.len = g[6];
+    Rng r = rng_init(seed, 0, gid, 1, 0);
+    float xi1 = rng_next(&r), xi2 = rng_next(&r);
+    float3 x, y;
+    float u, v;
+    float G = vrl_sample_vv(l, ld3(g + 7), ld3(g + 10), g[13], g[14], xi1, xi2, &x, &y, &u, &v);
+    out[3 * gid] = u;
+    out[3 * gid + 1] = v;
+    out[3 * gid + 2] = G;
+}
+
+/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample. */
+__kernel void sample_vs(__global const float* geo, int nper, uint seed, __global float* out)
+{
+    int gid = get_global_id(0);
+    __global const float* g = geo + 16 * (gid / nper);
+    VrlGeom l;
+    l.s = ld3(g);
+    l.d = ld3(g + 3);
+    l.len = g[6];
+    Rng r = rng_init(seed, 0, gid, 2, 0);
+    float3 y;
+    float v;
+    float G = vrl_sample_vs(l, ld3(g + 7), g[10], rng_next(&r), &y, &v);
+    out[2 * gid] = v;
+    out[2 * gid + 1] = G;
+}
+
+/* Full vv estimate of pair gid / nper, connection transmittance in media[conn[pair]] multiplied
+ * in (visibility 1): out rgb per sample. */
+__kernel void vv_estimate(__global const Vrl* vrls, __global const EyeSegment* segs,
+                          __global const Medium* media, __global const int* conn, int nper,
+                          float h_min, uint seed, __global float* out)
+{
+    int gid = get_global_id(0);
+    int p = gid / nper;
+    Vrl vr = vrls[p];
+    EyeSegment sg = segs[p];
+    Rng r = rng_init(seed, 0, gid, 3, 0);
+    float xi1 = rng_next(&r), xi2 = rng_next(&r);
+    float3 x, y;
+    float dist;
+    float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, media[sg.medium], h_min, xi1, xi2,
+                                        &x, &y, &dist);
+    f *= hom_transmittance(medium_sigma_t(media[conn[p]]), dist);
+    out[3 * gid] = f.x;
+    out[3 * gid + 1] = f.y;
+    out[3 * gid + 2] = f.z;
+}
+
+/* Full vs estimate of pair gid / nper; fs: rgb BSDF value per pair. */
+__kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
+                          __global const Medium* media, __global const int* conn,
+                          __global const float* fs, int nper, float h_min, uint seed,
+                          __global float* out)
+{
+    int gid = get_global_id(0);
+    int p = gid / nper;
+    Vrl vr = vrls[p];
+    Rng r = rng_init(seed, 0, gid, 4, 0);
+    float3 y;
+    float dist;
+    float3 f = vrl_vs_unoccluded_factor(vr, media[vr.medium], hits[p], ld3(fs + 3 * p), h_min,
+                                        rng_next(&r), &y, &dist);
+    f *= hom_transmittance(medium_sigma_t(media[conn[p]]), dist);
+    out[3 * gid] = f.x;
+    out[3 * gid + 1] = f.y;
+    out[3 * gid + 2] = f.z;
+}
+
+/* §5 matrix entry of one pair (vrls[0], segs[0], hits[0]) from K_vv = K_vs = K iid samples of
+ * luminance each, repeated once per work-item: out[4 gid ..] = mean_vv, mean_vs, Â, ξ̂². */
+__kernel void pair_entry(__global const Vrl* vrls, __global const EyeSegment* segs,
+                         __global const EyeHit* hits, __global const Medium* media,
+                         __global const float* fs, int K, float h_min, uint seed,
+                         __global float* out)
+{
+    int gid = get_global_id(0);
+    Vrl vr = vrls[0];
+    Medium mv = media[vr.medium];
+    EyeSegment sg = segs[0];
+    Medium me = media[sg.medium];
+    float3 sig_conn = medium_sigma_t(me);
+    Rng r = rng_init(seed, 0, gid, 5, 0);
+    PairStats a = pair_stats_init(), b = pair_stats_init();
+    for (int k = 0; k < K; ++k) {
+        float xi1 = rng_next(&r), xi2 = rng_next(&r);
+        float3 x, y;
+        float dist;
+        float3 f = vrl_vv_unoccluded_factor(vr, mv, sg, me, h_min, xi1, xi2, &x, &y, &dist);
+        pair_stats_add(&a, luminance(f * hom_transmittance(sig_conn, dist)));
+    }
+    for (int k = 0; k < K; ++k) {
+        float3 y;
+        float dist;
+        float3 f = vrl_vs_unoccluded_factor(vr, mv, hits[0], ld3(fs), h_min, rng_next(&r), &y, &dist);
+        pair_stats_add(&b, luminance(f * hom_transmittance(sig_conn, dist)));
+    }
+    out[4 * gid] = a.mean;
+    out[4 * gid + 1] = b.mean;
+    out[4 * gid + 2] = a.mean + b.mean;
+    out[4 * gid + 3] = pair_stats_xi2(a) + pair_stats_xi2(b);
+}
+
+/* Free-flight samples of the channel mixture for sigma_t = st[0..2]. */
+__kernel void ff_samples(__global const float* st, uint seed, __global float* out)
+{
+    int gid = get_global_id(0);
+    Rng r = rng_init(seed, 0, gid, 6, 0);
+    float xc = rng_next(&r), xt = rng_next(&r);
+    out[gid] = ff_sample(ld3(st), xc, xt);
+}
+
+/* Media helper values at distances t[gid]: pdf, surv, pass weight rgb, event weight rgb,
+ * hg(g = st[6], cos = t clamped to [-1,1]), transmittance rgb (12 floats each). */
+__kernel void ff_eval(__global const float* st, __global const float* t, __global float* out)
+{
+    int gid = get_global_id(0);
+    float3 s = ld3(st), ss = ld3(st + 3);
+    float tt = t[gid];
+    __global float* o = out + 12 * gid;
+    o[0] = ff_pdf(s, tt);
+    o[1] = ff_surv(s, tt);
+    float3 pw = short_vrl_factor(s, tt);
+    o[2] = pw.x; o[3] = pw.y; o[4] = pw.z;
+    float3 ew = ff_event_weight(s, ss, tt);
+    o[5] = ew.x; o[6] = ew.y; o[7] = ew.z;
+    float c = tt < -1.0f ? -1.0f : (tt > 1.0f ? 1.0f : tt);
+    o[8] = phase_eval(st[6], c);
+    float3 T = hom_transmittance(s, tt);
+    o[9] = T.x; o[10] = T.y; o[11] = T.z;
+}
+
+/* Throughput probe (information only): eye segment gid against every VRL, one unoccluded vv
+ * sample per pair with connection transmittance in the eye's medium; out: summed luminance. */
+__kernel void vv_throughput(__global const Vrl* vrls, int nvrl, __global const EyeSegment* segs,
+                            __global const Medium* media, float h_min, uint seed,
+                            __global float* out)
+{
+    int gid = get_global_id(0);
+    EyeSegment sg = segs[gid];
+    Medium me = media[sg.medium];
+    float3 sig_conn = medium_sigma_t(me);
+    Rng r = rng_init(seed, 0, gid, 7, 0);
+    float acc = 0.0f;
+    for (int i = 0; i < nvrl; ++i) {
+        Vrl vr = vrls[i];
+        float xi1 = rng_next(&r), xi2 = rng_next(&r);
+        float3 x, y;
+        float dist;
+        float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, me, h_min, xi1, xi2, &x, &y, &dist);
+        acc += vm_luminance(vm_mul(f, hom_transmittance(sig_conn, dist)));
+    }
+    out[gid] = acc;
+}
+
+/* Throughput probe, one pair per work-item (no inner loop, so PoCL may vectorise across
+ * work-items): pair gid = (segment gid / nvrl, VRL gid % nvrl); out: luminance per pair. */
+__kernel void vv_throughput_flat(__global const Vrl* vrls, int nvrl, __global const EyeSegment* segs,
+                                 __global const Medium* media, float h_min, uint seed,
+                                 __global float* out)
+{
+    int gid = get_global_id(0);
+    EyeSegment sg = segs[gid / nvrl];
+    Vrl vr = vrls[gid % nvrl];
+    Medium me = media[sg.medium];
+    Rng r = rng_init(seed, 0, gid, 8, 0);
+    float xi1 = rng_next(&r), xi2 = rng_next(&r);
+    float3 x, y;
+    float dist;
+    float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, me, h_min, xi1, xi2, &x, &y, &dist);
+    out[gid] = vm_luminance(vm_mul(f, hom_transmittance(medium_sigma_t(me), dist)));
+}
+
+/* The inline math of media.h at x[gid] (and y[gid] for atan2): exp, log, log1p, expm1, atan2p,
+ * sin, cos (7 floats each). */
+__kernel void vm_eval(__global const float* xs, __global const float* ys, __global float* out)
+{
+    int gid = get_global_id(0);
+    float x = xs[gid], y = ys[gid];
+    __global float* o = out + 7 * gid;
+    o[0] = vm_exp(x);
+    o[1] = vm_log(x);
+    o[2] = vm_log1p(x);
+    o[3] = vm_expm1(x);
+    o[4] = vm_atan2p(y, x);
+    float c;
+    o[5] = vm_sincos(x, &c);
+    o[6] = c;
+}
+
+/* As vv_throughput_flat but with an inline integer hash for the two random numbers instead of the
+ * Philox stream (whose rng_u32 this PoCL calls out of line): the estimator's own cost. */
+VRL_INLINE float hash01(uint x)
+{
+    x ^= x >> 16; x *= 0x7feb352du; x ^= x >> 15; x *= 0x846ca68bu; x ^= x >> 16;
+    return (float)(x >> 8) * (1.0f / 16777216.0f);
+}
+
+__kernel void vv_throughput_hash(__global const Vrl* vrls, int nvrl, __global const EyeSegment* segs,
+                                 __global const Medium* media, float h_min, uint seed,
+                                 __global float* out)
+{
+    int gid = get_global_id(0);
+    EyeSegment sg = segs[gid / nvrl];
+    Vrl vr = vrls[gid % nvrl];
+    Medium me = media[sg.medium];
+    float xi1 = hash01(2u * (uint)gid + seed * 0x9e3779b9u), xi2 = hash01(2u * (uint)gid + 1u + seed * 0x9e3779b9u);
+    float3 x, y;
+    float dist;
+    float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, me, h_min, xi1, xi2, &x, &y, &dist);
+    out[gid] = vm_luminance(vm_mul(f, hom_transmittance(medium_sigma_t(me), dist)));
+}
+
+/* As vv_throughput_flat but drawing one Philox4x32-10 block directly (philox4x32 is force-inlined
+ * by random123, unlike rng_u32), i.e. what an inlined rng_next would cost. */
+__kernel void vv_throughput_philox(__global const Vrl* vrls, int nvrl, __global const EyeSegment* segs,
+                                   __global const Medium* media, float h_min, uint seed,
+                                   __global float* out)
+{
+    int gid = get_global_id(0);
+    EyeSegment sg = segs[gid / nvrl];
+    Vrl vr = vrls[gid % nvrl];
+    Medium me = media[sg.medium];
+    philox4x32_key_t key;
+    key.v[0] = seed; key.v[1] = 0;
+    philox4x32_ctr_t ctr;
+    ctr.v[0] = (uint)gid; ctr.v[1] = 9; ctr.v[2] = 0; ctr.v[3] = 0;
+    philox4x32_ctr_t o = philox4x32(ctr, key);
+    float xi1 = (float)(o.v[0] >> 8) * (1.0f / 16777216.0f);
+    float xi2 = (float)(o.v[1] >> 8) * (1.0f / 16777216.0f);
+    float3 x, y;
+    float dist;
+    float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, me, h_min, xi1, xi2, &x, &y, &dist);
+    out[gid] = vm_luminance(vm_mul(f, hom_transmittance(medium_sigma_t(me), dist)));
+}
+
+/* One vv and one vs sample per record for degenerate inputs (16 floats as for sample_vv; the vs
+ * sample goes to the eye origin e): out = G_vv, u, v, G_vs, v_vs. */
+__kernel void degenerate(__global const float* geo, __global float* out)
+{
+    int gid = get_global_id(0);
+    __global const float* g = geo + 16 * gid;
+    VrlGeom l;
+    l.s = ld3(g);
+    l.d = ld3(g + 3);
+    l.len = g[6];
+    Rng r = rng_init(1, 0, gid, 10, 0);
+    float xi1 = rng_next(&r), xi2 = rng_next(&r);
+    float3 x, y;
+    float u, v, vs;
+    __global float* o = out + 5 * gid;
+    o[0] = vrl_sample_vv(l, ld3(g + 7), ld3(g + 10), g[13], g[14], xi1, xi2, &x, &y, &u, &v);
+    o[1] = u;
+    o[2] = v;
+    o[3] = vrl_sample_vs(l, ld3(g + 7), g[14], xi1, &y, &vs);
+    o[4] = vs;
+}
