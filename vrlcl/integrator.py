@@ -289,6 +289,13 @@ class Renderer:
             p = path.with_suffix(".png")
             imageio.write_png(p, self.film.beauty())
             written.append(p)
+        if aux and png:
+            for name in self.film.aux_names:
+                cmap = "categorical" if name == "slice_id" else "viridis"
+                p = path.with_name(f"{path.stem}.{name}.png")
+                imageio.write_png(p, imageio.false_colour(self.film.aux(name), cmap=cmap,
+                                                          log=name.startswith("v_")))
+                written.append(p)
         if sidecar:
             p = path.with_suffix(".json")
             imageio.write_sidecar(p, self.sidecar())

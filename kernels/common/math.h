@@ -1,13 +1,22 @@
 /* Small vector helpers. float3 is used in private code only, never in buffers. */
 #pragma once
 
+/* This PoCL does not inline plain `inline` functions (and calls builtins out of line), which
+ * stops its loop vectoriser: hot-path helpers are ALWAYS_INLINE. NVIDIA's compiler inlines
+ * anyway; elsewhere it is plain inline. */
+#if defined(__clang__)
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define ALWAYS_INLINE inline
+#endif
+
 #define PI_F 3.14159265358979323846f
 #define INV_PI_F 0.31830988618379067154f
 #define INV_4PI_F 0.07957747154594766788f
 #define RAY_EPS 1e-4f
 
-inline float luminance(float3 c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }
-inline float max3(float3 c) { float m = c.x > c.y ? c.x : c.y; return m > c.z ? m : c.z; }
+ALWAYS_INLINE float luminance(float3 c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }
+ALWAYS_INLINE float max3(float3 c) { float m = c.x > c.y ? c.x : c.y; return m > c.z ? m : c.z; }
 inline float3 exp3(float3 x) { return (float3)(exp(x.x), exp(x.y), exp(x.z)); }
 
 /* An orthonormal basis (s, t, n) around unit n (Duff et al. 2017). */

@@ -2,6 +2,8 @@
  * A stream is keyed by (seed, pass) and counted by (pixel or path, light, sample, dimension
  * block), so every draw is reproducible and independent of work-item scheduling. */
 #pragma once
+#include "common/math.h"
+#define R123_STATIC_INLINE ALWAYS_INLINE
 #include "pyopencl-random123/philox.cl"
 
 typedef struct {
@@ -12,7 +14,7 @@ typedef struct {
 } Rng;
 
 /* stream: (seed, pass) -> key; (a, b, c) -> counter words 0..2; word 3 counts blocks of 4. */
-inline Rng rng_init(uint seed, uint pass, uint a, uint b, uint c)
+ALWAYS_INLINE Rng rng_init(uint seed, uint pass, uint a, uint b, uint c)
 {
     Rng r;
     r.key.v[0] = seed;
@@ -25,7 +27,7 @@ inline Rng rng_init(uint seed, uint pass, uint a, uint b, uint c)
     return r;
 }
 
-inline uint rng_u32(Rng* r)
+ALWAYS_INLINE uint rng_u32(Rng* r)
 {
     if (r->used == 4) {
         philox4x32_ctr_t o = philox4x32(r->ctr, r->key);
@@ -39,7 +41,7 @@ inline uint rng_u32(Rng* r)
 }
 
 /* Uniform float in [0, 1): the top 24 bits, so 1.0f is never returned. */
-inline float rng_next(Rng* r)
+ALWAYS_INLINE float rng_next(Rng* r)
 {
     return (float)(rng_u32(r) >> 8) * (1.0f / 16777216.0f);
 }

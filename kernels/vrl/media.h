@@ -36,11 +36,7 @@
  * LLVM inlines. A kernel that keeps to this (one pair per work-item, no builtins, no float3
  * operators) is vectorised 8-wide by PoCL. VRL_INLINE forces inlining under Clang (PoCL) and is
  * plain `inline` elsewhere (NVIDIA's compiler inlines anyway). */
-#if defined(__clang__)
-#define VRL_INLINE inline __attribute__((always_inline))
-#else
-#define VRL_INLINE inline
-#endif
+#define VRL_INLINE ALWAYS_INLINE   /* common/math.h */
 #if defined(__has_builtin)
 #if __has_builtin(__builtin_sqrtf)
 #define VM_SQRT(x) __builtin_sqrtf(x)

@@ -23,7 +23,7 @@ typedef struct {
     float xi2;      /* ξ̂²: unbiased variance of the mean, on luminance (§5) */
 } PairEstimate;
 
-inline float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global const EyeSegment* segs,
+ALWAYS_INLINE float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global const EyeSegment* segs,
                              int nseg, float h_min, Rng* rng)
 {
     float3 sum = (float3)(0.0f);
@@ -40,7 +40,7 @@ inline float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global const 
     return sum;
 }
 
-inline float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* eh, float h_min, Rng* rng)
+ALWAYS_INLINE float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* eh, float h_min, Rng* rng)
 {
     float3 y;
     float dist;
@@ -59,7 +59,7 @@ inline float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* e
 }
 
 /* Â, ξ̂² and the RGB estimate of pair (pixel's chain, vrl) from K_vv + K_vs fresh samples. */
-inline PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const EyeSegment* segs,
+ALWAYS_INLINE PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const EyeSegment* segs,
                                   const EyeHit* eh, int kvv, int kvs, Rng* rng)
 {
     PairEstimate pe;
