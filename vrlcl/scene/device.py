@@ -199,7 +199,6 @@ class DeviceScene:
                 e["num_tri"] = 0
                 e["area"] = 4.0 * np.pi * r * r
                 e["px"], e["py"], e["pz"] = np.asarray(sh.center, dtype=np.float64)
-                total = e["area"]
             e["power"] = luminance(rad) * float(e["area"]) * np.pi
             self.shapes[si]["emitter"] = len(em)
             em.append(e)

@@ -1,0 +1,99 @@
+/* Ray queries against the whole scene: triangles through the 8-wide BVH (layouts in
+ * geometry/bvh.h), analytic spheres in a short linear loop after it (scenes hold a handful of
+ * spheres; vrlcl/bvh.py keeps them out of the BVH).
+ *
+ *   int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* hit)
+ *       closest hit with t in (0, tmax); 1 on a hit. d need not be unit: t is in units of |d|.
+ *   int scene_occluded(const Scene* s, float3 o, float3 d, float tmax)
+ *       1 if anything is hit with t in (0, tmax).
+ *   int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
+ *       the shape of some hit in (tmin, tmax), -1 if none (what geometry/visibility.h needs).
+ *
+ * Hit: t; shape (index into s->shapes); prim = the stored triangle slot (BVH order; the host maps
+ * it to the input triangle with DeviceScene.bvh.tri_index) or the sphere index; n = unit geometric
+ * normal: normalize(cross(p1 - p0, p2 - p0)) in the mesh's winding, or (p - c)/r for a sphere
+ * (inwards when the sphere is flipped, r < 0). Callers offset ray origins off surfaces
+ * (math.h offset_ray); these queries do no self-intersection avoidance beyond t > tmin.
+ */
+#pragma once
+#include "common/scene.h"
+#include "geometry/bvh.h"
+
+typedef struct {
+    float t;
+    int shape;
+    int prim;
+    float3 n;
+} Hit;
+
+/* Nearest root of |o + t d - c|^2 = r^2 with t in (tmin, tmax), numerically stable form
+ * (Haines et al., Ray Tracing Gems ch. 7). Returns 1 and *t on a hit. */
+inline int sphere_test(float4 sph, float3 o, float3 d, float tmin, float tmax, float* t)
+{
+    float3 c = (float3)(sph.x, sph.y, sph.z);
+    float r = sph.w < 0.0f ? -sph.w : sph.w;
+    float3 oc = o - c;
+    float a = dot(d, d);
+    float b = dot(oc, d);
+    float3 f = oc - (b / a) * d;
+    float disc = a * (r * r - dot(f, f));
+    if (!(disc >= 0.0f)) return 0;
+    float sq = sqrt(disc);
+    float q = b >= 0.0f ? -(b + sq) : -(b - sq);
+    float c0 = dot(oc, oc) - r * r;
+    float t0 = c0 / q, t1 = q / a;
+    float tlo = t0 < t1 ? t0 : t1, thi = t0 < t1 ? t1 : t0;
+    if (tlo > tmin && tlo < tmax) { *t = tlo; return 1; }
+    if (thi > tmin && thi < tmax) { *t = thi; return 1; }
+    return 0;
+}
+
+inline int scene_intersect_range(const Scene* s, float3 o, float3 d, float tmin, float tmax, Hit* hit)
+{
+    BvhRay r = bvh_ray(o, d);
+    float t = tmax;
+    int slot = bvh_closest(s->nodes, s->tris, &r, tmin, tmax, &t);
+    int sphere = -1;
+    for (int i = 0; i < s->info.num_spheres; ++i) {
+        float ts;
+        if (sphere_test(((__global const float4*)s->spheres)[i], o, d, tmin, t, &ts)) { t = ts; sphere = i; }
+    }
+    if (sphere >= 0) {
+        float4 sph = ((__global const float4*)s->spheres)[sphere];
+        float3 n = normalize(o + t * d - (float3)(sph.x, sph.y, sph.z));
+        hit->t = t;
+        hit->shape = s->sphere_shape[sphere];
+        hit->prim = sphere;
+        hit->n = sph.w < 0.0f ? -n : n;
+        return 1;
+    }
+    if (slot >= 0) {
+        hit->t = t;
+        hit->shape = s->tri_shape[slot];
+        hit->prim = slot;
+        hit->n = bvh_tri_normal(s->tris, slot);
+        return 1;
+    }
+    return 0;
+}
+
+inline int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* hit)
+{
+    return scene_intersect_range(s, o, d, 0.0f, tmax, hit);
+}
+
+inline int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
+{
+    for (int i = 0; i < s->info.num_spheres; ++i) {
+        float ts;
+        if (sphere_test(((__global const float4*)s->spheres)[i], o, d, tmin, tmax, &ts)) return s->sphere_shape[i];
+    }
+    BvhRay r = bvh_ray(o, d);
+    int slot = bvh_any(s->nodes, s->tris, &r, tmin, tmax);
+    return slot >= 0 ? s->tri_shape[slot] : -1;
+}
+
+inline int scene_occluded(const Scene* s, float3 o, float3 d, float tmax)
+{
+    return scene_any_shape(s, o, d, 0.0f, tmax) >= 0;
+}

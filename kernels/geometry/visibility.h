@@ -1,0 +1,75 @@
+/* Visibility with transmittance along straight connections (ALGORITHM.md A.4).
+ *
+ *   float3 shadow_transmittance(const Scene* s, float3 from, float3 to, int medium)
+ *
+ * The segment from -> to (the caller offsets endpoints that lie on surfaces, math.h offset_ray)
+ * may cross null interfaces (shapes whose BSDF is BSDF_NULL) but no other surface: any other
+ * surface on it gives 0. The result is the product over the pieces of exp(-sigma_t * length) of
+ * the medium each piece lies in, starting in `medium` (an index into s->media, NO_MEDIUM =
+ * vacuum). At a null surface that names media (has_media) the medium becomes `exterior` if the
+ * segment's direction points to the side of the geometric normal, `interior` otherwise (NO_MEDIUM
+ * where unnamed); a shape that names no medium leaves it unchanged (Mitsuba 3's rule). The
+ * segment stops VIS_END_EPS (relative) short of `to`.
+ *
+ * Cost: one any-hit ray when the segment is clear (the common case) or blocked by an opaque
+ * surface found first; only a segment that meets a null surface is walked with closest-hit
+ * queries, one per crossing (at most VIS_MAX_CROSSINGS, beyond which it counts as blocked).
+ *
+ * Helpers are prefixed vis_ (kernels/vrl/media.h owns the medium_* names).
+ */
+#pragma once
+#include "common/math.h"
+#include "common/scene.h"
+#include "geometry/intersect.h"
+
+#define VIS_END_EPS 1e-4f
+#define VIS_MAX_CROSSINGS 64
+
+inline float3 vis_sigma_t(const Scene* s, int medium)
+{
+    if (medium < 0) return (float3)(0.0f);
+    __global const Medium* m = s->media + medium;
+    return (float3)(m->sigma_t[0], m->sigma_t[1], m->sigma_t[2]);
+}
+
+inline int vis_is_null(const Scene* s, int shape)
+{
+    return s->bsdfs[s->shapes[shape].bsdf].type == BSDF_NULL;
+}
+
+inline float3 vis_exp_neg(float3 tau)
+{
+    return (float3)(exp(-tau.x), exp(-tau.y), exp(-tau.z));
+}
+
+inline float3 shadow_transmittance(const Scene* s, float3 from, float3 to, int medium)
+{
+    const float tmax = 1.0f - VIS_END_EPS;
+    float3 d = to - from;
+    int first = scene_any_shape(s, from, d, 0.0f, tmax);
+    if (first < 0) {                                   /* clear: one medium, one ray */
+        if (medium < 0) return (float3)(1.0f);
+        return vis_exp_neg(vis_sigma_t(s, medium) * length(d));
+    }
+    if (!vis_is_null(s, first)) return (float3)(0.0f);
+    /* walk the null crossings in order; pieces are measured between the crossing points on the
+     * segment (the offset origins of the continuation rays leave no gaps) */
+    float3 tau = (float3)(0.0f);
+    float3 o = from, last = from;
+    for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
+        float3 dd = to - o;
+        Hit h;
+        if (!scene_intersect_range(s, o, dd, 0.0f, tmax, &h))
+            return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
+        __global const Shape* sh = s->shapes + h.shape;
+        if (s->bsdfs[sh->bsdf].type != BSDF_NULL) return (float3)(0.0f);
+        float3 p = o + h.t * dd;
+        tau += vis_sigma_t(s, medium) * length(p - last);
+        last = p;
+        if (sh->has_media) medium = dot(h.n, dd) >= 0.0f ? sh->exterior : sh->interior;
+        o = offset_ray(p, h.n, dd);
+        if (dot(to - o, dd) <= 0.0f)                 /* `to` lies within the offset */
+            return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
+    }
+    return (float3)(0.0f);
+}
