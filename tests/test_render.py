@@ -80,7 +80,7 @@ def test_light_tracing_energy_in_an_absorbing_furnace(tmp_path, dctx):
 
 def _renderer(method, seed=3, res=24, **kw):
     scene = vrlcl.load_scene(CORNELL, {"res": str(res)})
-    return Renderer(scene, Settings(method=method, seed=seed, vrls=100, **kw))
+    return Renderer(scene, Settings(method=method, seed=seed, vrls=100, components=("vrl",), **kw))
 
 
 def test_render_is_reproducible_bit_for_bit():

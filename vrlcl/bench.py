@@ -68,7 +68,7 @@ def _method(spec):
     raise VrlclError(f"unknown method '{spec}' in --methods")
 
 
-def convergence(scene, methods, passes=8, repeats=3, device=None, progress=True, **settings):
+def convergence(scene, methods, passes=8, repeats=3, device=None, progress=None, **settings):
     """Per method and seed: c = work per pass × mean pixel variance of one pass (vrl layer), and
     the wall-clock analogue. Returns {method: {"c": [...], "wall": [...], ...}}."""
     from .cl import DeviceContext
@@ -80,10 +80,11 @@ def convergence(scene, methods, passes=8, repeats=3, device=None, progress=True,
         res = {"c": [], "wall": [], "pairs_per_pass": [], "seconds_per_pass": [],
                "variance": [], "clusters_per_slice": [], "clustering_share": []}
         for rep in range(repeats):
-            r = Renderer(scene, Settings(method=method, beta=beta, seed=1000 + rep, **settings),
+            r = Renderer(scene, Settings(method=method, beta=beta, seed=1000 + rep, components=("vrl",),
+                                         **settings),
                          device=dctx)
             r.render_pass()                 # warm-up pass: first-launch kernel compiles
-            r.film = type(r.film)(r.width, r.height, layers=r.LAYERS)
+            r.film = type(r.film)(r.width, r.height, layers=r.layers)
             r.history.clear()
             r.run(passes=passes, progress=progress)
             t = r.totals()
@@ -148,7 +149,7 @@ def _cmd_convergence(args):
 def _cmd_pairs(args):
     from .integrator import Renderer, Settings
     scene = _load(args)
-    r = Renderer(scene, Settings(method="unclustered"), device=args.device)
+    r = Renderer(scene, Settings(method="unclustered", components=("vrl",)), device=args.device)
     r.render_pass()                         # warm-up (first-launch compiles)
     rates = []
     for _ in range(args.passes):

@@ -77,6 +77,9 @@ def build_parser():
     r.add_argument("--slices", type=_positive(int), default=100, help="pixel slices (default 100)")
     r.add_argument("--alpha", type=_positive(float), default=64.0,
                    help="pixel undersampling of the sample matrix (default 64)")
+    r.add_argument("--components", default="direct,vrl,residual",
+                   help="terms to render, comma-separated (default direct,vrl,residual; "
+                        "e.g. vrl for the convergence experiments)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--device", help="OpenCL device: index or name substring (see `vrlcl devices`)")
     r.add_argument("--resume", action="store_true", help="continue an interrupted render of OUT")
@@ -102,7 +105,8 @@ def cmd_render(args):
         raise VrlclError(f"output must be an .exr file, not '{out}'")
     out.parent.mkdir(parents=True, exist_ok=True)
     settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
-                                   alpha=args.alpha, beta=args.beta, seed=args.seed)
+                                   alpha=args.alpha, beta=args.beta, seed=args.seed,
+                                   components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
     state_path = integrator.state_path_for(out)
     if args.resume:
         if not state_path.is_file():

@@ -23,6 +23,7 @@ from .errors import VrlclError
 
 log = logging.getLogger("vrlcl")
 METHODS = ("adaptive", "fixed", "unclustered")
+COMPONENTS = ("direct", "vrl", "residual")   # ALGORITHM.md A.3: E+D, V, R
 
 
 @dataclass
@@ -37,6 +38,7 @@ class Settings:
     k_vs: int = 2               # samples per pair, medium→surface part
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
+    components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
 
     def validate(self):
         if self.method not in METHODS:
@@ -49,6 +51,11 @@ class Settings:
                                  f"{2 if name.startswith('k_') else 1}")
         if self.alpha < 1:
             raise VrlclError("--alpha must be at least 1")
+        self.components = tuple(self.components)
+        bad = [c for c in self.components if c not in COMPONENTS]
+        if bad or not self.components:
+            raise VrlclError(f"unknown component(s) {', '.join(bad) or '(none)'}: choose from "
+                             f"{', '.join(COMPONENTS)}")
 
 
 @dataclass
@@ -90,14 +97,14 @@ class _Clock:
 class Renderer:
     """Progressive VRL renderer of one scene on one OpenCL device (see the module docstring)."""
 
-    LAYERS = ("vrl",)
-
     def __init__(self, scene, settings=None, device=None, scene_info=None, **overrides):
         import pyopencl as cl
         from .eyepass import EyePass
         from .film import Film
         from .gather import Gather
+        from .direct import DirectLighting
         from .lighttrace import LightTracer
+        from .residual import Residual
         from .matrix import SampleMatrix
         from .scene.device import DeviceScene
         from . import slicing
@@ -119,9 +126,13 @@ class Renderer:
         self.eye = EyePass(self.dctx, self.dscene, settings.max_segments)
         self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye)
         self.gather = Gather(self.dctx, self.dscene, self.eye)
+        comps = settings.components
+        self.direct = DirectLighting(self.dctx, self.dscene, self.eye) if "direct" in comps else None
+        self.residual = Residual(self.dctx, self.dscene, self.eye) if "residual" in comps else None
         self.setup_seconds["kernels"] = time.perf_counter() - t0
         self.width, self.height = self.eye.width, self.eye.height
-        self.film = Film(self.width, self.height, layers=self.LAYERS)
+        self.layers = tuple(c for c in COMPONENTS if c in comps)
+        self.film = Film(self.width, self.height, layers=self.layers)
         self.history = []
 
         # slices from the pixel-centre first hits (§6), once per render
@@ -138,9 +149,9 @@ class Renderer:
 
         # N_p fixed for the render from a pilot pass (A.5)
         t0 = time.perf_counter()
-        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls)
+        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if "vrl" in comps else 0
         self.setup_seconds["pilot"] = time.perf_counter() - t0
-        if self.num_paths == 0:
+        if self.num_paths == 0 and "vrl" in comps:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
         self._vrl_buf = None
@@ -149,68 +160,79 @@ class Renderer:
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
         """Render one pass and add it to the film; returns its :class:`PassStats`."""
-        from .clustering import cluster_pass
-        from . import slicing
-        cl, s = self._cl, self.settings
         k = self.film.passes
-        seed = s.seed
+        seed = self.settings.seed
         clock = _Clock(self.dctx.queue)
         st = PassStats()
 
+        images, nonfinite = {}, {}
+        with clock.stage("eye_pass"):
+            self.eye.trace(seed, k)
+        if self.direct is not None:
+            with clock.stage("direct"):
+                images["direct"], nonfinite["direct"] = self.direct.render(seed, k)
+        if self.residual is not None:
+            with clock.stage("residual"):
+                images["residual"], nonfinite["residual"] = self.residual.render(seed, k)
+        if "vrl" in self.layers:
+            images["vrl"], nonfinite["vrl"] = self._vrl_term(seed, k, clock, st)
+        with clock.stage("film"):
+            self.film.add_pass(images, nonfinite=nonfinite)
+        st.seconds = clock.seconds
+        self.history.append(st)
+        return st
+
+    def _vrl_term(self, seed, k, clock, st):
+        """The VRL term V of one pass (Part B §12): light tracing → matrix → clustering → gather."""
+        from .clustering import cluster_pass
+        from . import slicing
+        cl, s = self._cl, self.settings
         with clock.stage("light_tracing"):
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
             N = len(vrls)
             if N:
                 self._vrl_buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
                                           hostbuf=vrls)
-        with clock.stage("eye_pass"):
-            self.eye.trace(seed, k)
         P = self.width * self.height
-        if N == 0:
-            img = np.zeros((self.height, self.width, 3), np.float32)
-            nf = 0
-        else:
-            if s.method == "unclustered":
-                pixel_list = np.zeros(P, np.int32)
-                offsets = np.array([0, N], np.int32)
-                list_vrl = np.arange(N, dtype=np.int32)
-                list_weight = np.ones(N, np.float32)
-                st.mean_clusters = float(N)
-                st.n_rend = N * P
-            else:
-                rng = np.random.default_rng([seed, k, 0xC1])
-                with clock.stage("representatives"):
-                    rows, row_slice, sizes = slicing.pick_representatives(
-                        self.slice_id, s.alpha, rng, num_slices=self.num_slices)
-                    if (self.slice_id < 0).any() and len(rows) < 2:
-                        # every pixel missed: the fallback rows come from all pixels
-                        rows, row_slice, sizes = slicing.pick_representatives(
-                            np.zeros(P, np.int32), s.alpha, rng, num_slices=1)
-                        row_slice[:] = -1
-                with clock.stage("matrix"):
-                    A, xi2 = self.matrix.evaluate(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
-                with clock.stage("clustering"):
-                    c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
-                                     rng=rng, debiased=s.debiased_cost,
-                                     need_fallback=bool((self.slice_id < 0).any()))
-                S = len(sizes)
-                pixel_list = np.where(self.slice_id >= 0, self.slice_id, S).astype(np.int32)
-                offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
-                per_pixel = np.diff(offsets)[pixel_list]
-                st.n_prep = int(N * len(rows))
-                st.n_rend = int(per_pixel.sum())
-                st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
-                st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
-                self.last_clustering = c
-            with clock.stage("gather"):
-                img, nf = self.gather.render(self._vrl_buf, pixel_list, offsets, list_vrl, list_weight,
-                                             seed, k, s.k_vv, s.k_vs)
-        with clock.stage("film"):
-            self.film.add_pass({"vrl": img}, nonfinite={"vrl": nf})
         st.vrls = N
-        st.seconds = clock.seconds
-        self.history.append(st)
-        return st
+        if N == 0:
+            return np.zeros((self.height, self.width, 3), np.float32), 0
+        if s.method == "unclustered":
+            pixel_list = np.zeros(P, np.int32)
+            offsets = np.array([0, N], np.int32)
+            list_vrl = np.arange(N, dtype=np.int32)
+            list_weight = np.ones(N, np.float32)
+            st.mean_clusters = float(N)
+            st.n_rend = N * P
+        else:
+            rng = np.random.default_rng([seed, k, 0xC1])
+            with clock.stage("representatives"):
+                rows, row_slice, sizes = slicing.pick_representatives(
+                    self.slice_id, s.alpha, rng, num_slices=self.num_slices)
+                if (self.slice_id < 0).any() and len(rows) < 2:
+                    # every pixel missed: the fallback rows come from all pixels
+                    rows, row_slice, sizes = slicing.pick_representatives(
+                        np.zeros(P, np.int32), s.alpha, rng, num_slices=1)
+                    row_slice[:] = -1
+            with clock.stage("matrix"):
+                A, xi2 = self.matrix.evaluate(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
+            with clock.stage("clustering"):
+                c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
+                                 rng=rng, debiased=s.debiased_cost,
+                                 need_fallback=bool((self.slice_id < 0).any()))
+            S = len(sizes)
+            pixel_list = np.where(self.slice_id >= 0, self.slice_id, S).astype(np.int32)
+            offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
+            per_pixel = np.diff(offsets)[pixel_list]
+            st.n_prep = int(N * len(rows))
+            st.n_rend = int(per_pixel.sum())
+            st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
+            st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
+            self.last_clustering = c
+        with clock.stage("gather"):
+            img, nf = self.gather.render(self._vrl_buf, pixel_list, offsets, list_vrl, list_weight,
+                                         seed, k, s.k_vv, s.k_vs)
+        return img, nf
 
     # --- driving ----------------------------------------------------------------------------------
     def run(self, passes=None, seconds=None, progress=None, callback=None):
