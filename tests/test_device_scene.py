@@ -148,7 +148,8 @@ def test_args_order_and_kernel_view(dctx, ds):
     the null plane, and the device reads the emitter / medium tables we wrote."""
     from vrlcl.bench_geometry import trace_closest, transmittance
     args = ds.args()
-    assert len(args) == 12
+    from vrlcl.scene.device import DeviceScene
+    assert len(args) == len(DeviceScene.ARG_ORDER) == 15
     assert args[0].size == ds.bvh.nodes.nbytes and args[-1].size == dtypes.SCENE_INFO.itemsize
     assert args[7].size == ds.media.nbytes and args[8].size == ds.emitters.nbytes
     rays = np.zeros((2, 8), np.float32)

@@ -17,6 +17,9 @@ typedef struct {
     __global const Emitter* emitters;
     __global const float* emitter_cdf;  /* running CDF over emitters by power, last = 1 */
     __global const EmitTri* emit_tris;
+    __global const float* inner_nodes;  /* BVH without the triangles on the hull box's faces */
+    __global const float* inner_tris;
+    __global const int* inner_tri_shape;
     SceneInfo info;
 } Scene;
 
@@ -26,14 +29,18 @@ typedef struct {
     __global const int* scene_sphere_shape, __global const Shape* scene_shapes,                  \
     __global const Bsdf* scene_bsdfs, __global const Medium* scene_media,                        \
     __global const Emitter* scene_emitters, __global const float* scene_emitter_cdf,             \
-    __global const EmitTri* scene_emit_tris, __global const SceneInfo* scene_info
+    __global const EmitTri* scene_emit_tris, __global const float* scene_inner_nodes,          \
+    __global const float* scene_inner_tris, __global const int* scene_inner_tri_shape,           \
+    __global const SceneInfo* scene_info
 
 #define SCENE_INIT(s)                                                                           \
     Scene s;                                                                                    \
     s.nodes = scene_nodes; s.tris = scene_tris; s.tri_shape = scene_tri_shape;                  \
     s.spheres = scene_spheres; s.sphere_shape = scene_sphere_shape; s.shapes = scene_shapes;    \
     s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
-    s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris; s.info = *scene_info
+    s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris;                          \
+    s.inner_nodes = scene_inner_nodes; s.inner_tris = scene_inner_tris;                         \
+    s.inner_tri_shape = scene_inner_tri_shape; s.info = *scene_info
 
 /* Distance along unit d from o to where the ray leaves the scene's bounding sphere (0 if o is
  * already outside and moving away). Rays escaping inside an unbounded medium stop there (A.4). */

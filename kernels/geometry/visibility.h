@@ -42,8 +42,30 @@ inline float3 vis_exp_neg(float3 tau)
     return (float3)(exp(-tau.x), exp(-tau.y), exp(-tau.z));
 }
 
-inline float3 shadow_transmittance(const Scene* s, float3 from, float3 to, int medium)
+/* Strictly inside the hull box (SceneInfo hl, hh): see shadow_transmittance. */
+ALWAYS_INLINE int vis_inside_hull(const SceneInfo* i, float3 p)
 {
+    return p.x > i->hlx && p.x < i->hhx && p.y > i->hly && p.y < i->hhy && p.z > i->hlz && p.z < i->hhz;
+}
+
+inline float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, int medium)
+{
+    /* Both ends inside the (convex) hull box: the segment cannot meet the triangles on the box's
+     * faces (a closed room's walls), so it is traced against the inner BVH, which lacks them;
+     * with no inner geometry at all the connection needs no ray. */
+    Scene inner;
+    const Scene* s = s_all;
+    if (vis_inside_hull(&s_all->info, from) && vis_inside_hull(&s_all->info, to)) {
+        if (s_all->info.inner_num_tris == 0 && s_all->info.num_spheres == 0) {
+            if (medium < 0) return (float3)(1.0f);
+            return vis_exp_neg(vis_sigma_t(s_all, medium) * length(to - from));
+        }
+        inner = *s_all;
+        inner.nodes = s_all->inner_nodes;
+        inner.tris = s_all->inner_tris;
+        inner.tri_shape = s_all->inner_tri_shape;
+        s = &inner;
+    }
     const float tmax = 1.0f - VIS_END_EPS;
     float3 d = to - from;
     int first = scene_any_shape(s, from, d, 0.0f, tmax);

@@ -70,10 +70,14 @@ EMITTER = struct("Emitter", [("type", I), ("shape", I), ("first_tri", I), ("num_
 EMIT_TRI = struct("EmitTri", _xyz("p0") + _xyz("e1") + _xyz("e2") + _xyz("n") + [("cdf", F),
                   ("emitter", I), ("_pad0", I), ("_pad1", I)])
 
-# Scene-wide numbers. The bounding sphere cuts rays that escape inside an unbounded medium.
+# Scene-wide numbers. The bounding sphere (bc, br) cuts rays that escape inside an unbounded
+# medium. The hull box (hl, hh: the scene's AABB shrunk by a margin) bounds the region where a
+# connection with both ends inside the box cannot touch the triangles lying on the AABB's faces
+# (the walls of a closed room): such connections use the smaller "inner" BVH without them.
 SCENE_INFO = struct("SceneInfo", [("num_tris", I), ("num_spheres", I), ("num_nodes", I),
                                   ("num_emitters", I), ("num_emit_tris", I), ("max_depth", I),
-                                  ("rr_depth", I), ("_pad0", I)] + _xyz("bc") + [("br", F)])
+                                  ("rr_depth", I), ("inner_num_tris", I)] + _xyz("bc") + [("br", F)]
+                    + _xyz("hl") + [("_pad1", F)] + _xyz("hh") + [("_pad2", F)])
 
 # --- light tracing --------------------------------------------------------------------------------
 # A Virtual Ray Light (§2): segment start s, unit direction d, length, medium, RGB power Φ

@@ -37,6 +37,7 @@ PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = np.array([0.212671, 0.715160, 0.072169])
 RR_DEPTH = 5
 BOUND_MARGIN = 1e-3     # relative margin of the bounding sphere
+HULL_MARGIN = 1e-5      # relative tolerance of "lies on a face of the scene's AABB"
 
 
 def luminance(rgb):
@@ -110,9 +111,32 @@ class DeviceScene:
         self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
         self.sphere_shape = np.array(sshape, dtype=np.int32)
         self.bvh = build_bvh(self.triangles, self.spheres)
+        # the inner BVH: every triangle except those lying on a face of the hull box
+        self.hull_lo, self.hull_hi, on_hull = self._hull_triangles()
+        inner = np.flatnonzero(~on_hull)
+        self.inner_bvh = build_bvh(self.triangles[inner], self.spheres)
+        ii = self.inner_bvh.tri_index
+        self.inner_tri_shape = np.where(ii >= 0, self.tri_shape_input[inner][np.maximum(ii, 0)]
+                                        if len(ii) and len(inner) else -1, -1).astype(np.int32)
         ti = self.bvh.tri_index
         self.tri_shape = np.where(ti >= 0, self.tri_shape_input[np.maximum(ti, 0)] if len(ti) else ti,
                                   -1).astype(np.int32)
+
+    def _hull_triangles(self):
+        """The scene AABB (lo, hi) and which triangles lie on one of its faces. A segment whose
+        two ends are strictly inside the box shrunk by HULL_MARGIN cannot meet those triangles
+        (the box is convex), so its shadow ray may skip them (geometry/visibility.h)."""
+        lo, hi = self.scene.bounds()
+        ext = float(np.max(hi - lo)) if np.all(np.isfinite(hi - lo)) else 0.0
+        eps = HULL_MARGIN * max(ext, 1e-12)
+        t = self.triangles
+        if len(t) == 0 or ext == 0.0:
+            return lo, hi, np.zeros(len(t), dtype=bool)
+        on = np.zeros(len(t), dtype=bool)
+        for axis in range(3):
+            c = t[:, :, axis]
+            on |= np.all(np.abs(c - lo[axis]) <= eps, axis=1) | np.all(np.abs(c - hi[axis]) <= eps, axis=1)
+        return lo + 2 * eps, hi - 2 * eps, on
 
     def _shape_table(self):
         shapes = self.scene.shapes
@@ -240,6 +264,9 @@ class DeviceScene:
         r = 0.5 * float(np.linalg.norm(hi - lo))
         info["bcx"], info["bcy"], info["bcz"] = c
         info["br"] = r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+        info["inner_num_tris"] = self.inner_bvh.num_slots
+        info["hlx"], info["hly"], info["hlz"] = self.hull_lo
+        info["hhx"], info["hhy"], info["hhz"] = self.hull_hi
         return info
 
     def _camera(self):
@@ -273,12 +300,16 @@ class DeviceScene:
             "emitters": self._buf(self.emitters, dtypes.EMITTER),
             "emitter_cdf": self._buf(self.emitter_cdf, np.float32),
             "emit_tris": self._buf(self.emit_tris, dtypes.EMIT_TRI),
+            "inner_nodes": self._buf(self.inner_bvh.nodes, np.float32),
+            "inner_tris": self._buf(self.inner_bvh.tris, np.float32),
+            "inner_tri_shape": self._buf(self.inner_tri_shape, np.int32),
             "info": self._buf(self.info, dtypes.SCENE_INFO),
         }
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
     ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "shapes", "bsdfs",
-                 "media", "emitters", "emitter_cdf", "emit_tris", "info")
+                 "media", "emitters", "emitter_cdf", "emit_tris", "inner_nodes", "inner_tris",
+                 "inner_tri_shape", "info")
 
     def args(self):
         """The buffers in ``SCENE_ARGS`` order."""
