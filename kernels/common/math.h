@@ -30,8 +30,10 @@ inline void make_frame(float3 n, float3* s, float3* t)
 }
 
 /* A point offset off a surface along its geometric normal, to the side of direction d. */
-inline float3 offset_ray(float3 p, float3 n, float3 d)
+ALWAYS_INLINE float3 offset_ray(float3 p, float3 n, float3 d)
 {
-    float scale = RAY_EPS * (1.0f + fabs(p.x) + fabs(p.y) + fabs(p.z));
-    return p + (dot(n, d) >= 0.0f ? scale : -scale) * n;
+    float ax = p.x < 0.0f ? -p.x : p.x, ay = p.y < 0.0f ? -p.y : p.y, az = p.z < 0.0f ? -p.z : p.z;
+    float scale = RAY_EPS * (1.0f + ax + ay + az);
+    float k = (n.x * d.x + n.y * d.y + n.z * d.z) >= 0.0f ? scale : -scale;
+    return (float3)(p.x + k * n.x, p.y + k * n.y, p.z + k * n.z);
 }

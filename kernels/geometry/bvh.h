@@ -30,6 +30,7 @@
  * direction components are fine (replaced by ±1e-30 for the slab reciprocal only).
  */
 #pragma once
+#include "common/math.h"
 
 #define BVH_STACK_SIZE 64   /* = vrlcl.bvh.STACK_SIZE */
 #define BVH_NODE_FLOATS 64
@@ -52,7 +53,7 @@ typedef struct {
 #endif
 } BvhRay;
 
-inline BvhRay bvh_ray(float3 o, float3 d)
+ALWAYS_INLINE BvhRay bvh_ray(float3 o, float3 d)
 {
     BvhRay r;
     r.o = o; r.d = d;
@@ -68,7 +69,7 @@ inline BvhRay bvh_ray(float3 o, float3 d)
 
 /* float8 slab test of the 8 children of one node: entry distances *tn, returns the hit mask
  * (-1 per hit lane). Robust: far distances are scaled by 1 + 2*gamma(3) (Ize 2013). */
-inline int8 bvh_node_test(__global const float8* node, const BvhRay* r, float tmin, float tmax,
+ALWAYS_INLINE int8 bvh_node_test(__global const float8* node, const BvhRay* r, float tmin, float tmax,
                           float8* tn_out)
 {
     float8 ix = (float8)(r->ix), iy = (float8)(r->iy), iz = (float8)(r->iz);
@@ -93,7 +94,7 @@ inline int8 bvh_node_test(__global const float8* node, const BvhRay* r, float tm
 }
 
 /* Möller–Trumbore on one block of 4 triangles: the hit mask (-1 per lane) and distances. */
-inline int4 bvh_block_test(__global const float4* blk, const BvhRay* r, float tmin, float tmax,
+ALWAYS_INLINE int4 bvh_block_test(__global const float4* blk, const BvhRay* r, float tmin, float tmax,
                            float4* t_out)
 {
     float4 dx = (float4)(r->d.x), dy = (float4)(r->d.y), dz = (float4)(r->d.z);
@@ -132,7 +133,7 @@ inline int4 bvh_block_test(__global const float4* blk, const BvhRay* r, float tm
 #define BVH_STACK_GUARD() { sp = sp <= BVH_STACK_SIZE - 8 ? sp : BVH_STACK_SIZE - 8; }
 
 /* Closest triangle hit with t in (tmin, tmax): returns the slot index (-1: none), *t_hit. */
-inline int bvh_closest(__global const float* nodes, __global const float* tris, const BvhRay* r,
+ALWAYS_INLINE int bvh_closest(__global const float* nodes, __global const float* tris, const BvhRay* r,
                        float tmin, float tmax, float* t_hit)
 {
     int stack[BVH_STACK_SIZE];
@@ -194,7 +195,7 @@ inline int bvh_closest(__global const float* nodes, __global const float* tris, 
 }
 
 /* Any triangle hit with t in (tmin, tmax): returns a slot index of one hit (-1: none). */
-inline int bvh_any(__global const float* nodes, __global const float* tris, const BvhRay* r,
+ALWAYS_INLINE int bvh_any(__global const float* nodes, __global const float* tris, const BvhRay* r,
                    float tmin, float tmax)
 {
     int stack[BVH_STACK_SIZE];

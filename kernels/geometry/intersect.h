@@ -18,6 +18,7 @@
 #pragma once
 #include "common/scene.h"
 #include "geometry/bvh.h"
+#include "common/vmath.h"
 
 typedef struct {
     float t;
@@ -28,19 +29,19 @@ typedef struct {
 
 /* Nearest root of |o + t d - c|^2 = r^2 with t in (tmin, tmax), numerically stable form
  * (Haines et al., Ray Tracing Gems ch. 7). Returns 1 and *t on a hit. */
-inline int sphere_test(float4 sph, float3 o, float3 d, float tmin, float tmax, float* t)
+ALWAYS_INLINE int sphere_test(float4 sph, float3 o, float3 d, float tmin, float tmax, float* t)
 {
     float3 c = (float3)(sph.x, sph.y, sph.z);
     float r = sph.w < 0.0f ? -sph.w : sph.w;
-    float3 oc = o - c;
-    float a = dot(d, d);
-    float b = dot(oc, d);
-    float3 f = oc - (b / a) * d;
-    float disc = a * (r * r - dot(f, f));
+    float3 oc = vm_sub(o, c);
+    float a = vm_dot(d, d);
+    float b = vm_dot(oc, d);
+    float3 f = vm_madd(oc, -(b / a), d);
+    float disc = a * (r * r - vm_dot(f, f));
     if (!(disc >= 0.0f)) return 0;
-    float sq = sqrt(disc);
+    float sq = vm_sqrt(disc);
     float q = b >= 0.0f ? -(b + sq) : -(b - sq);
-    float c0 = dot(oc, oc) - r * r;
+    float c0 = vm_dot(oc, oc) - r * r;
     float t0 = c0 / q, t1 = q / a;
     float tlo = t0 < t1 ? t0 : t1, thi = t0 < t1 ? t1 : t0;
     if (tlo > tmin && tlo < tmax) { *t = tlo; return 1; }
@@ -82,7 +83,7 @@ inline int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* 
     return scene_intersect_range(s, o, d, 0.0f, tmax, hit);
 }
 
-inline int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
+ALWAYS_INLINE int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
 {
     for (int i = 0; i < s->info.num_spheres; ++i) {
         float ts;

@@ -21,26 +21,29 @@
 #include "common/math.h"
 #include "common/scene.h"
 #include "geometry/intersect.h"
+#include "common/vmath.h"
 
 #define VIS_END_EPS 1e-4f
 #define VIS_MAX_CROSSINGS 64
 
-inline float3 vis_sigma_t(const Scene* s, int medium)
+ALWAYS_INLINE float3 vis_sigma_t(const Scene* s, int medium)
 {
     if (medium < 0) return (float3)(0.0f);
     __global const Medium* m = s->media + medium;
     return (float3)(m->sigma_t[0], m->sigma_t[1], m->sigma_t[2]);
 }
 
-inline int vis_is_null(const Scene* s, int shape)
+ALWAYS_INLINE int vis_is_null(const Scene* s, int shape)
 {
     return s->bsdfs[s->shapes[shape].bsdf].type == BSDF_NULL;
 }
 
-inline float3 vis_exp_neg(float3 tau)
+ALWAYS_INLINE float3 vis_exp_neg(float3 tau)
 {
-    return (float3)(exp(-tau.x), exp(-tau.y), exp(-tau.z));
+    return (float3)(vm_exp(-tau.x), vm_exp(-tau.y), vm_exp(-tau.z));
 }
+
+ALWAYS_INLINE float vis_length(float3 d) { return vm_sqrt(vm_dot(d, d)); }
 
 /* Strictly inside the hull box (SceneInfo hl, hh): see shadow_transmittance. */
 ALWAYS_INLINE int vis_inside_hull(const SceneInfo* i, float3 p)
@@ -48,7 +51,7 @@ ALWAYS_INLINE int vis_inside_hull(const SceneInfo* i, float3 p)
     return p.x > i->hlx && p.x < i->hhx && p.y > i->hly && p.y < i->hhy && p.z > i->hlz && p.z < i->hhz;
 }
 
-inline float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, int medium)
+ALWAYS_INLINE float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, int medium)
 {
     /* Both ends inside the (convex) hull box: the segment cannot meet the triangles on the box's
      * faces (a closed room's walls), so it is traced against the inner BVH, which lacks them;
@@ -58,7 +61,7 @@ inline float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, i
     if (vis_inside_hull(&s_all->info, from) && vis_inside_hull(&s_all->info, to)) {
         if (s_all->info.inner_num_tris == 0 && s_all->info.num_spheres == 0) {
             if (medium < 0) return (float3)(1.0f);
-            return vis_exp_neg(vis_sigma_t(s_all, medium) * length(to - from));
+            return vis_exp_neg(vm_scale(vis_sigma_t(s_all, medium), vis_length(vm_sub(to, from))));
         }
         inner = *s_all;
         inner.nodes = s_all->inner_nodes;
@@ -67,11 +70,11 @@ inline float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, i
         s = &inner;
     }
     const float tmax = 1.0f - VIS_END_EPS;
-    float3 d = to - from;
+    float3 d = vm_sub(to, from);
     int first = scene_any_shape(s, from, d, 0.0f, tmax);
     if (first < 0) {                                   /* clear: one medium, one ray */
         if (medium < 0) return (float3)(1.0f);
-        return vis_exp_neg(vis_sigma_t(s, medium) * length(d));
+        return vis_exp_neg(vm_scale(vis_sigma_t(s, medium), vis_length(d)));
     }
     if (!vis_is_null(s, first)) return (float3)(0.0f);
     /* walk the null crossings in order; pieces are measured between the crossing points on the

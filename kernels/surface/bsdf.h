@@ -14,10 +14,10 @@
 inline float side_of(float3 n, float3 d) { return dot(n, d) >= 0.0f ? 1.0f : -1.0f; }
 
 /* The medium after leaving the surface along `d_out` (ALGORITHM.md A.4). */
-inline int medium_after(__global const Shape* sh, float3 n, float3 d_out, int current)
+ALWAYS_INLINE int medium_after(__global const Shape* sh, float3 n, float3 d_out, int current)
 {
     if (!sh->has_media) return current;
-    return dot(n, d_out) >= 0.0f ? sh->exterior : sh->interior;
+    return (n.x * d_out.x + n.y * d_out.y + n.z * d_out.z) >= 0.0f ? sh->exterior : sh->interior;
 }
 
 /* Unpolarised Fresnel reflectance for cos_i = cos of the incident angle (> 0) and relative
@@ -45,7 +45,7 @@ inline float3 sample_cosine(float3 n, float u1, float u2)
     return normalize(r * cos(phi) * s + r * sin(phi) * t + z * n);
 }
 
-inline float3 bsdf_reflectance(__global const Bsdf* b) { return (float3)(b->r, b->g, b->b); }
+ALWAYS_INLINE float3 bsdf_reflectance(__global const Bsdf* b) { return (float3)(b->r, b->g, b->b); }
 
 /* True for the delta/null events that the eye chain follows (Part A.1). */
 inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE; }
@@ -97,9 +97,9 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
 
 /* Diffuse BSDF value f (without cosine) for light arriving from direction wi (pointing away
  * from the surface, towards the light) and leaving towards wo (pointing to the viewer). */
-inline float3 diffuse_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+ALWAYS_INLINE float3 diffuse_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
 {
-    float ci = dot(n, wi), co = dot(n, wo);
+    float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; } }
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
     return bsdf_reflectance(b) * INV_PI_F;
