@@ -133,7 +133,8 @@ class Renderer:
         self.width, self.height = self.eye.width, self.eye.height
         self.layers = tuple(c for c in COMPONENTS if c in comps)
         self.film = Film(self.width, self.height, layers=self.layers)
-        self.history = []
+        self.history = []           # PassStats of the passes rendered by this object
+        self.prior_totals = {}      # totals of the passes a resumed render started with
 
         # slices from the pixel-centre first hits (§6), once per render
         t0 = time.perf_counter()
@@ -266,15 +267,17 @@ class Renderer:
         return self.lights.nonfinite_paths
 
     def totals(self):
-        """Sums over the passes rendered so far: pair evaluations and seconds per stage."""
-        secs = {}
+        """Sums over every pass in the film (a resumed render includes the saved ones): pair
+        evaluations, VRLs and seconds per stage."""
+        prior = self.prior_totals
+        secs = dict(prior.get("seconds", {}))
         for h in self.history:
             for k, v in h.seconds.items():
                 secs[k] = secs.get(k, 0.0) + v
         return {"passes": self.film.passes,
-                "n_prep": int(sum(h.n_prep for h in self.history)),
-                "n_rend": int(sum(h.n_rend for h in self.history)),
-                "vrls": int(sum(h.vrls for h in self.history)),
+                "n_prep": int(prior.get("n_prep", 0) + sum(h.n_prep for h in self.history)),
+                "n_rend": int(prior.get("n_rend", 0) + sum(h.n_rend for h in self.history)),
+                "vrls": int(prior.get("vrls", 0) + sum(h.vrls for h in self.history)),
                 "seconds": secs}
 
     def sidecar(self):
@@ -357,7 +360,5 @@ class Renderer:
             log.info("resume: keeping the saved N_p = %d light paths per pass", meta["num_paths"])
             r.num_paths = meta["num_paths"]
         r.film = film
-        tot = meta.get("totals", {})
-        r.history.append(PassStats(seconds=tot.get("seconds", {}), vrls=tot.get("vrls", 0),
-                                   n_prep=tot.get("n_prep", 0), n_rend=tot.get("n_rend", 0)))
+        r.prior_totals = meta.get("totals", {})
         return r
