@@ -1,0 +1,102 @@
+/* Stage: D, direct lighting at v1 (ALGORITHM.md Part A.2, row "direct").
+ *
+ * D owns the paths whose first non-delta vertex v1 (a medium point on an eye segment, or the
+ * chain end x_s) is joined to a light point v2 by a straight connection (null interfaces allowed,
+ * no delta event). One work-item per pixel; it reads the eye pass' buffers of the same pass
+ * (trace_eye.cl: segs[pixel * max_seg + k], k < hits[pixel].nseg, and hits[pixel]).
+ *
+ * Medium part, on every eye segment x(u) = e + u ω, u ∈ [0, U], in a medium with σs, phase f_p:
+ *   L_ss = β_seg ∫_0^U σs f_p(ω·wi) T(u) ∫_A Le T_sh(x(u), y) cos_l / |y − x(u)|² dA(y) du
+ * One light point y is drawn by power (pdf_A per area, or a point light's choice probability),
+ * then u equi-angularly towards y (Kulla & Fajardo 2012): with t_y = (y − e)·ω, D = distance from
+ * y to the line, θ_a = atan(−t_y/D), θ_b = atan((U − t_y)/D), u = t_y + D tan(θ_a + ξ(θ_b − θ_a)),
+ *   pdf(u) = D / ((θ_b − θ_a) |x(u) − y|²),
+ * so the 1/|x − y|² cancels and the one-sample estimate is
+ *   β_seg · σs f_p(ω·wi) T(u) · T_sh · Le cos_l/pdf_A · (θ_b − θ_a)/D     (area; cos_l one-sided)
+ *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light).
+ * T_sh: shadow_transmittance from x(u) in the segment's medium (nulls crossed, any other surface
+ * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, diffuse): lights/nee.h nee_surface times
+ * the chain throughput β_s (which already holds T over the chain).
+ *
+ * `samples` independent light samples are averaged per segment and at x_s. Output rgb[3·pixel+c]
+ * is D only (the eye pass writes E); samples that come out NaN/Inf are left out and counted in
+ * nonfinite[0]. Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
+ * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
+ * them), which is exact for chains without delta events and for max_depth = −1.
+ * RNG stream (seed, pass | pixel, STREAM_DIRECT, 0). */
+#include "common/scene.h"
+#include "common/rng.h"
+#include "lights/nee.h"
+
+#define STREAM_DIRECT 6u
+
+/* One single-scattering sample on eye segment sg (without its throughput β_seg). */
+inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
+{
+    EmitterSample es = nee_pick(s, rng);
+    float xi = rng_next(rng);
+    float U = sg.length;
+    if (!(es.pdf_area > 0.0f) || !(U > 0.0f)) return (float3)(0.0f);
+    Medium m = s->media[sg.medium];
+    float3 e = (float3)(sg.ox, sg.oy, sg.oz), w = (float3)(sg.dx, sg.dy, sg.dz);
+    float3 ey = es.p - e;
+    float ty = dot(ey, w);
+    float D = length(ey - ty * w);
+    float scale = 1.0f + fabs(e.x) + fabs(e.y) + fabs(e.z) + U;
+    if (!(D > 1e-7f * scale)) return (float3)(0.0f);   /* light on the segment's line: measure 0 */
+    float ta = atan2(-ty, D), tb = atan2(U - ty, D);
+    float dth = tb - ta;
+    if (!(dth > 0.0f)) return (float3)(0.0f);
+    float u = clamp(ty + D * tan(ta + xi * dth), 0.0f, U);
+    float3 x = e + u * w;
+    NeeLight nl = nee_connect(s, es, x);
+    if (!nee_nonzero(nl.le_g)) return (float3)(0.0f);
+    /* le_g = Le cos_l / (d² pdf_A) and 1/(d² pdf(u)) = dth / D: multiply le_g by d² dth / D */
+    float w_u = nl.dist * nl.dist * dth / D;
+    float3 ss = medium_sigma_s(m);
+    float3 T = hom_transmittance(medium_sigma_t(m), u);
+    float fp = phase_eval(medium_g(m), dot(w, nl.wi));
+    float3 c = ss * T * (fp * w_u) * nl.le_g;
+    if (!nee_nonzero(c)) return (float3)(0.0f);
+    return c * shadow_transmittance(s, x, nl.p, sg.medium);
+}
+
+inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite(c.z); }
+
+__kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
+                     int max_seg, int num_pixels, uint seed, uint pass, int samples,
+                     __global float* rgb, __global int* nonfinite)
+{
+    int pix = get_global_id(0);
+    if (pix >= num_pixels) return;
+    SCENE_INIT(s);
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, 0u);
+    EyeHit eh = hits[pix];
+    float3 L = (float3)(0.0f);
+    int bad = 0;
+    float inv = 1.0f / (float)(samples > 0 ? samples : 1);
+    if (s.info.max_depth < 0 || s.info.max_depth >= 2) {
+        __global const EyeSegment* my = segs + (size_t)pix * max_seg;
+        for (int k = 0; k < eh.nseg; ++k) {
+            EyeSegment sg = my[k];
+            float3 beta = (float3)(sg.tr, sg.tg, sg.tb);
+            for (int j = 0; j < samples; ++j) {
+                float3 c = beta * direct_segment(&s, sg, &rng) * inv;
+                if (finite3(c)) L += c; else ++bad;
+            }
+        }
+        if (eh.shape >= 0) {
+            float3 x = (float3)(eh.px, eh.py, eh.pz), n = (float3)(eh.nx, eh.ny, eh.nz);
+            float3 wo = (float3)(eh.wox, eh.woy, eh.woz);
+            float3 beta = (float3)(eh.tr, eh.tg, eh.tb);
+            for (int j = 0; j < samples; ++j) {
+                float3 c = beta * nee_surface(&s, eh.shape, x, n, wo, eh.medium, 0, &rng) * inv;
+                if (finite3(c)) L += c; else ++bad;
+            }
+        }
+    }
+    if (bad) atomic_add(nonfinite, bad);
+    rgb[3 * pix + 0] = L.x;
+    rgb[3 * pix + 1] = L.y;
+    rgb[3 * pix + 2] = L.z;
+}

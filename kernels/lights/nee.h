@@ -1,0 +1,142 @@
+/* Next-event estimation helpers shared by the D (direct.cl) and R (residual.cl) stages.
+ * ALGORITHM.md Part A.2 ("direct" and "residual" rows), A.4 (media and connections).
+ *
+ *   NeeLight nee_sample_light(const Scene* s, float3 x, Rng* rng)
+ *       A point on an emitter, chosen by power (lights/emitters.h sample_emitter_point), seen from
+ *       the shading point x: unit direction wi (x -> light), distance dist, and
+ *       le_g = Le · G / pdf, the emitted radiance converted to a solid-angle estimate at x:
+ *         area:  Le · cos_l / (dist² · pdf_area)   (cos_l = n_l·(−wi); one-sided: 0 from the back)
+ *         point: I / (dist² · pdf_choice)
+ *       so that  ∫ f(wi) L_direct(wi) dω ≈ f(wi) · le_g · T_shadow  (unbiased for any f).
+ *       Three uniform numbers are drawn from rng. It is nee_connect(nee_pick(rng), x): D picks
+ *       the point first and the shading point after it (equi-angular sampling towards it).
+ *   float3 nee_medium(s, x, d, medium, g, mis, rng)
+ *       f_p(d·wi) · le_g · T_shadow(x -> light) for a medium point x reached along propagation
+ *       direction d; σs is NOT included (the caller's free-flight event weight or its own
+ *       equi-angular weight carries σs).
+ *   float3 nee_surface(s, shape, x, n, wo, medium, mis, rng)
+ *       f_s(wi, wo) · |n·wi| · le_g · T_shadow at a diffuse surface point x (geometric normal n,
+ *       wo towards the viewer, `medium` the medium the path arrived in). The shadow ray starts at
+ *       x offset to the side of wi, in the medium on that side (bsdf.h medium_after, Mitsuba's
+ *       rule). Returns 0 for non-diffuse BSDFs (delta events cannot do NEE).
+ *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above.
+ *   float nee_pdf_sa(s, e, x, y, n_y): the solid-angle pdf with which NEE at x picks point y
+ *       (normal n_y) of area emitter e; nee_mis(a, b) = a²/(a² + b²) (Mitsuba's power heuristic).
+ *   mis != 0 multiplies both by the power-heuristic weight nee_mis(pdf_light, pdf_dir) against
+ *   the caller's phase / cosine-BSDF sampling (pdf_dir = f_p, resp. |cos|/π), for a caller that
+ *   also counts, with the complementary weight, the light its sampled direction hits straight
+ *   (R at v_k, k ≥ 2). Point lights (a delta) always get weight 1.
+ * Shadow rays (geometry/visibility.h shadow_transmittance) cross null interfaces and multiply the
+ * transmittance of every medium crossed; any other surface blocks them. Units: radiance
+ * W/(m² sr) (le_g), f_p and f_s in 1/sr. */
+#pragma once
+#include "common/scene.h"
+#include "common/rng.h"
+#include "lights/emitters.h"
+#include "geometry/visibility.h"
+#include "surface/bsdf.h"
+#include "vrl/media.h"
+
+typedef struct {
+    float3 p;        /* the light point */
+    float3 wi;       /* unit direction from the shading point to p */
+    float dist;      /* |p − x| */
+    float3 le_g;     /* Le · G / pdf (see above); 0 when the sample carries nothing */
+    float pdf_sa;    /* the sample's pdf per solid angle at x (0 for a point light: a delta) */
+} NeeLight;
+
+/* Draw an emitter point (three uniforms; pdf_area = 0 when the scene has no emitter). */
+inline EmitterSample nee_pick(const Scene* s, Rng* rng)
+{
+    float u0 = rng_next(rng), u1 = rng_next(rng), u2 = rng_next(rng);
+    EmitterSample es;
+    if (s->info.num_emitters <= 0) {
+        es.p = es.n = es.le = (float3)(0.0f);
+        es.pdf_area = 0.0f; es.emitter = -1; es.medium = NO_MEDIUM;
+        return es;
+    }
+    return sample_emitter_point(s, u0, u1, u2);
+}
+
+/* The connection of shading point x to the emitter point es (see the top comment). */
+inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
+{
+    NeeLight nl;
+    nl.le_g = (float3)(0.0f);
+    nl.wi = (float3)(0.0f, 0.0f, 1.0f);
+    nl.dist = 0.0f;
+    nl.pdf_sa = 0.0f;
+    nl.p = es.p;
+    if (!(es.pdf_area > 0.0f)) return nl;
+    float3 v = es.p - x;
+    float d2 = dot(v, v);
+    if (!(d2 > 0.0f)) return nl;
+    float dist = sqrt(d2);
+    float3 wi = v / dist;
+    nl.wi = wi;
+    nl.dist = dist;
+    if (s->emitters[es.emitter].type == EMITTER_POINT) {
+        nl.le_g = es.le / (d2 * es.pdf_area);
+    } else {
+        float cos_l = -dot(es.n, wi);
+        if (cos_l > 0.0f) {
+            nl.le_g = es.le * (cos_l / (d2 * es.pdf_area));
+            nl.pdf_sa = es.pdf_area * d2 / cos_l;
+        }
+    }
+    return nl;
+}
+
+/* The pdf per solid angle with which nee_sample_light, called at x, picks the point y of area
+ * emitter e whose emitting-side normal is n_y (0 when y faces away from x). Area emitters are
+ * sampled uniformly by area after the choice by power (lights/emitters.h). */
+inline float nee_pdf_sa(const Scene* s, int e, float3 x, float3 y, float3 n_y)
+{
+    __global const Emitter* em = &s->emitters[e];
+    if (em->type == EMITTER_POINT || !(em->area > 0.0f)) return 0.0f;
+    float pe = s->emitter_cdf[e] - (e > 0 ? s->emitter_cdf[e - 1] : 0.0f);
+    float3 v = x - y;
+    float d2 = dot(v, v);
+    float c = dot(n_y, v) / sqrt(d2);
+    return c > 0.0f ? (pe / em->area) * d2 / c : 0.0f;
+}
+
+/* Mitsuba 3's MIS weight (power heuristic) of a strategy with pdf a against one with pdf b. */
+inline float nee_mis(float a, float b)
+{
+    float a2 = a * a, b2 = b * b;
+    return a2 > 0.0f ? a2 / (a2 + b2) : 0.0f;
+}
+
+inline NeeLight nee_sample_light(const Scene* s, float3 x, Rng* rng)
+{
+    return nee_connect(s, nee_pick(s, rng), x);
+}
+
+inline int nee_nonzero(float3 c) { return c.x > 0.0f || c.y > 0.0f || c.z > 0.0f; }
+
+inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g, int mis, Rng* rng)
+{
+    NeeLight nl = nee_sample_light(s, x, rng);
+    if (!nee_nonzero(nl.le_g)) return (float3)(0.0f);
+    float fp = phase_eval(g, dot(d, nl.wi));
+    /* the phase sampler's pdf: f_p (sample_hg is exact; isotropic below |g| = 1e-3) */
+    float pdf_dir = fabs(g) < 1e-3f ? INV_4PI_F : fp;
+    float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, pdf_dir) : 1.0f;
+    return nl.le_g * (fp * w) * shadow_transmittance(s, x, nl.p, medium);
+}
+
+inline float3 nee_surface(const Scene* s, int shape, float3 x, float3 n, float3 wo, int medium, int mis,
+                          Rng* rng)
+{
+    __global const Shape* sh = &s->shapes[shape];
+    __global const Bsdf* b = &s->bsdfs[sh->bsdf];
+    NeeLight nl = nee_sample_light(s, x, rng);      /* always draw: fixed RNG use per vertex */
+    if (b->type != BSDF_DIFFUSE || !nee_nonzero(nl.le_g)) return (float3)(0.0f);
+    float3 f = diffuse_eval(b, n, nl.wi, wo);
+    if (!nee_nonzero(f)) return (float3)(0.0f);
+    float c = fabs(dot(n, nl.wi));
+    float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, c * INV_PI_F) : 1.0f;  /* cosine pdf */
+    int m = medium_after(sh, n, nl.wi, medium);
+    return f * (c * w) * nl.le_g * shadow_transmittance(s, offset_ray(x, n, nl.wi), nl.p, m);
+}
