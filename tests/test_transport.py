@@ -412,3 +412,26 @@ def test_render_mitsuba_writes_mean_and_variance(tmp_path):
     assert layers["beauty"].shape == (8, 8, 3) and layers["variance"].shape == (8, 8, 3)
     assert layers["beauty"].max() > 0 and (layers["variance"] >= 0).all()
     assert reference._header_passes(header) == 4
+
+
+# ------------------------------------------------------------------------------------------------
+# The whole product: the Renderer with adaptive clustering and every layer, against Mitsuba
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name, passes", [("fog-room", 96), ("glass-medium", 96)])
+def test_renderer_adaptive_beauty_matches_mitsuba(tmp_path, name, passes):
+    """`Renderer` as the CLI runs it (adaptive clustering, direct + vrl + residual layers):
+    its beauty must match Mitsuba 3 volpath with the same statistics as above."""
+    from vrlcl.integrator import Renderer, Settings
+    r = Renderer(_scene(name), Settings(method="adaptive", vrls=150, seed=21, alpha=16,
+                                        slices=24, residual_samples=32))
+    terms = Terms((r.height, r.width, 3))
+    zero = np.zeros((r.height, r.width, 3))
+
+    def add(renderer, _stats):
+        im = renderer.last_pass_images
+        terms.add({"E": zero, "D": im["direct"], "V": im["vrl"], "R": im["residual"]})
+
+    r.run(passes=passes, progress=False, callback=add)
+    assert np.allclose(terms.mean(), r.film.beauty(), rtol=1e-5, atol=1e-7)
+    assert r.sidecar()["pair_evaluations"]["preprocessing"] > 0
+    check_against_reference(terms, name, tmp_path)

@@ -4,6 +4,8 @@
                  [--method adaptive|fixed|unclustered] [--beta B] [--slices S] [--alpha A]
                  [--seed S] [--device D] [--resume] [--aux] [--quiet]
     vrlcl devices
+    vrlcl reference SCENE.xml -o REF.exr --spp N     (Mitsuba 3 reference, needs vrlcl[reference])
+    vrlcl compare A.exr B.exr [--png diff.png]       (means, per-pixel Z test)
     vrlcl bench ...
 
 Bad input gives one line ``vrlcl: error: ...`` (file and line where there is one) and exit
@@ -89,7 +91,8 @@ def build_parser():
 
     sub.add_parser("devices", help="list OpenCL devices")
 
-    from . import bench
+    from . import bench, reference
+    reference.add_parsers(sub)
     bench.add_parser(sub)
     return p
 
@@ -156,6 +159,9 @@ def main(argv=None):
             return cmd_render(args)
         if args.command == "devices":
             return cmd_devices(args)
+        if args.command in ("reference", "compare"):
+            from . import reference
+            return reference.run(args)
         from . import bench
         return bench.run(args)
     except VrlclError as e:

@@ -39,6 +39,7 @@ class Settings:
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
+    residual_samples: int = 4   # residual paths per pixel per pass (caustics are heavy-tailed)
 
     def validate(self):
         if self.method not in METHODS:
@@ -128,7 +129,8 @@ class Renderer:
         self.gather = Gather(self.dctx, self.dscene, self.eye)
         comps = settings.components
         self.direct = DirectLighting(self.dctx, self.dscene, self.eye) if "direct" in comps else None
-        self.residual = Residual(self.dctx, self.dscene, self.eye) if "residual" in comps else None
+        self.residual = (Residual(self.dctx, self.dscene, self.eye, samples=settings.residual_samples)
+                         if "residual" in comps else None)
         self.setup_seconds["kernels"] = time.perf_counter() - t0
         self.width, self.height = self.eye.width, self.eye.height
         self.layers = tuple(c for c in COMPONENTS if c in comps)
@@ -179,6 +181,7 @@ class Renderer:
             images["vrl"], nonfinite["vrl"] = self._vrl_term(seed, k, clock, st)
         with clock.stage("film"):
             self.film.add_pass(images, nonfinite=nonfinite)
+        self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
         st.seconds = clock.seconds
         self.history.append(st)
         return st
