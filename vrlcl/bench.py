@@ -8,6 +8,7 @@
         prints speed-ups over unclustered with error bars.
     vrlcl bench pairs SCENE [...]    VRL pair evaluations per second (with visibility)
     vrlcl bench rays                 BVH closest-hit and shadow-ray rates, BVH build time
+    vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
 
 Why the variance of one pass is an honest MSE here: passes use independent random numbers, so
 for an unbiased estimator the per-pixel sample variance over P passes estimates the MSE of one
@@ -46,6 +47,12 @@ def add_parser(sub):
     p.add_argument("--size", help="WxH film override")
     p.add_argument("--passes", type=int, default=3)
     p.add_argument("--device")
+    t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
+                      "and equal-time efficiency against Mitsuba 3 volpath")
+    t.add_argument("scenes", nargs="*", help="names in scenes/tests (default: all with references)")
+    t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
+    t.add_argument("--json")
+    t.add_argument("--device")
     r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh and the 1M build time")
     r.add_argument("--rays", type=int, default=1 << 20)
     r.add_argument("--build-triangles", type=int, default=1_000_000)
@@ -283,5 +290,75 @@ def _cmd_rays(args):
     return 0
 
 
+def _mse(img, ref, ref_var):
+    """MSE of ``img`` against a reference mean, less the reference's own variance of the mean
+    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference)."""
+    return float(np.mean((img - ref) ** 2) - np.mean(ref_var))
+
+
+def transport(names, seconds=20.0, device=None):
+    """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
+    difference from the reference per channel, and the equal-time efficiency 1/(MSE × seconds)
+    of vrlcl (adaptive, every layer) against Mitsuba 3 volpath, both rendered now in one run."""
+    import tempfile
+    from pathlib import Path
+    from . import imageio, reference
+    from .integrator import Renderer, Settings
+    from .scene import load_scene
+    root = Path(__file__).resolve().parent.parent
+    refdir = root / "tests" / "data" / "reference"
+    out = {}
+    for name in names:
+        xml = root / "scenes" / "tests" / f"{name}.xml"
+        ref = imageio.read_exr(refdir / f"{name}.exr")
+        r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77), device=device)
+        r.render_pass()                              # warm-up: first-launch compiles
+        r.film = type(r.film)(r.width, r.height, layers=r.layers)
+        r.history.clear()
+        r.run(seconds=seconds, progress=False)
+        t_v = sum(r.totals()["seconds"].values())
+        img = r.film.beauty()
+        row = {"vrlcl_seconds": t_v, "vrlcl_passes": r.film.passes,
+               "vrlcl_mse": _mse(img, ref["beauty"], ref["variance"]),
+               "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
+        try:
+            py_ok = reference.mitsuba_python()
+        except VrlclError:
+            py_ok = None
+        if py_ok:
+            with tempfile.TemporaryDirectory() as tmp:
+                probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2, seed=901)
+                spp = max(2, int(64 * seconds / max(probe["seconds"], 1e-3)) // 2 * 2)
+                info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2, seed=902)
+                m = imageio.read_exr(Path(tmp) / "m.exr")
+            row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
+                        "mitsuba_mse": _mse(m["beauty"], ref["beauty"], ref["variance"])})
+            row["efficiency_vs_mitsuba"] = ((row["mitsuba_mse"] * row["mitsuba_seconds"])
+                                            / (row["vrlcl_mse"] * row["vrlcl_seconds"]))
+        out[name] = row
+    return out
+
+
+def _cmd_transport(args):
+    from pathlib import Path
+    names = args.scenes or sorted(p.stem for p in (Path(__file__).resolve().parent.parent / "tests" /
+                                                   "data" / "reference").glob("*.exr")
+                                  if (Path(__file__).resolve().parent.parent / "scenes" / "tests" /
+                                      f"{p.stem}.xml").is_file())
+    res = transport(names, seconds=args.seconds, device=args.device)
+    print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "
+          f"{'Mitsuba MSE':>11} {'s':>6} {'efficiency':>10}")
+    for name, r in res.items():
+        d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
+        mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['efficiency_vs_mitsuba']:10.2f}"
+              if "mitsuba_mse" in r else f"{'(no Mitsuba)':>29}")
+        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(res, f, indent=1)
+    return 0
+
+
 def run(args):
-    return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays}[args.bench](args)
+    return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
+            "transport": _cmd_transport}[args.bench](args)
