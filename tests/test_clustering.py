@@ -458,3 +458,127 @@ def test_gather_of_the_csr_lists_is_unbiased_over_passes():
     mean = est.mean(axis=0)
     se = est.std(axis=0, ddof=1) / np.sqrt(passes)
     assert np.all(np.abs(mean - truth) <= Z5 * se + 1e-6 * truth)   # + float32 weight rounding
+
+
+# ---------------------------------------------------------------------------------------------
+# The lockstep machinery (many slices refined together): segments, lane-layout prefix sums
+# ---------------------------------------------------------------------------------------------
+
+from vrlcl import clustering as _cl   # noqa: E402  (internals, for the tests below)
+
+
+def test_segments_sort_prefix_and_first_min_match_per_segment_numpy():
+    rng = np.random.default_rng(40)
+    n = np.array([2, 1, 17, 16, 33, 5, 64, 3])             # around the lane width 16
+    sg = _cl._Segments(n)
+    T, d = int(n.sum()), 5
+    table = np.vstack([rng.standard_normal((T, d)), np.zeros((1, d))])
+    rows = rng.permutation(T)
+    starts = np.concatenate([[0], np.cumsum(n)[:-1]])
+    # sort every segment by a key in [-1, 1]
+    key = rng.uniform(-1, 1, T)
+    o = sg.argsort(key)
+    for a, m in zip(starts, n):
+        assert set(o[a:a + m]) == set(range(a, a + m)) and np.all(np.diff(key[o[a:a + m]]) >= 0)
+    # prefix sums in the lane layout: C[b] + P[l, b] is the inclusive per-segment cumsum
+    X, _ = sg.lay_out(table, rows)
+    P, C, tot = sg.prefix(X)
+    for q, (a, m) in enumerate(zip(starts, n)):
+        ref = np.cumsum(table[rows[a:a + m]], axis=0)
+        slot = sg.slot[a:a + m]
+        lane, blk = np.divmod(slot, sg.NB)
+        assert np.allclose(C[blk] + P[lane, blk], ref, rtol=1e-13, atol=1e-13)
+        assert np.allclose(tot[q], ref[-1], rtol=1e-13, atol=1e-13)
+    # first minimum per segment, in flat order, with ties
+    f = np.full((_cl._LANES, sg.NB), np.inf)
+    vals = rng.integers(0, 3, T).astype(float)
+    f.ravel()[sg.slot] = vals
+    at = sg.lane_first_min(f)
+    for q, (a, m) in enumerate(zip(starts, n)):
+        assert at[q] == sg.slot[a + int(np.argmin(vals[a:a + m]))]
+
+
+def test_prefix_sums_do_not_leak_rounding_across_segments():
+    # a dim segment after a bright one keeps its own relative accuracy
+    n = np.array([40, 40])
+    sg = _cl._Segments(n)
+    rng = np.random.default_rng(41)
+    vals = np.concatenate([1e12 * rng.random(40), 1e-6 * rng.random(40)])
+    table = np.append(vals, 0.0)[:, None]
+    X, _ = sg.lay_out(table, np.arange(80))
+    P, C, tot = sg.prefix(X)
+    lane, blk = np.divmod(sg.slot[40:], sg.NB)
+    got = (C[blk] + P[lane, blk])[:, 0]
+    assert np.allclose(got, np.cumsum(vals[40:]), rtol=1e-14, atol=0)
+
+
+def lockstep_case(rng, S=9, rows=6, N=70):
+    """A stack of S slices (different row counts) with local zero columns and a zero VRL."""
+    A = rng.random((S * rows, N)) ** 3 * (rng.random((S * rows, N)) < 0.8)
+    A[:, 3] = 0.0
+    rs = np.repeat(np.arange(S), rows)
+    rs[::7] = -1                                             # fallback-only rows
+    xi2 = (0.3 * A) ** 2 * rng.uniform(0.5, 1.5, A.shape)
+    order = np.argsort(rs, kind="stable")
+    bounds = np.searchsorted(rs[order], np.arange(S + 1))
+    stack = _cl._slice_stack(A, xi2, _cl._row_var(A, xi2), order, bounds, False, _cl.FLOOR)
+    zero = ~((A != 0).any(axis=0) | (xi2 != 0).any(axis=0))
+    return A, xi2, order, bounds, stack, zero
+
+
+def test_lockstep_best_split_equals_brute_force_per_slice():
+    """One lockstep round on all slices: every slice's chosen split point and halves' costs
+    equal the prefix-sum split of its own LocalMatrix (split_costs) for the same order."""
+    rng = np.random.default_rng(42)
+    A, xi2, order, bounds, stack, zero = lockstep_case(rng)
+    ref = _cl._Refiner(stack, zero, np.random.default_rng(43))
+    S = stack.S
+    before = ref.perm.copy()
+    ref.split(np.arange(S))                                  # S > _FEW: the lockstep path
+    for s in range(S):
+        rows = order[bounds[s]:bounds[s + 1]]
+        local = LocalMatrix(A[rows], xi2[rows])
+        n = int(ref.node[s, 0, 1])                           # the root: [0, n)
+        sorted_cols = ref.perm[s, :n]
+        assert set(sorted_cols) == set(before[s, :n])
+        costs = split_costs(local, sorted_cols)
+        k = int(ref.node[s, 2, 1])                           # head = [0, k)
+        assert np.isclose(costs[k - 1], costs.min(), rtol=1e-10, atol=1e-12 * abs(costs).max())
+        for node, members in ((2, sorted_cols[:k]), (3, sorted_cols[k:])):
+            tot, I = local.cost(members)
+            assert np.isclose(ref.node[s, node, 2], tot, rtol=1e-10)
+            assert np.isclose(ref.node[s, node, 3], I, rtol=1e-10)
+
+
+def test_lockstep_and_single_slice_refinements_agree_in_distribution():
+    """The lockstep refinement of a stack and refine_adaptive of each slice alone (the same
+    algorithm, other code and random streams) give the same mean number of clusters and mean c,
+    within 5 standard errors."""
+    rng = np.random.default_rng(44)
+    A, xi2, order, bounds, stack, zero = lockstep_case(rng)
+    S = stack.S
+    rho = np.full(S, 0.05)
+    M = 120
+    lock, single = np.zeros((M, S, 2)), np.zeros((M, S, 2))
+    locals_ = [LocalMatrix(A[order[bounds[s]:bounds[s + 1]]], xi2[order[bounds[s]:bounds[s + 1]]])
+               for s in range(S)]
+    for m in range(M):
+        ref, steps, trace = _cl._refine_adaptive(stack, zero, rho, np.random.default_rng(1000 + m))
+        K = np.bincount(ref.clusters(steps)[0], minlength=S)
+        cbest = np.array([min(c[list(a).index(s)] for a, c in trace if s in a) for s in range(S)])
+        lock[m] = np.stack([K, cbest], axis=1)
+        for s, local in enumerate(locals_):
+            res = refine_adaptive(local, zero, rho[s], np.random.default_rng(5000 + m * S + s))
+            single[m, s] = res.K, min(res.c_trace)
+    for i in range(2):
+        d = lock[..., i].mean(axis=0) - single[..., i].mean(axis=0)
+        se = np.sqrt(lock[..., i].var(axis=0, ddof=1) / M + single[..., i].var(axis=0, ddof=1) / M)
+        tol = Z5 * se + 1e-12 * np.abs(single[..., i]).mean(axis=0)
+        assert np.all(np.abs(d) <= tol), (i, d, se)
+
+
+def test_benchmark_helper_runs_and_compares():
+    out = _cl.benchmark_cluster_pass(R=120, N=40, S=12, repeats=2, seed=1,
+                                     reference=_cl.cluster_pass)
+    assert len(out["cpu"]) == 2 and out["cpu_min"] > 0 and out["reference_cpu_min"] > 0
+    assert out["speedup"] > 0 and 1 <= out["clusters_per_slice"] <= 41

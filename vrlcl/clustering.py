@@ -56,20 +56,40 @@ mean [§5]. For a cluster C: w_l column weights, W_C = Σ_{l∈C} w_l, S_i = Σ_
     Q_k, X_k, E_k, S_k be the sums over its first k members. Then for k = 1..n−1
         head(k) = W_k Q_k − ‖S_k‖²_λ + E_k,
         tail(k) = (W_n − W_k)(Q_n − Q_k) − (‖S_n‖²_λ − 2⟨S_n, S_k⟩_λ + ‖S_k‖²_λ) + (E_n − E_k),
-    and k* = argmin head + tail: O(n log n + n·rows), vectorised as cumsum + einsum.
+    and k* = argmin head + tail (the first one): O(n log n + n·rows). With x_k = ⟨S_n, S_k⟩_λ
+    the k-dependent part is f(k) = W_k Q_k + (W_n − W_k)(Q_n − Q_k) + 2(x_k − ‖S_k‖²_λ).
     (E is Σ Ξ in the debiased form and 0 in the plug-in form; it does not move k*.)
 
-Implementation note: a local matrix is stored transposed and pre-scaled, B_l = sqrt(λ) ⊙ Â_·l
-(N × rows, C order), so ‖S‖²_λ is a plain dot product and a cluster's column block is a
-contiguous row gather. Clusters are ranges of a permutation (as in ALVRL), a split re-sorts its
-range in place, so any prefix of the split sequence can be restored without snapshots.
+Implementation note
+-------------------
+A local matrix is stored transposed and pre-scaled, one row per VRL: B_l = sqrt(λ) ⊙ Â_·l next
+to w_l, g_l²/w_l, Ξ_l/w_l, e_l, so the sums of (3) and (8) over a cluster are sums of its rows
+and ‖S‖²_λ is a plain dot product. Clusters are ranges of a permutation (as in ALVRL); a split
+re-sorts its range in place, so any prefix of the split sequence can be restored without
+snapshots (nodes remember the split step that created and the one that split them).
+
+All slices are refined in *lockstep* (_Refiner.split): every round, each slice still refining
+pops its worst cluster, and all these clusters are split by the same few numpy operations on
+the concatenation of their rows, one segment per slice (the slices' matrices are padded to a
+common row count with zero rows of weight λ = 0, and stacked in one table). The heap order and
+the stopping rule stay per slice and every split draws fresh random numbers, so each slice's
+clustering has the distribution it has when refined alone (the bits differ: the draws of all
+slices come interleaved from one generator). Per-segment sorting is one argsort of
+π + 4·segment (π ∈ [−1, 1]); per-segment prefix sums use a *lane layout* (segment entries
+dealt into blocks of L = 16 lanes: L − 1 vector additions within blocks, then the blocks' own prefix sums, padded per
+segment so that no rounding leaks from one slice into another). The two anchors ∝ w are drawn as
+an exponential race (the two smallest E_l/w_l, E_l ~ Exp(1)), which has exactly the distribution
+of §10.1's "draw ∝ w, then ∝ w with w_a = 0". Rounds with only a few slices left, and the
+fallback (one matrix, whose splits are inherently sequential), use _Refiner._split_single, the
+same steps on one cluster with scalar bookkeeping. Nothing here calls BLAS on large operands:
+OpenBLAS would run them on worker threads that then busy-wait, costing more CPU time than the
+whole clustering on a shared machine.
 
 API: cluster_pass(...) -> Clustering (the integrator's entry point). Pieces, testable alone:
 column_weights, trace_variance, cluster_cost (direct formulas), LocalMatrix, split_costs /
 best_split (prefix sums), refine_adaptive, refine_fixed, representative_table,
-sample_representatives.
+sample_representatives; benchmark_cluster_pass times cluster_pass on a synthetic pass.
 """
-import heapq
 import time
 from dataclasses import dataclass, field
 
@@ -78,7 +98,8 @@ import numpy as np
 __all__ = [
     "Clustering", "LocalMatrix", "column_weights", "trace_variance", "cluster_cost",
     "split_costs", "best_split", "refine_adaptive", "refine_fixed", "representative_table",
-    "sample_representatives", "cluster_pass", "FLOOR", "FALLBACK_UNDERSAMPLING",
+    "sample_representatives", "cluster_pass", "benchmark_cluster_pass", "FLOOR",
+    "FALLBACK_UNDERSAMPLING",
 ]
 
 FLOOR = 0.01                  # safety floor: fraction of the mean column weight [§9]
@@ -141,47 +162,86 @@ def cluster_cost(A, xi2, w, members, lam=None, debiased=False):
 
 
 # --------------------------------------------------------------------------------------------
-# The local matrix and splitting (§10)
+# Local matrices, stacked (§7–§10)
 # --------------------------------------------------------------------------------------------
 
-def _split_objective(cs, r):
-    """Split cost of (8) for k = 1..n−1 from the prefix sums cs of the sorted columns of
-    M = [B | w, g²/w, Ξ/w, e] (r = rows). Returns (f, const) with head(k) + tail(k) = f + const:
-      head + tail = W_k Q_k + (W_n − W_k)(Q_n − Q_k) − ‖S_n‖² + 2(⟨S_n, S_k⟩ − ‖S_k‖²) + E_n."""
-    Sk, Sn = cs[:-1, :r], cs[-1, :r]
-    Wk, Qk = cs[:-1, r], cs[:-1, r + 1]
-    Wn, Qn, En = cs[-1, r], cs[-1, r + 1], cs[-1, r + 3]
-    f = Wk * Qk + (Wn - Wk) * (Qn - Qk) + 2.0 * np.einsum("kr,kr->k", Sk, Sn - Sk)
-    return f, En - Sn @ Sn
+def _child_cost(W, Q, X, E, s2):
+    """(U+I, I) of clusters by (3) from their sums W, Q = Σ g²/w, X = Σ Ξ/w, E and
+    s2 = ‖S‖²_λ: U+I = W·Q − s2 + E, I = W·X."""
+    return W * Q - s2 + E, W * X
+
+
+class _LocalStack:
+    """The local matrices of S slices over the same N VRLs [§7–§10], padded to a common row count
+    r with zero rows (λ = 0: they add nothing to any sum), as one row table for the refinement to
+    gather from. Row j = l·S + s is VRL l of slice s; one extra all-zero row ends the table
+    (gathers pad with it):
+
+      F (N·S+1, r+5): [B_l | w_l, g_l²/w_l, Ξ_l/w_l, e_l | 1/‖B_l‖], B_l = sqrt(λ) ⊙ Â_·l,
+                      e = Ξ (debiased) or 0, 1/‖B_l‖ = 0 for a zero column. Sums of the first r+4
+                      columns over a cluster are the sums of (3) and (8);
+      w, Xi, nonzero (N·S+1,); v_trace, v_int_unc (S,).
+
+    Built from B (N, S, r) (any strides), a2 = Σ_i λ_i Â²_il = ‖B_l‖² and Ξ (N, S), V_trace (S,).
+    """
+
+    def __init__(self, B, a2, Xi, v_trace, debiased=False, floor=FLOOR):
+        N, S, r = B.shape
+        self.N, self.S, self.r = N, S, r
+        g2 = a2 if debiased else a2 + Xi                      # g_l² of (3)
+        g = np.sqrt(np.maximum(g2, 0.0))
+        mean = g.mean(axis=0) if N else np.zeros(S)
+        w = g + floor * np.where(mean > 0, mean, 1.0)         # [§9], as _weights_from_g2
+        self.F = F = np.zeros((N * S + 1, r + 5))
+        F[:-1, :r].reshape(N, S, r)[...] = B
+        F[:-1, r], F[:-1, r + 1], F[:-1, r + 2] = w.ravel(), (g2 / w).ravel(), (Xi / w).ravel()
+        if debiased:
+            F[:-1, r + 3] = Xi.ravel()
+        nz = a2.ravel() > 0
+        F[:-1, r + 4][nz] = 1.0 / np.sqrt(a2.ravel()[nz])
+        self.w = np.ascontiguousarray(F[:, r])
+        self.Xi = np.append(Xi.ravel(), 0.0)
+        self.nonzero = np.append(nz, False)
+        self.v_int_unc = Xi.sum(axis=0)
+        self.v_trace = np.maximum(v_trace, 0.0)               # (4), clamped at 0
+
+    @classmethod
+    def of_rows(cls, A, xi2, lam, row_var, debiased=False, floor=FLOOR):
+        """One local matrix: all rows of A, xi2 (rows × N) with weights lam."""
+        B = (A * np.sqrt(lam)[:, None]).T[:, None, :]       # (no BLAS here, see _slice_stack)
+        return cls(B, np.einsum("i,il,il->l", lam, A, A)[:, None],
+                   np.einsum("i,il->l", lam, xi2)[:, None],
+                   np.atleast_1d(np.einsum("i,i->", lam, row_var)) if A.shape[1] >= 2
+                   else np.zeros(1), debiased, floor)
+
+    @property
+    def v_unc(self):
+        return self.v_trace + self.v_int_unc
+
+
+def _row_var(A, xi2):
+    """Per row the bracket of (4): N/(N−1) Σ_l (Â_il − Ā_i)² − Σ_l ξ̂²_il (0 if N < 2)."""
+    N = A.shape[-1]
+    if N < 2:
+        return np.zeros(A.shape[:-1])
+    dev = A - A.mean(axis=-1, keepdims=True)
+    return N / (N - 1.0) * np.einsum("...l,...l->...", dev, dev) - xi2.sum(axis=-1)
 
 
 class LocalMatrix:
-    """A slice's reduced matrix (rows × N) with everything the refinement needs [§7–§10].
-
-    M = [B | w, g²/w, Ξ/w, e] (N × (rows+4), C order): B = sqrt(λ)·Â transposed, the column
-    weights w [§9], and e = Ξ in the debiased form, else 0. Also the normalised columns Bn
-    (0 for zero columns), Ξ_l, V_trace and V_int^unc.
-    """
+    """A slice's reduced matrix (rows × N) with everything the refinement needs [§7–§10]: a
+    one-slice _LocalStack, with its per-VRL arrays as attributes: column weights w [§9], Ξ_l,
+    V_trace, V_int^unc and V_unc."""
 
     def __init__(self, A, xi2, lam=None, debiased=False, floor=FLOOR):
         A = np.asarray(A, dtype=np.float64)
         xi2 = np.asarray(xi2, dtype=np.float64)
-        self.n_rows, self.N = r, _ = A.shape
+        self.n_rows, self.N = r, N = A.shape
         self.debiased = bool(debiased)
-        lam = _lam(lam, r)
-        g2, Xi = _g2(A, xi2, lam, debiased)
-        w = _weights_from_g2(g2, floor)
-        self.M = np.empty((self.N, r + 4))
-        self.M[:, :r] = (A * np.sqrt(lam)[:, None]).T
-        self.M[:, r], self.M[:, r + 1], self.M[:, r + 2] = w, g2 / w, Xi / w
-        self.M[:, r + 3] = Xi if debiased else 0.0
-        self.B, self.w, self.Xi = self.M[:, :r], self.M[:, r], Xi
-        norm = np.sqrt(np.einsum("lr,lr->l", self.B, self.B))
-        self.nonzero_col = norm > 0
-        self.nonzero_list, self.xi_list = self.nonzero_col.tolist(), Xi.tolist()
-        self.Bn = self.B / np.where(self.nonzero_col, norm, 1.0)[:, None]   # 0 for zero columns
-        self.v_trace = trace_variance(A, xi2, lam)
-        self.v_int_unc = float(Xi.sum())
+        self.stack = _LocalStack.of_rows(A, xi2, _lam(lam, r), _row_var(A, xi2), debiased, floor)
+        self.w, self.Xi = self.stack.w[:N], self.stack.Xi[:N]
+        self.v_trace = float(self.stack.v_trace[0])
+        self.v_int_unc = float(self.stack.v_int_unc[0])
 
     @property
     def v_unc(self):
@@ -193,35 +253,38 @@ class LocalMatrix:
         if len(members) == 1:                         # exact singleton: U = 0, I = Ξ_l
             xi = float(self.Xi[members[0]])
             return xi, xi
-        r = self.n_rows
-        m = self.M[members]
+        r, m = self.n_rows, self.stack.F[members]
         S = m[:, :r].sum(axis=0)
-        g2 = m[:, r] * m[:, r + 1]
-        wm = m[:, r] if w is None else np.asarray(w, np.float64)[members]
+        if w is None:
+            W, Q, X, E = m[:, r:r + 4].sum(axis=0)
+            return tuple(float(v) for v in _child_cost(W, Q, X, E, S @ S))
+        wm = np.asarray(w, np.float64)[members]
         W = wm.sum()
-        return (float(W * (g2 / wm).sum() - S @ S + m[:, r + 3].sum()),
+        return (float(W * (m[:, r] * m[:, r + 1] / wm).sum() - S @ S + m[:, r + 3].sum()),
                 float(W * (self.Xi[members] / wm).sum()))
 
-    def direction(self, c1, c2, rng):
-        """Projection direction [§10.2]: raw δ = Â_c2 − Â_c1 (unnormalised: only the order of
-        the projections matters), or a random Gaussian direction if either column or the
-        difference is zero."""
-        if self.nonzero_list[c1] and self.nonzero_list[c2]:
-            d = self.B[c2] - self.B[c1]
-            if d @ d > 0:
-                return d                    # sorting needs no normalisation
-        while self.n_rows:
-            d = rng.standard_normal(self.n_rows)
-            if d @ d > 0:
-                return d
-        return np.zeros(0)
+
+# --------------------------------------------------------------------------------------------
+# Splitting (§10)
+# --------------------------------------------------------------------------------------------
+
+def _split_objective(W, Q, s2, x, Wn, Qn):
+    """The k-dependent part f(k) of head(k) + tail(k) in (8), from the head sums W_k, Q_k,
+    s2 = ‖S_k‖²_λ, x = ⟨S_n, S_k⟩_λ and the cluster's totals W_n, Q_n:
+        head + tail = W_k Q_k + (W_n − W_k)(Q_n − Q_k) + 2(x_k − s2_k)  −  ‖S_n‖²_λ + E_n."""
+    return W * Q + (Wn - W) * (Qn - Q) + 2.0 * (x - s2)
 
 
 def split_costs(local, order):
     """U+I of head + tail for every split point k = 1..n−1 of the columns `order` (in that
-    order) by prefix sums (8): the very code the refinement uses. For tests and best_split."""
-    f, const = _split_objective(np.cumsum(local.M[order], axis=0), local.n_rows)
-    return f + const
+    order) by prefix sums (8), with the objective the refinement uses. For tests and
+    best_split."""
+    r, m = local.n_rows, local.stack.F[np.asarray(order)]
+    P, n = np.cumsum(m, axis=0)[:-1], m.sum(axis=0)
+    S = P[:, :r]
+    f = _split_objective(P[:, r], P[:, r + 1], np.einsum("kr,kr->k", S, S), S @ n[:r],
+                         n[r], n[r + 1])
+    return f + (n[r + 3] - n[:r] @ n[:r])
 
 
 def best_split(local, order):
@@ -229,101 +292,371 @@ def best_split(local, order):
     return int(np.argmin(split_costs(local, order))) + 1
 
 
-class _Refiner:
-    """Clusters as ranges [a, b) of a permutation of the VRLs [ALVRL m_vrls]; a max-heap of the
-    splittable ones by U+I; the split history, so that any prefix of it can be restored."""
+_FEW = 6                  # a round with at most this many slices splits them one by one
+_LOG2_LANES = 4
+_LANES = 1 << _LOG2_LANES
 
-    def __init__(self, local, zero_mask, rng):
-        self.local, self.rng = local, rng
+
+class _Segments:
+    """m segments of n[q] ≥ 1 entries each, laid end to end: segment q is entries start[q] ..
+    start[q] + n[q] − 1, entry t the offset[t]-th of its segment.
+
+    The *lane layout* turns per-segment prefix sums into L − 1 vector additions: segment q
+    occupies nb[q] = ⌈n/L⌉ consecutive blocks from block bstart[q] of an (L, NB) grid, its
+    entry p at lane p mod L of block bstart[q] + ⌊p/L⌋; unused lanes are padding."""
+
+    def __init__(self, n, lanes=True):
+        self.n, self.m = n, n.size
+        self.start = np.cumsum(n) - n
+        self.seg = np.repeat(np.arange(self.m), n)
+        self.offset = np.arange(self.seg.size) - np.repeat(self.start, n)
+        if lanes:
+            self.nb = nb = (n + _LANES - 1) >> _LOG2_LANES
+            self.bstart = np.cumsum(nb) - nb
+            self.NB = int(nb.sum())
+            self.slot = ((self.offset & (_LANES - 1)) * self.NB + (self.offset >> _LOG2_LANES)
+                         + np.repeat(self.bstart, n))
+            self.bseg = np.repeat(np.arange(self.m), nb)
+
+    def unit_cumsum(self, x, total):
+        """Per-segment prefix sums of x / total[q] (each segment ends at 1). One running sum
+        serves all segments: it rises by 1 per segment, so subtracting each segment's start
+        costs at most log2(m) bits of precision whatever the segments' scales."""
+        c = np.cumsum(x / total[self.seg])
+        return c - np.concatenate([[0.0], c[self.start[1:] - 1]])[self.seg]
+
+    def argsort(self, key):
+        """The permutation of the flat order that sorts every segment by key ∈ [−1, 1]: one
+        argsort of key + 4·segment. (That quantises key to ~4m·2⁻⁵² ≈ 1e-13 for m = 100
+        segments, so only members whose projections agree to 13 digits may swap.)"""
+        return np.argsort(key + 4.0 * self.seg)
+
+    def lay_out(self, table, rows):
+        """table[rows] (rows in flat order) in the lane layout, as ((L·NB + 1) × d, the lane
+        grid's row indices into table): rows of the grid in lane-major order, then one zero row;
+        padding lanes get table's last row, which must be 0."""
+        take = np.full(_LANES * self.NB + 1, table.shape[0] - 1)
+        take[self.slot] = rows
+        return np.take(table, take, axis=0), take
+
+    def prefix(self, X):
+        """Prefix sums within every segment of X ((L·NB + 1) × d from lay_out, in flat order
+        along the lane grid), as (P, C, totals): P (L, NB, d) the sums within each block, C
+        (NB, d) the sums of the segment's earlier blocks — the prefix sum at lane l of block b
+        is C[b] + P[l, b] (C is kept apart: adding it would cost a pass over P) — and totals
+        (m, d) the segments' sums. X is overwritten."""
+        P = X[:-1].reshape(_LANES, self.NB, -1)
+        for l in range(1, _LANES):
+            np.add(P[l], P[l - 1], out=P[l])
+        # C: exclusive prefix sums of the block totals within each segment, on a grid with
+        # every segment's blocks padded to the same count (so sums stay inside a segment)
+        boff = np.arange(self.NB) - np.repeat(self.bstart, self.nb)
+        grid = np.zeros((int(self.nb.max()) + 1, self.m, P.shape[2]))
+        grid[boff + 1, self.bseg] = P[-1]
+        np.cumsum(grid, axis=0, out=grid)
+        return P, grid[boff, self.bseg], grid[self.nb, np.arange(self.m)]
+
+    def lane_first_min(self, f):
+        """Per segment, the lane-grid index l·NB + b of the first minimum in flat order of f
+        (L, NB)."""
+        fb = f.min(axis=0)
+        fmin = np.minimum.reduceat(fb, self.bstart)
+        hit = np.flatnonzero(fb == fmin[self.bseg])
+        blk = hit[np.searchsorted(hit, self.bstart)]
+        return (f[:, blk] == fmin).argmax(axis=0) * self.NB + blk
+
+
+# --------------------------------------------------------------------------------------------
+# Refinement (§10, §11): all slices in lockstep
+# --------------------------------------------------------------------------------------------
+
+_LO, _HI, _COST, _I = range(4)           # fields of a node: its range [lo, hi) of perm, U+I, I
+
+
+class _Refiner:
+    """Clusters of every slice of a _LocalStack as ranges [lo, hi) of a per-slice permutation
+    of the VRLs [ALVRL m_vrls], refined in lockstep: each call of split(act) lets every slice in
+    `act` pop its cluster with the largest U+I, and splits all of them together, on the
+    concatenation of their columns (one segment per slice).
+
+    Nodes (the clusters ever created) are kept per slice in creation order with the split step
+    that created them (born) and the one that split them (died), so the clustering after any
+    prefix of a slice's split sequence can be restored: a split re-sorts its range in place and
+    every later split only subdivides ranges."""
+
+    def __init__(self, stack, zero_mask, rng):
+        self.stack, self.rng = stack, rng
+        S, N, r = stack.S, stack.N, stack.r
         zero_mask = np.asarray(zero_mask, dtype=bool)
         nz, z = np.flatnonzero(~zero_mask), np.flatnonzero(zero_mask)
-        self.perm = np.concatenate([nz, z]).astype(np.int64)
-        self.nodes = []                    # (a, b, U+I, I)
-        self.heap = []
-        self.initial = []
-        if nz.size:
-            self.initial.append(self._add(0, nz.size))
-        if z.size:                          # the zero cluster: never split [§9]
-            self.initial.append(self._add(nz.size, self.perm.size, splittable=False))
-        self.history = []                   # (parent, child, child)
-        self._u, self._u_next = [], 0
-        self.total = sum(self.nodes[i][2] for i in self.initial)
+        perm = np.concatenate([nz, z]).astype(np.int64)
+        self.perm = np.tile(perm, (S, 1))
+        cap = 2 + 2 * max(nz.size - 1, 0)                 # initial nodes + 2 per possible split
+        self.node = np.zeros((S, cap, 4))
+        self.born = np.zeros((S, cap), np.int64)
+        self.died = np.full((S, cap), np.iinfo(np.int64).max)
+        self.key = np.full((S, cap), -np.inf)             # U+I of splittable leaves: the "heap"
+        initial = [(0, nz.size, True)] if nz.size else []
+        if z.size:                                        # the zero cluster: never split [§9]
+            initial.append((nz.size, N, False))
+        F3 = stack.F[:-1].reshape(N, S, stack.F.shape[1])
+        for i, (lo, hi, splittable) in enumerate(initial):
+            rows = perm[lo:hi, None] * S + np.arange(S)   # (members, S)
+            if hi - lo > N // 2:                          # all VRLs but a few
+                sums = F3.sum(axis=0) - F3[np.setdiff1d(np.arange(N), perm[lo:hi])].sum(axis=0)
+            else:
+                sums = F3[perm[lo:hi]].sum(axis=0)        # (S, r+5)
+            if hi - lo == 1:
+                c = I = stack.Xi[rows[0]]
+            else:
+                s2 = np.einsum("sr,sr->s", sums[:, :r], sums[:, :r])
+                c, I = _child_cost(*sums[:, r:r + 4].T, s2)
+            self.node[:, i] = np.stack([np.full(S, lo), np.full(S, hi), c, I], axis=1)
+            if splittable and hi - lo >= 2:
+                self.key[:, i] = c
+        self.K0 = len(initial)
+        self.nodes = np.full(S, self.K0)                  # nodes used, per slice
+        self.K = np.full(S, self.K0)                      # clusters now
+        self.steps = np.zeros(S, np.int64)                # splits done
+        self.open = (self.key[:, :self.K0] > -np.inf).sum(axis=1)   # splittable leaves
+        self.total = self.node[:, :self.K0, _COST].sum(axis=1)    # Σ_C U+I
 
-    def _add(self, a, b, cost=None, splittable=True):
-        if cost is None:
-            cost = self.local.cost(self.perm[a:b])
-        i = len(self.nodes)
-        self.nodes.append((a, b, cost[0], cost[1]))
-        if splittable and b - a >= 2:
-            heapq.heappush(self.heap, (-cost[0], i))
-        return i
+    def split(self, act):
+        """Every slice in `act` (which must have open > 0) pops its cluster with the largest
+        U+I and splits it [§10]."""
+        if act.size <= _FEW:                                  # e.g. the fallback; stragglers
+            for s in act.tolist():
+                self._split_single(s)
+            return
+        st, S, r = self.stack, self.stack.S, self.stack.r
+        j = self.key[act, :self.nodes[act].max()].argmax(axis=1)
+        self.key[act, j] = -np.inf
+        lo, hi, parent, _ = self.node[act, j].T
+        lo, n = lo.astype(np.int64), (hi - lo).astype(np.int64)
+        sg = _Segments(n)
+        slices = act[sg.seg]
+        pos = lo[sg.seg] + sg.offset                          # where each entry sits in perm
+        cols = self.perm[slices, pos]
+        U, grid_rows = sg.lay_out(st.F, cols * S + slices)    # the members' table rows, lane grid
+        L_NB = U.shape[0] - 1
+        # two distinct anchors ∝ w (the second as if w of the first were 0): the two smallest
+        # E_l / w_l, E_l ~ Exp(1) i.i.d. (an exponential race: the first is ∝ w, the second
+        # then ∝ w among the rest; padding has w = 0)  [§10.1]
+        with np.errstate(divide="ignore"):
+            race = (self.rng.standard_exponential(L_NB) / U[:-1, r]).reshape(_LANES, sg.NB)
+        a1 = sg.lane_first_min(race)
+        race.ravel()[a1] = np.inf
+        c1, c2 = grid_rows[a1], grid_rows[sg.lane_first_min(race)]
+        # project the normalised columns on δ = B_c2 − B_c1, sort every segment  [§10.2–3]
+        pi = self._projections(sg, U, c1, c2)
+        order = sg.argsort(pi.ravel()[sg.slot])
+        self.perm[slices, pos] = cols[order]
+        # the members in sorted order, on the lane grid (from U: no second gather from F)
+        take = np.full(L_NB + 1, L_NB)
+        take[sg.slot] = sg.slot[order]
+        X = np.take(U, take, axis=0)
+        # the best split point by prefix sums (8) [§10.4–5]; the halves' sums
+        k, head, tail = self._best_split(sg, X)
+        sorted_rows = grid_rows[take]
+        self._add_halves(act, j, lo, n, k, head, tail, parent, sorted_rows[sg.slot[sg.start]],
+                         sorted_rows[sg.slot[sg.start + n - 1]])
 
-    @property
-    def K(self):
-        return len(self.initial) + len(self.history)
-
-    def split_next(self):
-        """Pop the cluster with the largest U+I and split it [§10]. False if none is left."""
-        if not self.heap:
-            return False
-        _, i = heapq.heappop(self.heap)
-        a, b, cost, _ = self.nodes[i]
-        L, r = self.local, self.local.n_rows
-        cols = self.perm[a:b]
-        n = b - a
-        m = L.M[cols]
-        # two distinct columns ∝ w (the second with w of the first set to 0)  [§10.1]
-        cw = m[:, r].cumsum()
-        Wc = float(cw[-1])
-        u1, u2 = self._uniforms()
-        i1 = min(int(cw.searchsorted(u1 * Wc, side="right")), n - 1)
-        lo1 = float(cw[i1 - 1]) if i1 else 0.0
-        w1 = float(cw[i1]) - lo1
-        u = u2 * (Wc - w1)                  # uniform on [0, W − w1), skipping column i1
-        i2 = min(int(cw.searchsorted(u + w1 if u >= lo1 else u, side="right")), n - 1)
-        if i2 == i1:                        # only by rounding at a range end
-            i2 = i1 - 1 if i1 else i1 + 1
-        delta = L.direction(int(cols[i1]), int(cols[i2]), self.rng)
-        # project the normalised columns on δ and sort [§10.3]
-        o = (L.Bn[cols] @ delta).argsort(kind="stable")
-        first, last = int(cols[o[0]]), int(cols[o[-1]])
-        self.perm[a:b] = cols[o]            # (cols is a view of perm: read it before this)
-        # prefix sums and the best split point [§10.4–5]
-        cs = m[o].cumsum(axis=0)
-        f, _ = _split_objective(cs, r)
+    def _split_single(self, s):
+        """split() for slice s alone: the same steps on one cluster with 1-D arrays and scalar
+        bookkeeping, ~30 numpy calls instead of ~250 (for the fallback, whose splits are
+        sequential, and for the last few slices still refining)."""
+        st, rng, r, S = self.stack, self.rng, self.stack.r, self.stack.S
+        j = int(self.key[s, :self.nodes[s]].argmax())
+        self.key[s, j] = -np.inf
+        lo, hi = int(self.node[s, j, _LO]), int(self.node[s, j, _HI])
+        parent = self.node[s, j, _COST]
+        n = hi - lo
+        cols = self.perm[s, lo:hi].copy()
+        U = st.F[cols * S + s]
+        # anchors ∝ w (exponential race, as in split), direction, projections  [§10.1–3]
+        race = rng.standard_exponential(n) / U[:, r]
+        a1 = int(race.argmin())
+        race[a1] = np.inf
+        a2 = int(race.argmin())
+        delta = U[a2, :r] - U[a1, :r]
+        if r and not (U[a1, r + 4] > 0 and U[a2, r + 4] > 0 and delta.any()):
+            delta = self._gaussian(1)[0]
+        o = np.argsort(np.einsum("tr,r->t", U[:, :r], delta) * U[:, r + 4])
+        self.perm[s, lo:hi] = cols[o]
+        # prefix sums (8) in sorted order: cumsum for narrow rows; for wide rows (the fallback's
+        # R rows) a loop of row additions, ~2x faster, reading U in sorted order directly
+        if U.shape[1] <= 64:
+            P = np.cumsum(U[o, :r + 4], axis=0)
+        else:
+            P = np.empty((n, r + 4))
+            P[0] = U[o[0], :r + 4]
+            for i in range(1, n):
+                np.add(P[i - 1], U[o[i], :r + 4], out=P[i])
+        Sk = P[:-1, :r]
+        f = _split_objective(P[:-1, r], P[:-1, r + 1], np.einsum("kr,kr->k", Sk, Sk),
+                             np.einsum("kr,r->k", Sk, P[-1, :r]), P[-1, r], P[-1, r + 1])
         k = int(f.argmin()) + 1
-        # the halves' (U+I, I) from the same sums, each by (3); singletons exactly (Ξ, Ξ)
-        hd = cs[k - 1]
-        tl = cs[-1] - hd
-        if k == 1:
-            hc = (L.xi_list[first],) * 2
-        else:
-            W, Q, X, E = hd[r:].tolist()
-            hc = (W * Q - float(hd[:r] @ hd[:r]) + E, W * X)
-        if k == n - 1:
-            tc = (L.xi_list[last],) * 2
-        else:
-            W, Q, X, E = tl[r:].tolist()
-            tc = (W * Q - float(tl[:r] @ tl[:r]) + E, W * X)
-        c1 = self._add(a, a + k, hc)
-        c2 = self._add(a + k, b, tc)
-        self.total += hc[0] + tc[0] - cost
-        self.history.append((i, c1, c2))
-        return True
+        head = P[k - 1]
+        tail = P[-1] - head
+        # the halves' (U+I, I) by (3), singletons exactly (Ξ, Ξ); they become nodes a, a + 1
+        halves = []
+        for v, size, one in ((head, k, cols[o[0]]), (tail, n - k, cols[o[-1]])):
+            if size == 1:
+                c = I = float(st.Xi[one * S + s])
+            else:
+                W, Q, X, E = v[r:r + 4].tolist()
+                c, I = W * Q - float(v[:r] @ v[:r]) + E, W * X
+            halves.append((size, c, I))
+        a, step = int(self.nodes[s]), int(self.steps[s]) + 1
+        self.died[s, j] = step
+        for b, (nlo, nhi), (size, c, I) in zip((a, a + 1), ((lo, lo + k), (lo + k, hi)), halves):
+            self.node[s, b] = (nlo, nhi, c, I)
+            self.born[s, b] = step
+            if size >= 2:
+                self.key[s, b] = c
+        self.open[s] += (k >= 2) + (n - k >= 2) - 1
+        self.nodes[s], self.steps[s] = a + 2, step
+        self.K[s] += 1
+        self.total[s] += halves[0][1] + halves[1][1] - parent
 
-    def _uniforms(self):
-        if self._u_next >= len(self._u):    # draw uniforms in batches: one rng call per 64 splits
-            self._u, self._u_next = self.rng.random(128).tolist(), 0
-        self._u_next += 2
-        return self._u[self._u_next - 2], self._u[self._u_next - 1]
+    def _add_halves(self, act, j, lo, n, k, head, tail, parent, first, last):
+        """Make the halves [lo, lo+k) and [lo+k, lo+n) of the popped nodes j nodes a (head) and
+        a + 1 (tail) of their slices, with (U+I, I) by (3) from their sums (W, Q, X, E, ‖S‖²),
+        singletons exactly (Ξ, Ξ); `first`, `last`: the first and last member (table rows)."""
+        st = self.stack
+        hc, hI = _child_cost(*head)
+        tc, tI = _child_cost(*tail)
+        one = k == 1
+        hc[one] = hI[one] = st.Xi[first[one]]
+        one = k == n - 1
+        tc[one] = tI[one] = st.Xi[last[one]]
+        a = self.nodes[act]
+        step = self.steps[act] + 1
+        self.died[act, j] = step
+        both, ab = np.concatenate([act, act]), np.concatenate([a, a + 1])
+        cost = np.concatenate([hc, tc])
+        self.node[both, ab] = np.stack([np.concatenate([lo, lo + k]),
+                                        np.concatenate([lo + k, lo + n]),
+                                        cost, np.concatenate([hI, tI])], axis=1)
+        self.born[both, ab] = np.concatenate([step, step])
+        splittable = np.concatenate([k, n - k]) >= 2
+        self.key[both, ab] = np.where(splittable, cost, -np.inf)
+        self.open[act] += splittable.reshape(2, -1).sum(axis=0) - 1
+        self.nodes[act] = a + 2
+        self.steps[act] = step
+        self.K[act] += 1
+        self.total[act] += hc + tc - parent
 
-    def clusters(self, steps=None):
-        """Node ids of the clustering after the first `steps` splits (all if None)."""
-        active = dict.fromkeys(self.initial)
-        for parent, c1, c2 in self.history[:steps]:
-            del active[parent]
-            active[c1] = active[c2] = None
-        return list(active)
+    def _projections(self, sg, U, c1, c2):
+        """π_l = δ·B_l/‖B_l‖ on the lane grid (members' table rows U), with δ = B_c2 − B_c1 per
+        segment, or a random Gaussian δ where either column or their difference is zero;
+        δ is scaled to unit length (only the order of π matters), so π ∈ [−1, 1]."""
+        st, r = self.stack, self.stack.r
+        delta = st.F[c2, :r] - st.F[c1, :r]
+        bad = ~(st.nonzero[c1] & st.nonzero[c2] & (delta != 0).any(axis=1))
+        if r and bad.any():
+            delta[bad] = self._gaussian(int(bad.sum()))
+        delta /= np.sqrt(np.einsum("qr,qr->q", delta, delta))[:, None] if r else 1.0
+        G = U[:-1].reshape(_LANES, sg.NB, -1)                 # π ∈ [−1, 1]: ‖δ‖ = 1, ‖Bn‖ ≤ 1
+        return np.einsum("lbr,br->lb", G[..., :r], delta[sg.bseg]) * G[..., r + 4]
+
+    def _best_split(self, sg, X):
+        """Head size k* of every segment and the sums (W, Q, X, E, ‖S‖²_λ) of its head and
+        tail, by prefix sums (8) over X, the sorted members' rows [B | w, g²/w, Ξ/w, e] on the
+        lane grid."""
+        r = self.stack.r
+        P, C, tot = sg.prefix(X)
+        # f(k) of (8) with S_k = C_b + P_lb:
+        #   x − s2 = ⟨S_n − 2C_b, P_lb⟩ − ‖P_lb‖² + ⟨S_n − C_b, C_b⟩
+        Tb = tot[sg.bseg]
+        Pb, Cb, Sb = P[..., :r], C[:, :r], Tb[:, :r]
+        x_s2 = np.einsum("lbr,br->lb", Pb, Sb - 2.0 * Cb)
+        x_s2 -= np.einsum("lbr,lbr->lb", Pb, Pb)
+        x_s2 += np.einsum("br,br->b", Sb - Cb, Cb)
+        W, Q = P[..., r] + C[:, r], P[..., r + 1] + C[:, r + 1]
+        f = W * Q                                             # _split_objective, in place:
+        W -= Tb[:, r]                                         # + (W_n − W)(Q_n − Q) + 2(x − s2)
+        Q -= Tb[:, r + 1]
+        W *= Q
+        f += W
+        x_s2 *= 2.0
+        f += x_s2
+        # only k = p + 1 ≤ n − 1: blank the last entry of each segment and the padding lanes
+        blank = np.ones(f.size, bool)
+        blank[sg.slot] = False
+        blank[sg.slot[sg.start + sg.n - 1]] = True
+        f.ravel()[blank] = np.inf
+        at = sg.lane_first_min(f)
+        lane, blk = np.divmod(at, sg.NB)
+        head = C[blk] + P[lane, blk]
+        tail = tot - head
+        HT = np.stack([head[:, :r], tail[:, :r]])
+        s2 = np.einsum("hqr,hqr->hq", HT, HT)
+        return ((blk - sg.bstart) * _LANES + lane + 1,
+                (*head[:, r:r + 4].T, s2[0]), (*tail[:, r:r + 4].T, s2[1]))
+
+    def _gaussian(self, count):
+        """`count` random Gaussian directions in R^r (rows), none of them zero."""
+        d = self.rng.standard_normal((count, self.stack.r))
+        while True:
+            zero = ~(np.einsum("qr,qr->q", d, d) > 0)
+            if not zero.any():
+                return d
+            d[zero] = self.rng.standard_normal((int(zero.sum()), self.stack.r))
+
+    def clusters(self, steps):
+        """The clusters of every slice after its first steps[s] splits: (slice, lo, hi, U+I, I)
+        per cluster, sorted by slice and then by position in perm."""
+        steps = np.asarray(steps)[:, None]
+        alive = ((np.arange(self.node.shape[1]) < self.nodes[:, None])
+                 & (self.born <= steps) & (self.died > steps))
+        s, j = np.nonzero(alive)
+        nd = self.node[s, j]
+        o = np.argsort(s * (self.stack.N + 1) + nd[:, _LO])
+        s, nd = s[o], nd[o]
+        return s, nd[:, _LO].astype(np.int64), nd[:, _HI].astype(np.int64), nd[:, _COST], nd[:, _I]
+
+
+def _refine_adaptive(stack, zero_mask, rho, rng, todo=None, early_exit=True):
+    """§11 on the slices `todo` (a mask; all by default) of a stack, in lockstep: split until the
+    minimum of c = (Nρ + K)(V_trace + Σ U+I) is found. Returns the refiner, the number of splits
+    of each slice's best state and the trace [(slices, c)] of the c values evaluated."""
+    ref = _Refiner(stack, zero_mask, rng)
+    base = stack.N * np.asarray(rho, dtype=np.float64)
+    v_trace, v_unc = stack.v_trace, stack.v_unc
+    best = (base + ref.K) * (v_trace + ref.total)
+    best_steps = np.zeros(stack.S, np.int64)
+    active = ref.open > 0
+    if todo is not None:
+        active &= todo
+    trace = [(np.arange(stack.S), best.copy())]
+    while active.any():
+        act = np.flatnonzero(active)
+        ref.split(act)
+        c = (base[act] + ref.K[act]) * (v_trace[act] + ref.total[act])
+        trace.append((act, c))
+        better = c < best[act]
+        best[act[better]] = c[better]
+        best_steps[act[better]] = ref.steps[act[better]]
+        done = ref.open[act] == 0
+        if early_exit:                  # (7): no later state can beat best
+            done |= (base[act] + ref.K[act]) * v_unc[act] >= best[act]
+        active[act[done]] = False
+    return ref, best_steps, trace
+
+
+def _refine_fixed(stack, zero_mask, target, rng, todo=None):
+    """Pop and split until `target` clusters exist or none can be split, per slice, in lockstep
+    [§11 fixed / fallback]. Returns the refiner."""
+    ref = _Refiner(stack, zero_mask, rng)
+    active = (ref.K < target) & (ref.open > 0)
+    if todo is not None:
+        active &= todo
+    while active.any():
+        act = np.flatnonzero(active)
+        ref.split(act)
+        active[act[(ref.K[act] >= target) | (ref.open[act] == 0)]] = False
+    return ref
 
 
 @dataclass
@@ -341,37 +674,25 @@ class Refinement:
 
 
 def _refinement(ref, steps, c_trace=()):
-    ids = ref.clusters(steps)
-    nodes = [ref.nodes[i] for i in ids]
-    return Refinement(
-        clusters=[ref.perm[a:b].astype(np.int32) for a, b, _, _ in nodes],
-        U=np.array([t - i for _, _, t, i in nodes]), I=np.array([i for _, _, _, i in nodes]),
-        c_trace=list(c_trace), K0=len(ref.initial))
+    """The Refinement of slice 0 of a refiner after steps[0] splits."""
+    _, lo, hi, total, I = ref.clusters(steps)
+    perm = ref.perm[0].astype(np.int32)
+    return Refinement(clusters=[perm[a:b] for a, b in zip(lo, hi)], U=total - I, I=I,
+                      c_trace=list(c_trace), K0=ref.K0)
 
 
 def refine_adaptive(local, zero_mask, rho, rng, early_exit=True):
     """Split until the minimum of c = (Nρ + K)(V_trace + Σ U+I) is found [§11] and return the
     best state. `early_exit=False` splits to singletons (tests: the bound must hold)."""
-    ref = _Refiner(local, zero_mask, rng)
-    base = local.N * rho
-    c = (base + ref.K) * (local.v_trace + ref.total)
-    best, best_steps, trace = c, 0, [c]
-    while ref.split_next():
-        c = (base + ref.K) * (local.v_trace + ref.total)
-        trace.append(c)
-        if c < best:
-            best, best_steps = c, len(ref.history)
-        if early_exit and (base + ref.K) * local.v_unc >= best:
-            break
-    return _refinement(ref, best_steps, trace)
+    ref, best_steps, trace = _refine_adaptive(local.stack, zero_mask, [rho], rng,
+                                              early_exit=early_exit)
+    return _refinement(ref, best_steps, [float(c[0]) for _, c in trace])
 
 
 def refine_fixed(local, zero_mask, target, rng):
     """Pop and split until `target` clusters exist or none can be split [§11 fixed / fallback]."""
-    ref = _Refiner(local, zero_mask, rng)
-    while ref.K < target and ref.split_next():
-        pass
-    return _refinement(ref, None)
+    ref = _refine_fixed(local.stack, zero_mask, target, rng)
+    return _refinement(ref, ref.steps)
 
 
 # --------------------------------------------------------------------------------------------
@@ -388,24 +709,30 @@ def representative_table(w, members):
     return wm / W, W / wm
 
 
+def _draw_representatives(w, idx, sizes, u):
+    """Clusters given as consecutive runs (lengths `sizes`) of the indices idx into w, whose last
+    entry must be 0: per cluster the position j (into idx) of a representative drawn ∝ w with
+    the uniforms u, and its weight W_C / w (1 for a singleton) [§9]."""
+    if sizes.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    sg = _Segments(sizes, lanes=False)
+    wi = w[idx]
+    Wc = np.add.reduceat(wi, sg.start)
+    below = sg.unit_cumsum(wi, Wc) <= np.repeat(u, sizes)     # searchsorted side='right'
+    j = sg.start + np.minimum(np.add.reduceat(below, sg.start, dtype=np.int64), sizes - 1)
+    return j, np.where(sizes == 1, 1.0, Wc / wi[j])
+
+
 def sample_representatives(w, clusters, rng):
     """One representative per cluster, ∝ w, weight W_C/w_l; singletons weight 1 [§9].
     Returns (vrl int32, weight float64), one entry per cluster, vectorised over clusters."""
     if not clusters:
         return np.zeros(0, np.int32), np.zeros(0)
-    w = np.asarray(w, dtype=np.float64)
+    w = np.append(np.asarray(w, dtype=np.float64), 0.0)
     perm = np.concatenate(clusters)
     sizes = np.array([len(c) for c in clusters])
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    wp = w[perm]
-    cw = np.cumsum(wp)
-    Wc = np.add.reduceat(wp, start)
-    base = cw[start] - wp[start]
-    j = np.searchsorted(cw, base + rng.random(len(clusters)) * Wc, side="right")
-    j = np.clip(j, start, start + sizes - 1)
-    vrl = perm[j]
-    weight = np.where(sizes == 1, 1.0, Wc / w[vrl])
-    return vrl.astype(np.int32), weight
+    j, weight = _draw_representatives(w, perm, sizes, rng.random(len(clusters)))
+    return perm[j].astype(np.int32), weight
 
 
 # --------------------------------------------------------------------------------------------
@@ -450,10 +777,57 @@ class Clustering:
         return self.vrl[a:b], self.weight[a:b]
 
 
-def _estimates(local, ref, rho, K):
-    v_clust, v_int = float(ref.U.sum()), float(ref.I.sum())
-    return dict(v_trace=local.v_trace, v_clust=v_clust, v_int=v_int, v_unc=local.v_unc,
-                c=(local.N * rho + K) * (local.v_trace + v_clust + v_int))
+def _slice_stack(A, xi2, row_var, order, bounds, debiased, floor):
+    """The _LocalStack of all slices: slice s has the rows order[bounds[s]:bounds[s+1]], λ = 1/n_s.
+
+    numpy only, no BLAS products: OpenBLAS runs products of this size on worker threads that
+    then busy-wait for a while, which costs more CPU time than the whole clustering."""
+    (R, N), n_rows = A.shape, np.diff(bounds)
+    S, r = n_rows.size, int(n_rows.max(initial=0))
+    pad = np.arange(r) >= n_rows[:, None]                 # padding rows: zero, λ = 0
+    rows = np.where(pad, R, order[np.minimum(bounds[:-1, None] + np.arange(r), max(R - 1, 0))]
+                    if R else 0)
+    lam = np.where(pad, 0.0, 1.0 / np.maximum(n_rows, 1)[:, None])
+    blocks = []
+    for M in (A, xi2):                                    # (N, S, r) blocks of Â and ξ̂²
+        MT = np.zeros((N, R + 1))                         # transposed, then a zero column
+        MT[:, :R] = M.T
+        blocks.append(np.take(MT, rows, axis=1))
+    A3, X3 = blocks
+    v_trace = (np.where(pad, 0.0, np.append(row_var, 0.0)[rows]) * lam).sum(axis=1) if N >= 2 \
+        else np.zeros(S)
+    A3 *= np.sqrt(lam)                                    # B = sqrt(λ) ⊙ Â
+    return _LocalStack(A3, np.einsum("lsr,lsr->ls", A3, A3), np.einsum("lsr,sr->ls", X3, lam),
+                       v_trace, debiased, floor)
+
+
+def _collect(ref, steps, todo, rng):
+    """The clusterings of the slices `todo` of a refiner after steps[s] splits, with one
+    representative per cluster drawn [§9]: (clusters per slice (lists of int32 arrays),
+    per-slice K, Σ U and Σ I, and per-slice (vrl, weight) lists)."""
+    st = ref.stack
+    s, lo, hi, total, I = ref.clusters(steps)
+    keep = todo[s]
+    s, lo, hi, total, I = s[keep], lo[keep], hi[keep], total[keep], I[keep]
+    kept = np.flatnonzero(todo)
+    # the kept slices' permutations, concatenated: the clusters are consecutive runs of it
+    members = ref.perm[kept]
+    idx = (members * st.S + kept[:, None]).ravel()
+    members = members.ravel().astype(np.int32)
+    sizes = hi - lo
+    j, weight = _draw_representatives(st.w, idx, sizes, rng.random(sizes.size))
+    vrl = members[j]
+    K = np.bincount(s, minlength=st.S)
+    U_sum = np.bincount(s, weights=total - I, minlength=st.S)
+    I_sum = np.bincount(s, weights=I, minlength=st.S)
+    ends = np.cumsum(sizes)
+    flat = [members[b - n:b] for b, n in zip(ends.tolist(), sizes.tolist())]
+    first = np.concatenate([[0], np.cumsum(K)])
+    clusters, lists = [None] * st.S, [None] * st.S
+    for q in kept.tolist():
+        a, b = first[q], first[q + 1]
+        clusters[q], lists[q] = flat[a:b], (vrl[a:b], weight[a:b])
+    return clusters, K, U_sum, I_sum, lists
 
 
 def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", beta=None,
@@ -466,6 +840,9 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     method: "adaptive" (§11), "fixed" (N/β clusters per slice), "unclustered" (identity).
     need_fallback=False (no pixel has slice -1) builds the fallback only if a slice needs it;
     otherwise its list is left empty.
+
+    All slices are refined together, in lockstep (_Refiner); the fallback is one more
+    (single-slice) refinement on all rows, done first when it is needed.
     """
     t0 = time.perf_counter()
     if method not in ("adaptive", "fixed", "unclustered"):
@@ -488,61 +865,68 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
 
     order = np.argsort(rows_slice, kind="stable")
     bounds = np.searchsorted(rows_slice[order], np.arange(S + 1))
-    rows_of = [order[bounds[s]:bounds[s + 1]] for s in range(S)] + [np.arange(R)]
-    rho_of = [rows_of[s].size / sizes[s] if sizes[s] else 0.0 for s in range(S)]
-    rho_of.append(R / max(int(sizes.sum()), 1))
+    n_rows = np.diff(bounds)
+    rho = np.append(np.where(sizes > 0, n_rows / np.maximum(sizes, 1), 0.0),
+                    R / max(int(sizes.sum()), 1))
+    row_var = _row_var(A, xi2)
+    slices = _slice_stack(A, xi2, row_var, order, bounds, debiased, floor)
+
+    def fallback_stack():               # [§11]: all rows flattened, uniform λ
+        return _LocalStack.of_rows(A, xi2, np.full(R, 1.0 / max(R, 1)), row_var, debiased, floor)
 
     est = {k: np.zeros(S + 1) for k in ("c", "v_trace", "v_clust", "v_int", "v_unc")}
     used_fb = np.zeros(S, dtype=bool)
     all_clusters = [[] for _ in range(S + 1)]
     lists = [(np.zeros(0, np.int32), np.zeros(0))] * (S + 1)
 
-    def record(s, local, res):
-        for k, v in _estimates(local, res, rho_of[s], res.K).items():
-            est[k][s] = v
-        all_clusters[s] = res.clusters
-
-    def local_of(s):
-        return LocalMatrix(A[rows_of[s]], xi2[rows_of[s]], debiased=debiased, floor=floor)
+    def record(entries, v_trace, v_unc, K, v_clust, v_int):
+        est["v_trace"][entries], est["v_unc"][entries] = v_trace, v_unc
+        est["v_clust"][entries], est["v_int"][entries] = v_clust, v_int
+        est["c"][entries] = (N * rho[entries] + K) * (v_trace + v_clust + v_int)
 
     if method == "unclustered":
         ident = [np.array([l], np.int32) for l in range(N)]
-        for s in range(S + 1):
-            local = local_of(s)
-            record(s, local, Refinement(ident, np.zeros(N), local.Xi.copy()))
-            lists[s] = (np.arange(N, dtype=np.int32), np.ones(N))
+        for entries, stack in ((slice(0, S), slices), (slice(S, S + 1), fallback_stack())):
+            record(entries, stack.v_trace, stack.v_unc, N, 0.0, stack.v_int_unc)
+        all_clusters = [ident] * (S + 1)
+        lists = [(np.arange(N, dtype=np.int32), np.ones(N))] * (S + 1)
     else:
-        fallback = []
-
-        def get_fallback():             # [§11]: all rows flattened, uniform λ, fixed N/5
-            if not fallback:
-                local = local_of(S)
-                res = refine_fixed(local, zero_mask, max(1, int(N / fallback_undersampling + 0.5)), rng)
-                record(S, local, res)
-                lists[S] = sample_representatives(local.w, res.clusters, rng)
-                fallback.extend([local, res])
-            return fallback
-
-        if need_fallback:
-            get_fallback()
-        target = max(1, int(N / beta + 0.5)) if method == "fixed" else None
-        for s in range(S):
-            local = local_of(s)
-            if local.n_rows == 0 or local.v_unc == 0:
-                # nothing to cluster on: copy the fallback's list and draw [ALVRL refineSlice]
-                used_fb[s] = True
-                fb_local, fb = get_fallback()
-                costs = np.array([local.cost(m, w=fb_local.w) for m in fb.clusters]).reshape(-1, 2)
-                if local.n_rows:
-                    record(s, local, Refinement(fb.clusters, costs[:, 0] - costs[:, 1], costs[:, 1]))
-                all_clusters[s], lists[s] = fb.clusters, lists[S]
-                continue
-            if target is None:
-                res = refine_adaptive(local, zero_mask, rho_of[s], rng)
-            else:
-                res = refine_fixed(local, zero_mask, target, rng)
-            record(s, local, res)
-            lists[s] = sample_representatives(local.w, res.clusters, rng)
+        dark = (n_rows == 0) | (slices.v_unc == 0)     # nothing to cluster on [ALVRL refineSlice]
+        fb_clusters = None
+        if need_fallback or dark.any():
+            stack = fallback_stack()
+            target = max(1, int(N / fallback_undersampling + 0.5))
+            ref = _refine_fixed(stack, zero_mask, target, rng)
+            one = np.ones(1, bool)
+            cl, K, U, I, ls = _collect(ref, ref.steps, one, rng)
+            record([S], stack.v_trace, stack.v_unc, K, U, I)
+            fb_clusters = all_clusters[S] = cl[0]
+            lists[S] = ls[0]
+            fb_w = stack.w[:N]
+        todo = ~dark
+        if method == "fixed":
+            ref = _refine_fixed(slices, zero_mask, max(1, int(N / beta + 0.5)), rng, todo)
+            steps = ref.steps
+        else:
+            ref, steps, _ = _refine_adaptive(slices, zero_mask, rho[:S], rng, todo)
+        cl, K, U, I, ls = _collect(ref, steps, todo, rng)
+        record(np.flatnonzero(todo), slices.v_trace[todo], slices.v_unc[todo],
+               K[todo], U[todo], I[todo])
+        for s in np.flatnonzero(todo).tolist():
+            all_clusters[s], lists[s] = cl[s], ls[s]
+        for s in np.flatnonzero(dark).tolist():
+            # copy the fallback's list and draw; its clusters' costs on the slice's own rows
+            used_fb[s] = True
+            all_clusters[s], lists[s] = fb_clusters, lists[S]
+            if n_rows[s]:
+                rows = order[bounds[s]:bounds[s + 1]]
+                local = LocalMatrix(A[rows], xi2[rows], debiased=debiased, floor=floor)
+                costs = np.array([local.cost(m, w=fb_w) for m in fb_clusters]).reshape(-1, 2)
+                est["v_trace"][s], est["v_unc"][s] = local.v_trace, local.v_unc
+                est["v_clust"][s] = (costs[:, 0] - costs[:, 1]).sum()
+                est["v_int"][s] = costs[:, 1].sum()
+                est["c"][s] = (N * rho[s] + len(fb_clusters)) * (
+                    local.v_trace + est["v_clust"][s] + est["v_int"][s])
 
     counts = np.array([len(v) for v, _ in lists], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
@@ -552,8 +936,60 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
         weight=np.concatenate([w for _, w in lists]).astype(np.float32),
         clusters_per_slice=counts.astype(np.int32),
         c=est["c"], v_trace=est["v_trace"], v_clust=est["v_clust"], v_int=est["v_int"],
-        v_unc=est["v_unc"], n_prep=np.array([N * r.size for r in rows_of], dtype=np.int64),
+        v_unc=est["v_unc"], n_prep=N * np.append(n_rows, R).astype(np.int64),
         n_rend_per_pixel=counts.astype(np.int32),
         used_fallback=used_fb, clusters=all_clusters,
         zero_vrls=np.flatnonzero(zero_mask).astype(np.int32), method=method,
         n_nonfinite=n_bad, seconds=time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------------------------
+# Benchmark
+# --------------------------------------------------------------------------------------------
+
+def _synthetic_pass(rng, R=1024, N=300, S=100, pixels=256 * 256, rel=0.5, K=2):
+    """A pass shaped like VRL contributions: R representative rows in S slices, N VRLs.
+
+    Â is a positive low-rank matrix (8 transport factors; the rows of one slice share a
+    profile), times heavy-tailed VRL powers (Pareto: a few dominant VRLs, many small), with
+    ~30% of the VRLs occluded per slice and ~5% of them reaching no row at all; ξ̂² and Â then
+    carry K-sample integration noise of relative size `rel`. float32, like the device output."""
+    rows_slice = np.repeat(np.arange(S), np.diff(np.linspace(0, R, S + 1).astype(int)))
+    factors = 8
+    rows = rng.gamma(2.0, 1.0, (S, factors))[rows_slice] * rng.lognormal(0.0, 0.2, (R, factors))
+    vrls = rng.gamma(0.5, 1.0, (factors, N)) * (rng.pareto(1.5, N) + 0.05)
+    A = np.einsum("rf,fn->rn", rows, vrls) / N                 # (einsum: no BLAS threads)
+    A *= (rng.random((S, N)) >= 0.3)[rows_slice]              # occlusion per slice
+    A[:, rng.random(N) < 0.05] = 0.0                          # VRLs that reach nothing
+    xi2 = (rel * A) ** 2 / K * rng.chisquare(K - 1, A.shape) / (K - 1)
+    A = np.maximum(A * (1.0 + rel / np.sqrt(K) * rng.standard_normal(A.shape)), 0.0)
+    sizes = np.full(S, pixels // S)
+    return A.astype(np.float32), xi2.astype(np.float32), rows_slice, sizes
+
+
+def benchmark_cluster_pass(R=1024, N=300, S=100, repeats=5, seed=0, reference=None,
+                           need_fallback=True):
+    """Time cluster_pass on a synthetic pass (_synthetic_pass: R rows, N VRLs, S slices).
+
+    Returns a dict of seconds: 'cpu' and 'wall' (lists, one per repeat; time.process_time and
+    time.perf_counter), their minima 'cpu_min' / 'wall_min', and the mean clusters per slice.
+    `reference`, another function with cluster_pass's signature (e.g. an earlier version), is
+    timed on the same inputs, interleaved run by run, as 'reference_cpu' / 'reference_wall'
+    with 'speedup' = its cpu_min / ours. Take minima: other processes share the CPUs."""
+    A, xi2, rows_slice, sizes = _synthetic_pass(np.random.default_rng(seed), R, N, S)
+    runs = [("", cluster_pass)] + ([("reference_", reference)] if reference is not None else [])
+    out = {}
+    for rep in range(repeats):
+        for name, fn in runs:
+            t_cpu, t_wall = time.process_time(), time.perf_counter()
+            cl = fn(A, xi2, rows_slice, sizes, N, rng=np.random.default_rng([seed, rep]),
+                    need_fallback=need_fallback)
+            out.setdefault(name + "cpu", []).append(time.process_time() - t_cpu)
+            out.setdefault(name + "wall", []).append(time.perf_counter() - t_wall)
+            out[name + "clusters_per_slice"] = float(np.mean(cl.clusters_per_slice[:S]))
+    for name, _ in runs:
+        out[name + "cpu_min"] = min(out[name + "cpu"])
+        out[name + "wall_min"] = min(out[name + "wall"])
+    if reference is not None:
+        out["speedup"] = out["reference_cpu_min"] / out["cpu_min"]
+    return out
