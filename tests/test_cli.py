@@ -5,13 +5,14 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vrlcl.imageio import read_exr
 
-SCENE = "scenes/cornell-fog.xml"
+SCENE = str(Path(__file__).resolve().parents[1] / "scenes" / "cornell-fog.xml")
 
 
 def vrlcl_cmd(*args, **kw):

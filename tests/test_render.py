@@ -1,5 +1,7 @@
 """End-to-end tests of the pass pipeline on PoCL: light-tracing energy, reproducibility, and the
 three methods (adaptive, fixed-β, unclustered) converging to the same VRL image."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -9,7 +11,7 @@ from vrlcl.integrator import Renderer, Settings
 from vrlcl.lighttrace import LightTracer
 from vrlcl.scene.device import DeviceScene
 
-CORNELL = "scenes/cornell-fog.xml"
+CORNELL = str(Path(__file__).resolve().parents[1] / "scenes" / "cornell-fog.xml")
 
 FURNACE_XML = """<scene version="3.0.0">
     <medium type="homogeneous" id="fog">
