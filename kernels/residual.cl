@@ -45,6 +45,7 @@
  * medium are cut at the scene's bounding sphere (A.4), as in the other stages. */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/camera.h"
 #include "common/sampling.h"
 #include "geometry/intersect.h"
 #include "surface/bsdf.h"
@@ -79,10 +80,8 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
     Scene s = *sp;
     Rng rng = *rngp;
     float jx = rng_next(&rng), jy = rng_next(&rng);
-    float pu = ((pix % cam.width) + jx) / cam.width, pv = ((pix / cam.width) + jy) / cam.height;
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
-    float3 d = normalize((float3)(cam.dx, cam.dy, cam.dz) + (2.0f * pu - 1.0f) * (float3)(cam.rx, cam.ry, cam.rz)
-                         + (1.0f - 2.0f * pv) * (float3)(cam.ux, cam.uy, cam.uz));
+    float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;
     float3 beta = (float3)(1.0f), L = (float3)(0.0f);
     const int max_depth = s.info.max_depth < 0 ? 0x3fffffff : s.info.max_depth;

@@ -10,6 +10,7 @@
  * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3). */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/camera.h"
 #include "geometry/intersect.h"
 #include "vrl/media.h"
 #include "surface/bsdf.h"
@@ -27,10 +28,8 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     if (pix >= cam.width * cam.height) return;
     Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, 0u);
     float jx = centre ? 0.5f : rng_next(&rng), jy = centre ? 0.5f : rng_next(&rng);
-    float u = ((pix % cam.width) + jx) / cam.width, v = ((pix / cam.width) + jy) / cam.height;
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
-    float3 d = normalize((float3)(cam.dx, cam.dy, cam.dz) + (2.0f * u - 1.0f) * (float3)(cam.rx, cam.ry, cam.rz)
-                         + (1.0f - 2.0f * v) * (float3)(cam.ux, cam.uy, cam.uz));
+    float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;
     float3 beta = (float3)(1.0f), le = (float3)(0.0f);
     int nseg = 0;

@@ -154,7 +154,8 @@ class Renderer:
         t0 = time.perf_counter()
         self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if "vrl" in comps else 0
         self.setup_seconds["pilot"] = time.perf_counter() - t0
-        if self.num_paths == 0 and "vrl" in comps:
+        scattering = any(np.any(m.sigma_s > 0) for m in scene.media)
+        if self.num_paths == 0 and "vrl" in comps and scattering:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
         self._vrl_buf = None

@@ -322,22 +322,8 @@ def format_report(r):
 # CLI
 # ------------------------------------------------------------------------------------------------
 def _positive_int(text):
-    import argparse
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: '{text}'")
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive: '{text}'")
-    return v
-
-
-def _define(text):
-    import argparse
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"-D wants name=value, not '{text}'")
-    k, v = text.split("=", 1)
-    return k.strip(), v
+    from .cli import _positive
+    return _positive(int)(text)
 
 
 def _alpha(text):
@@ -352,6 +338,7 @@ def _alpha(text):
 
 
 def add_parsers(sub):
+    from .cli import _define as _cli_define
     """Add the ``reference`` and ``compare`` sub-commands to an argparse sub-parser set."""
     r = sub.add_parser("reference", help="render a Mitsuba 3 reference (mean + variance EXR)")
     r.add_argument("scene", help="Mitsuba 3 XML scene file")
@@ -359,7 +346,7 @@ def add_parsers(sub):
     r.add_argument("--spp", type=_positive_int, required=True, help="samples per pixel in total")
     r.add_argument("--batches", type=_positive_int, default=DEFAULT_BATCHES,
                    help=f"independent batches for the variance (default {DEFAULT_BATCHES})")
-    r.add_argument("-D", dest="defines", action="append", type=_define, default=[],
+    r.add_argument("-D", dest="defines", action="append", type=_cli_define, default=[],
                    metavar="NAME=VALUE", help="override a <default> of the scene")
     r.add_argument("--variant", help="Mitsuba variant (default llvm_ad_rgb, else scalar_rgb)")
     r.add_argument("--seed", type=int, default=0)
