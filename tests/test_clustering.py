@@ -582,3 +582,29 @@ def test_benchmark_helper_runs_and_compares():
                                      reference=_cl.cluster_pass)
     assert len(out["cpu"]) == 2 and out["cpu_min"] > 0 and out["reference_cpu_min"] > 0
     assert out["speedup"] > 0 and 1 <= out["clusters_per_slice"] <= 41
+
+
+def test_slice_groups_partition_by_row_count_and_keep_per_slice_estimates():
+    """Uneven row counts split into groups (each padded to its own maximum) that partition the
+    slices in row-count order; even ones stay one group. The per-slice estimates of cluster_pass
+    on uneven slices equal each slice's own LocalMatrix, and its CSR lists stay valid."""
+    assert len(_cl._slice_groups(np.full(100, 10))) == 1
+    n_rows = np.array([2] * 60 + [20] * 30 + [80] * 10)[np.random.default_rng(50).permutation(100)]
+    groups = _cl._slice_groups(n_rows)
+    assert len(groups) > 1
+    assert np.array_equal(np.sort(np.concatenate(groups)), np.arange(100))
+    assert all(n_rows[a].max() <= n_rows[b].min() for a, b in zip(groups, groups[1:]))
+    rng = np.random.default_rng(51)
+    N, S = 40, 30
+    n_rows = np.where(np.arange(S) % 10 == 0, 60, 2)
+    rs = np.repeat(np.arange(S), n_rows)
+    A = rng.random((rs.size, N)) ** 2 * (rng.random((rs.size, N)) < 0.7)
+    xi2 = (0.3 * A) ** 2
+    assert len(_cl._slice_groups(n_rows)) > 1
+    cl = cluster_pass(A, xi2, rs, np.full(S, 500), N, rng=np.random.default_rng(52))
+    check_csr(cl, N)
+    for s in range(S):
+        local = LocalMatrix(A[rs == s], xi2[rs == s])
+        assert np.isclose(cl.v_trace[s], local.v_trace, rtol=1e-10, atol=1e-15)
+        assert np.isclose(cl.v_unc[s], local.v_unc, rtol=1e-10, atol=1e-15)
+        assert cl.v_clust[s] >= 0 and cl.v_int[s] >= 0

@@ -68,22 +68,26 @@ and ‖S‖²_λ is a plain dot product. Clusters are ranges of a permutation (a
 re-sorts its range in place, so any prefix of the split sequence can be restored without
 snapshots (nodes remember the split step that created and the one that split them).
 
-All slices are refined in *lockstep* (_Refiner.split): every round, each slice still refining
+The slices are refined in *lockstep* (_Refiner.split): every round, each slice still refining
 pops its worst cluster, and all these clusters are split by the same few numpy operations on
 the concatenation of their rows, one segment per slice (the slices' matrices are padded to a
-common row count with zero rows of weight λ = 0, and stacked in one table). The heap order and
-the stopping rule stay per slice and every split draws fresh random numbers, so each slice's
-clustering has the distribution it has when refined alone (the bits differ: the draws of all
-slices come interleaved from one generator). Per-segment sorting is one argsort of
-π + 4·segment (π ∈ [−1, 1]); per-segment prefix sums use a *lane layout* (segment entries
-dealt into blocks of L = 16 lanes: L − 1 vector additions within blocks, then the blocks' own prefix sums, padded per
-segment so that no rounding leaks from one slice into another). The two anchors ∝ w are drawn as
-an exponential race (the two smallest E_l/w_l, E_l ~ Exp(1)), which has exactly the distribution
-of §10.1's "draw ∝ w, then ∝ w with w_a = 0". Rounds with only a few slices left, and the
-fallback (one matrix, whose splits are inherently sequential), use _Refiner._split_single, the
-same steps on one cluster with scalar bookkeeping. Nothing here calls BLAS on large operands:
-OpenBLAS would run them on worker threads that then busy-wait, costing more CPU time than the
-whole clustering on a shared machine.
+common row count with zero rows of weight λ = 0, and stacked in one table). Row counts are very
+uneven in real passes (most slices have 2 representative rows, a few have ~100), so
+cluster_pass partitions the slices into a few groups of similar row counts (_slice_groups),
+each with its own table padded to its own maximum, and refines one group after another (fewer
+groups: fewer rounds; more groups: less padding). The heap order and the stopping rule stay
+per slice and every split draws fresh random numbers, so each slice's clustering has the
+distribution it has when refined alone (the bits differ: the draws of all slices come
+interleaved from one generator). Per-segment sorting is one argsort of π + 4·segment
+(π ∈ [−1, 1]); per-segment prefix sums use a *lane layout* (segment entries dealt into blocks
+of L = 16 lanes: L − 1 vector additions within blocks, then the blocks' own prefix sums, padded
+per segment so that no rounding leaks from one slice into another). The two anchors ∝ w are
+drawn as an exponential race (the two smallest E_l/w_l, E_l ~ Exp(1)), which has exactly the
+distribution of §10.1's "draw ∝ w, then ∝ w with w_a = 0". Rounds with only a few slices left,
+and the fallback (one matrix, whose splits are inherently sequential), use
+_Refiner._split_single, the same steps on one cluster with scalar bookkeeping. Nothing here
+calls BLAS on large operands: OpenBLAS would run them on worker threads that then busy-wait,
+costing more CPU time than the whole clustering on a shared machine.
 
 API: cluster_pass(...) -> Clustering (the integrator's entry point). Pieces, testable alone:
 column_weights, trace_variance, cluster_cost (direct formulas), LocalMatrix, split_costs /
@@ -208,7 +212,7 @@ class _LocalStack:
     @classmethod
     def of_rows(cls, A, xi2, lam, row_var, debiased=False, floor=FLOOR):
         """One local matrix: all rows of A, xi2 (rows × N) with weights lam."""
-        B = (A * np.sqrt(lam)[:, None]).T[:, None, :]       # (no BLAS here, see _slice_stack)
+        B = (A * np.sqrt(lam)[:, None]).T[:, None, :]       # (no BLAS here, see _slice_stacks)
         return cls(B, np.einsum("i,il,il->l", lam, A, A)[:, None],
                    np.einsum("i,il->l", lam, xi2)[:, None],
                    np.atleast_1d(np.einsum("i,i->", lam, row_var)) if A.shape[1] >= 2
@@ -777,28 +781,61 @@ class Clustering:
         return self.vrl[a:b], self.weight[a:b]
 
 
-def _slice_stack(A, xi2, row_var, order, bounds, debiased, floor):
-    """The _LocalStack of all slices: slice s has the rows order[bounds[s]:bounds[s+1]], λ = 1/n_s.
+_GROUP_OVERHEAD = 1000    # slice rows of padding worth one more group (its refinement rounds)
+
+
+def _slice_groups(n_rows, overhead=_GROUP_OVERHEAD):
+    """Slices partitioned into groups of similar row counts, each padded to its own maximum (real
+    passes are very uneven: a few slices have tens of rows, most have 2). The partition of the
+    slices sorted by row count into runs that minimises Σ_groups (slices × max rows) +
+    overhead · groups, by dynamic programming. Returns a list of sorted slice index arrays."""
+    o = np.argsort(n_rows, kind="stable")
+    n, S = n_rows[o].astype(np.float64), n_rows.size
+    best, cut = np.zeros(S + 1), np.zeros(S + 1, np.int64)
+    for b in range(1, S + 1):                     # the last group: sorted slices a .. b − 1
+        cost = best[:b] + (b - np.arange(b)) * n[b - 1] + overhead
+        cut[b] = a = int(cost.argmin())
+        best[b] = cost[a]
+    groups, b = [], S
+    while b > 0:
+        groups.append(np.sort(o[cut[b]:b]))
+        b = cut[b]
+    return groups[::-1]
+
+
+def _slice_stacks(A, xi2, row_var, order, bounds, groups, debiased, floor):
+    """One _LocalStack per group of slices (index arrays): slice s has the rows
+    order[bounds[s]:bounds[s+1]], λ = 1/n_s; a group is padded to its own maximum row count.
 
     numpy only, no BLAS products: OpenBLAS runs products of this size on worker threads that
     then busy-wait for a while, which costs more CPU time than the whole clustering."""
-    (R, N), n_rows = A.shape, np.diff(bounds)
-    S, r = n_rows.size, int(n_rows.max(initial=0))
-    pad = np.arange(r) >= n_rows[:, None]                 # padding rows: zero, λ = 0
-    rows = np.where(pad, R, order[np.minimum(bounds[:-1, None] + np.arange(r), max(R - 1, 0))]
-                    if R else 0)
-    lam = np.where(pad, 0.0, 1.0 / np.maximum(n_rows, 1)[:, None])
-    blocks = []
-    for M in (A, xi2):                                    # (N, S, r) blocks of Â and ξ̂²
-        MT = np.zeros((N, R + 1))                         # transposed, then a zero column
+    (R, N), n_all = A.shape, np.diff(bounds)
+    Ms = []
+    for M in (A, xi2):                                    # transposed, then a zero column
+        MT = np.zeros((N, R + 1))
         MT[:, :R] = M.T
-        blocks.append(np.take(MT, rows, axis=1))
-    A3, X3 = blocks
-    v_trace = (np.where(pad, 0.0, np.append(row_var, 0.0)[rows]) * lam).sum(axis=1) if N >= 2 \
-        else np.zeros(S)
-    A3 *= np.sqrt(lam)                                    # B = sqrt(λ) ⊙ Â
-    return _LocalStack(A3, np.einsum("lsr,lsr->ls", A3, A3), np.einsum("lsr,sr->ls", X3, lam),
-                       v_trace, debiased, floor)
+        Ms.append(MT)
+    row_var = np.append(row_var, 0.0)
+    stacks = []
+    for g in groups:
+        n_rows, start = n_all[g], bounds[:-1][g]
+        S, r = n_rows.size, int(n_rows.max(initial=0))
+        pad = np.arange(r) >= n_rows[:, None]             # padding rows: zero, λ = 0
+        rows = np.where(pad, R, order[np.minimum(start[:, None] + np.arange(r), max(R - 1, 0))]
+                        if R else 0)
+        lam = np.where(pad, 0.0, 1.0 / np.maximum(n_rows, 1)[:, None])
+        A3, X3 = (MT[:, rows] for MT in Ms)               # (N, S, r) blocks of Â and ξ̂²
+        v_trace = (row_var[rows] * lam).sum(axis=1) if N >= 2 else np.zeros(S)
+        A3 *= np.sqrt(lam)                                # B = sqrt(λ) ⊙ Â
+        stacks.append(_LocalStack(A3, np.einsum("lsr,lsr->ls", A3, A3),
+                                  np.einsum("lsr,sr->ls", X3, lam), v_trace, debiased, floor))
+    return stacks
+
+
+def _slice_stack(A, xi2, row_var, order, bounds, debiased, floor):
+    """The _LocalStack of all slices, in one group (_slice_stacks)."""
+    return _slice_stacks(A, xi2, row_var, order, bounds, [np.arange(bounds.size - 1)],
+                         debiased, floor)[0]
 
 
 def _collect(ref, steps, todo, rng):
@@ -841,8 +878,9 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     need_fallback=False (no pixel has slice -1) builds the fallback only if a slice needs it;
     otherwise its list is left empty.
 
-    All slices are refined together, in lockstep (_Refiner); the fallback is one more
-    (single-slice) refinement on all rows, done first when it is needed.
+    The slices are refined in lockstep (_Refiner), one group of similar row counts after another
+    (_slice_groups); the fallback is one more (single-slice) refinement on all rows, done first
+    when it is needed.
     """
     t0 = time.perf_counter()
     if method not in ("adaptive", "fixed", "unclustered"):
@@ -869,7 +907,12 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     rho = np.append(np.where(sizes > 0, n_rows / np.maximum(sizes, 1), 0.0),
                     R / max(int(sizes.sum()), 1))
     row_var = _row_var(A, xi2)
-    slices = _slice_stack(A, xi2, row_var, order, bounds, debiased, floor)
+    groups = _slice_groups(n_rows)      # slices of similar row counts, one stack each
+    stacks = _slice_stacks(A, xi2, row_var, order, bounds, groups, debiased, floor)
+    v_trace, v_int_unc = np.zeros(S), np.zeros(S)
+    for g, stack in zip(groups, stacks):
+        v_trace[g], v_int_unc[g] = stack.v_trace, stack.v_int_unc
+    v_unc = v_trace + v_int_unc
 
     def fallback_stack():               # [§11]: all rows flattened, uniform λ
         return _LocalStack.of_rows(A, xi2, np.full(R, 1.0 / max(R, 1)), row_var, debiased, floor)
@@ -886,12 +929,13 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
 
     if method == "unclustered":
         ident = [np.array([l], np.int32) for l in range(N)]
-        for entries, stack in ((slice(0, S), slices), (slice(S, S + 1), fallback_stack())):
-            record(entries, stack.v_trace, stack.v_unc, N, 0.0, stack.v_int_unc)
+        fb = fallback_stack()
+        record(slice(0, S), v_trace, v_unc, N, 0.0, v_int_unc)
+        record(slice(S, S + 1), fb.v_trace, fb.v_unc, N, 0.0, fb.v_int_unc)
         all_clusters = [ident] * (S + 1)
         lists = [(np.arange(N, dtype=np.int32), np.ones(N))] * (S + 1)
     else:
-        dark = (n_rows == 0) | (slices.v_unc == 0)     # nothing to cluster on [ALVRL refineSlice]
+        dark = (n_rows == 0) | (v_unc == 0)            # nothing to cluster on [ALVRL refineSlice]
         fb_clusters = None
         if need_fallback or dark.any():
             stack = fallback_stack()
@@ -904,16 +948,19 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
             lists[S] = ls[0]
             fb_w = stack.w[:N]
         todo = ~dark
-        if method == "fixed":
-            ref = _refine_fixed(slices, zero_mask, max(1, int(N / beta + 0.5)), rng, todo)
-            steps = ref.steps
-        else:
-            ref, steps, _ = _refine_adaptive(slices, zero_mask, rho[:S], rng, todo)
-        cl, K, U, I, ls = _collect(ref, steps, todo, rng)
-        record(np.flatnonzero(todo), slices.v_trace[todo], slices.v_unc[todo],
-               K[todo], U[todo], I[todo])
-        for s in np.flatnonzero(todo).tolist():
-            all_clusters[s], lists[s] = cl[s], ls[s]
+        for g, stack in zip(groups, stacks):          # each group in lockstep, one after another
+            t = todo[g]
+            if not t.any():
+                continue
+            if method == "fixed":
+                ref = _refine_fixed(stack, zero_mask, max(1, int(N / beta + 0.5)), rng, t)
+                steps = ref.steps
+            else:
+                ref, steps, _ = _refine_adaptive(stack, zero_mask, rho[g], rng, t)
+            cl, K, U, I, ls = _collect(ref, steps, t, rng)
+            record(g[t], v_trace[g[t]], v_unc[g[t]], K[t], U[t], I[t])
+            for q in np.flatnonzero(t).tolist():
+                all_clusters[g[q]], lists[g[q]] = cl[q], ls[q]
         for s in np.flatnonzero(dark).tolist():
             # copy the fallback's list and draw; its clusters' costs on the slice's own rows
             used_fb[s] = True
