@@ -7,7 +7,8 @@
  * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
  * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
  * of every piece of the chain); emitted[pixel] (RGB), the emission term E: Le × throughput of
- * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3). */
+ * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3); dropped[0] += the
+ * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent). */
 #include "common/scene.h"
 #include "common/rng.h"
 #include "common/camera.h"
@@ -20,7 +21,7 @@
 
 __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass,
                         int centre, int max_seg, __global EyeSegment* segs,
-                        __global EyeHit* hits, __global float* emitted)
+                        __global EyeHit* hits, __global float* emitted, __global int* dropped)
 {
     int pix = get_global_id(0);
     SCENE_INIT(s);
@@ -45,7 +46,9 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
         if (medium != NO_MEDIUM && t > 0.0f) {
             Medium m = s.media[medium];
             float3 ss = medium_sigma_s(m);
-            if ((ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f) && nseg < max_seg) {
+            int scatters = ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f;
+            if (scatters && nseg == max_seg) atomic_inc(dropped);
+            if (scatters && nseg < max_seg) {
                 __global EyeSegment* sg = myseg + nseg++;
                 sg->ox = o.x; sg->oy = o.y; sg->oz = o.z; sg->dx = d.x; sg->dy = d.y; sg->dz = d.z;
                 sg->length = t; sg->medium = medium; sg->tr = beta.x; sg->tg = beta.y; sg->tb = beta.z;

@@ -140,3 +140,15 @@ def test_sidecar_counts_pairs_per_stage(three_methods):
     assert {"matrix", "clustering", "gather", "light_tracing", "eye_pass"} <= set(sc["seconds"]["stages"])
     u = three_methods["unclustered"].sidecar()
     assert u["pair_evaluations"]["preprocessing"] == 0
+
+
+def test_dropped_eye_segments_are_counted_not_silent():
+    """A chain with more pieces in media than --max-segments keeps loses the rest for V and D:
+    the sidecar must say how many (a dense medium behind glass has several pieces per pixel)."""
+    scene = vrlcl.load_scene(str(Path(CORNELL).parent / "tests" / "glass-medium.xml"))
+    few = Renderer(scene, Settings(method="adaptive", vrls=50, max_segments=1, components=("vrl",)))
+    few.run(passes=1, progress=False)
+    assert few.sidecar()["eye_segments_dropped"] > 0
+    enough = Renderer(scene, Settings(method="adaptive", vrls=50, components=("vrl",)))
+    enough.run(passes=1, progress=False)
+    assert enough.sidecar()["eye_segments_dropped"] == 0

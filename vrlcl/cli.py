@@ -138,6 +138,10 @@ def cmd_render(args):
     if nf:
         print(f"vrlcl: warning: {nf} NaN/Inf samples were counted and left out (see the sidecar)",
               file=sys.stderr)
+    if renderer.eye.dropped_segments:
+        print(f"vrlcl: warning: {renderer.eye.dropped_segments} eye segments beyond the "
+              f"{renderer.settings.max_segments} kept per pixel were left out of the vrl and direct "
+              "terms (long delta chains through media)", file=sys.stderr)
     return EXIT_INTERRUPTED if interrupted else 0
 
 

@@ -27,13 +27,20 @@ class EyePass:
         self.hits = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * EYE_HIT.itemsize)
         self.emitted = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * 3 * 4)
         self.kernel = dctx.program("trace_eye.cl").kernel("trace_eye")
+        self._dropped = cl.Buffer(dctx.ctx, mf.READ_WRITE, 4)
+        self.dropped_segments = 0   # eye segments beyond max_segments, over all passes
 
     def trace(self, seed, pass_index, centre=False):
         """Trace the eye chains of one pass into the device buffers."""
+        q = self.dctx.queue
+        cl.enqueue_fill_buffer(q, self._dropped, np.int32(0), 0, 4)
         launch(self.dctx.queue, self.kernel, self.num_pixels, *self.dscene.args(), self.camera,
                     np.uint32(seed), np.uint32(STREAM_CENTRE_PASS if centre else pass_index),
                     np.int32(1 if centre else 0), np.int32(self.max_segments),
-                    self.segments, self.hits, self.emitted)
+                    self.segments, self.hits, self.emitted, self._dropped)
+        n = np.empty(1, np.int32)
+        cl.enqueue_copy(q, n, self._dropped)
+        self.dropped_segments += int(n[0])
 
     def read_hits(self):
         h = np.empty(self.num_pixels, EYE_HIT)

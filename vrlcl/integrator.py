@@ -142,6 +142,7 @@ class Renderer:
         t0 = time.perf_counter()
         self.eye.trace(settings.seed, 0, centre=True)
         hits = self.eye.read_hits()
+        self.eye.dropped_segments = 0       # count render passes only
         pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
         nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
         lo, hi = scene.bounds()
@@ -297,6 +298,7 @@ class Renderer:
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
                                  "total": t["n_prep"] + t["n_rend"]},
             "seconds": {"setup": self.setup_seconds, "stages": t["seconds"]},
+            "eye_segments_dropped": self.eye.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite, "gather_pairs": self.gather.nonfinite},
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
