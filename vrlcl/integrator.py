@@ -15,11 +15,24 @@ N/β per slice), ``unclustered`` (every VRL for every pixel, the paper's baselin
 import logging
 import time
 from dataclasses import dataclass, field, asdict
+from pathlib import Path
 
 import numpy as np
+import pyopencl as cl
 
+from . import imageio, slicing
 from .cl import DeviceContext
+from .clustering import cluster_pass
+from .direct import DirectLighting
 from .errors import VrlclError
+from .eyepass import EyePass
+from .film import Film
+from .gather import Gather
+from .lighttrace import LightTracer
+from .matrix import SampleMatrix
+from .progress import Progress
+from .residual import Residual
+from .scene.device import DeviceScene
 
 log = logging.getLogger("vrlcl")
 METHODS = ("adaptive", "fixed", "unclustered")
@@ -71,7 +84,6 @@ class PassStats:
 
 def state_path_for(output):
     """Where ``--resume`` keeps the state of a render written to ``output`` (an EXR path)."""
-    from pathlib import Path
     output = Path(output)
     return output.with_name(output.name + ".state.npz")
 
@@ -99,17 +111,6 @@ class Renderer:
     """Progressive VRL renderer of one scene on one OpenCL device (see the module docstring)."""
 
     def __init__(self, scene, settings=None, device=None, scene_info=None, **overrides):
-        import pyopencl as cl
-        from .eyepass import EyePass
-        from .film import Film
-        from .gather import Gather
-        from .direct import DirectLighting
-        from .lighttrace import LightTracer
-        from .residual import Residual
-        from .matrix import SampleMatrix
-        from .scene.device import DeviceScene
-        from . import slicing
-
         settings = settings or Settings()
         for k, v in overrides.items():
             if not hasattr(settings, k):
@@ -123,11 +124,12 @@ class Renderer:
         self.dscene = DeviceScene(self.dctx, scene)
         self.setup_seconds = {"scene": time.perf_counter() - t0}
         t0 = time.perf_counter()
-        self.lights = LightTracer(self.dctx, self.dscene)
-        self.eye = EyePass(self.dctx, self.dscene, settings.max_segments)
-        self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye)
-        self.gather = Gather(self.dctx, self.dscene, self.eye)
         comps = settings.components
+        self.eye = EyePass(self.dctx, self.dscene, settings.max_segments)
+        vrl = "vrl" in comps
+        self.lights = LightTracer(self.dctx, self.dscene) if vrl else None
+        self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye) if vrl else None
+        self.gather = Gather(self.dctx, self.dscene, self.eye) if vrl else None
         self.direct = DirectLighting(self.dctx, self.dscene, self.eye) if "direct" in comps else None
         self.residual = (Residual(self.dctx, self.dscene, self.eye, samples=settings.residual_samples)
                          if "residual" in comps else None)
@@ -153,14 +155,13 @@ class Renderer:
 
         # N_p fixed for the render from a pilot pass (A.5)
         t0 = time.perf_counter()
-        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if "vrl" in comps else 0
+        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if vrl else 0
         self.setup_seconds["pilot"] = time.perf_counter() - t0
         scattering = any(np.any(m.sigma_s > 0) for m in scene.media)
-        if self.num_paths == 0 and "vrl" in comps and scattering:
+        if self.num_paths == 0 and vrl and scattering:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
         self._vrl_buf = None
-        self._cl = cl
 
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
@@ -190,9 +191,7 @@ class Renderer:
 
     def _vrl_term(self, seed, k, clock, st):
         """The VRL term V of one pass (Part B §12): light tracing → matrix → clustering → gather."""
-        from .clustering import cluster_pass
-        from . import slicing
-        cl, s = self._cl, self.settings
+        s = self.settings
         with clock.stage("light_tracing"):
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
             N = len(vrls)
@@ -246,7 +245,6 @@ class Renderer:
         first reached). ``progress``: None = on a terminal or notebook only, False = never.
         ``callback(renderer, stats)`` runs after every pass. Ctrl-C stops after whole passes:
         the film holds every finished pass."""
-        from .progress import Progress
         if passes is None and seconds is None:
             passes = 1
         bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
@@ -269,7 +267,7 @@ class Renderer:
     # --- results ----------------------------------------------------------------------------------
     @property
     def nonfinite_paths(self):
-        return self.lights.nonfinite_paths
+        return self.lights.nonfinite_paths if self.lights else 0
 
     def totals(self):
         """Sums over every pass in the film (a resumed render includes the saved ones): pair
@@ -300,7 +298,8 @@ class Renderer:
             "seconds": {"setup": self.setup_seconds, "stages": t["seconds"]},
             "eye_segments_dropped": self.eye.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
-                          "matrix_entries": self.matrix.nonfinite, "gather_pairs": self.gather.nonfinite},
+                          "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
+                          "gather_pairs": self.gather.nonfinite if self.gather else 0},
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
                           "seconds": h.seconds} for h in self.history],
@@ -309,8 +308,6 @@ class Renderer:
     def save(self, path, png=True, sidecar=True, aux=False):
         """Write the EXR (beauty, layers, variances), a PNG preview and a JSON sidecar; returns
         the paths written."""
-        from pathlib import Path
-        from . import imageio
         path = Path(path)
         if aux:
             self._set_aux_layers()
@@ -354,7 +351,6 @@ class Renderer:
     @classmethod
     def resume(cls, path, scene, device=None):
         """Continue the render saved at ``path`` (by :meth:`save_state`) of the same scene."""
-        from .film import Film
         film = Film.load_state(path)
         meta = film.metadata
         settings = Settings(**meta["settings"])
