@@ -147,12 +147,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
             L += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]) * w;
         }
         if (bsdf_is_delta(b->type)) {
-            float3 d_out, w;
-            if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 1, &d_out, &w)) break;
-            beta *= w;
-            medium = medium_after(sh, hit.n, d_out, medium);
-            o = offset_ray(x, hit.n, d_out);
-            d = d_out;
+            if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
             if (b->type != BSDF_NULL) {
                 delta = 1;
                 if (++vertices >= max_depth) break;
@@ -168,14 +163,9 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         first_conn = !have_v1;
         have_v1 = 1;
         delta = 0;
-        float3 d_out, w;
-        if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 1, &d_out, &w)) break;
-        beta *= w;
-        last_pdf = fabs(dot(hit.n, d_out)) * INV_PI_F;                /* cosine sampling */
+        if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
+        last_pdf = fabs(dot(hit.n, d)) * INV_PI_F;                    /* cosine sampling */
         last_x = x;
-        medium = medium_after(sh, hit.n, d_out, medium);
-        o = offset_ray(x, hit.n, d_out);
-        d = d_out;
         if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;
     }
     *rngp = rng;

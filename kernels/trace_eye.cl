@@ -71,12 +71,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             eh.wox = -d.x; eh.woy = -d.y; eh.woz = -d.z;
             break;
         }
-        float3 d_out, w;
-        if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 1, &d_out, &w)) break;
-        beta *= w;
-        medium = medium_after(sh, hit.n, d_out, medium);
-        o = offset_ray(x, hit.n, d_out);
-        d = d_out;
+        if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
         if (depth >= 8) {                                    /* Russian roulette on long chains */
             float q = max3(beta);
             q = q < 0.95f ? q : 0.95f;

@@ -89,12 +89,8 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
             /* surface event: sample the BSDF, open the next VRL in the outgoing medium */
             __global const Shape* sh = &s.shapes[hit.shape];
             __global const Bsdf* b = &s.bsdfs[sh->bsdf];
-            float3 x = o + hit.t * d, d_out, w;
-            if (!bsdf_sample(b, hit.n, d, rng_next(&rng), rng_next(&rng), 0, &d_out, &w)) break;
-            beta *= w;
-            medium = medium_after(sh, hit.n, d_out, medium);
-            o = offset_ray(x, hit.n, d_out);
-            d = d_out;
+            float3 x = o + hit.t * d;
+            if (!surface_continue(sh, b, hit.n, x, 0, &rng, &o, &d, &beta, &medium)) break;
             if (b->type == BSDF_NULL) { ++nulls; continue; }  /* null interfaces are no bounce */
         }
         ++bounce;

@@ -104,3 +104,23 @@ ALWAYS_INLINE float3 diffuse_eval(__global const Bsdf* b, float3 n, float3 wi, f
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
     return bsdf_reflectance(b) * INV_PI_F;
 }
+
+/* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b, geometric normal n):
+ * sample the BSDF (u1 then u2, drawn in that order so every compiler gives the same stream),
+ * multiply *beta by the weight, switch *medium by the A.4 rule and move *o off the surface along
+ * the new *d. Returns 0 if the path is absorbed. radiance: as in bsdf_sample. Shared by the light
+ * tracer, the eye chain and the residual path tracer. */
+ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf* b, float3 n,
+                                   float3 x, int radiance, Rng* rng, float3* o, float3* d,
+                                   float3* beta, int* medium)
+{
+    float u1 = rng_next(rng);
+    float u2 = rng_next(rng);
+    float3 d_out, w;
+    if (!bsdf_sample(b, n, *d, u1, u2, radiance, &d_out, &w)) return 0;
+    *beta *= w;
+    *medium = medium_after(sh, n, d_out, *medium);
+    *o = offset_ray(x, n, d_out);
+    *d = d_out;
+    return 1;
+}
