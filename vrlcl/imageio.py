@@ -88,16 +88,15 @@ _RGB = ("R", "G", "B")
 # --------------------------------------------------------------------------------------------
 # Atomic file writes
 # --------------------------------------------------------------------------------------------
-def _atomic_write(path, write):
-    """Call ``write(fileobj)`` on a temporary file next to ``path``, then ``os.replace`` it."""
+def _atomic_replace(path, produce, suffix=".tmp"):
+    """Call ``produce(tmp_path)`` to write a temporary file next to ``path``, then
+    ``os.replace`` it onto ``path``; the temporary file is removed if anything fails."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=suffix, dir=directory)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
+        produce(tmp)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -105,6 +104,16 @@ def _atomic_write(path, write):
         except OSError:
             pass
         raise
+
+
+def _atomic_write(path, write):
+    """Call ``write(fileobj)`` on a temporary file next to ``path``, then ``os.replace`` it."""
+    def produce(tmp):
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+    _atomic_replace(path, produce)
 
 
 def atomic_write_bytes(path, data: bytes):
@@ -163,20 +172,10 @@ def write_exr(path, layers: dict, metadata: dict | None = None, compression: str
     for key, value in (metadata or {}).items():
         header[str(key)] = value if isinstance(value, str) else json.dumps(to_jsonable(value))
 
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".exr", dir=directory)
-    os.close(fd)
-    try:
+    def produce(tmp):
         with OpenEXR.File(header, channels) as f:
             f.write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    _atomic_replace(path, produce, suffix=".exr")
 
 
 def read_exr(path, with_header: bool = False):
