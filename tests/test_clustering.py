@@ -6,14 +6,14 @@ error measured from the simulated samples themselves (never tuned); with fixed s
 are deterministic, and a 5σ miss would have probability ~6e-7 per comparison.
 """
 import itertools
-import time
 
 import numpy as np
 import pytest
 
 from vrlcl.clustering import (
-    LocalMatrix, best_split, cluster_cost, cluster_pass, column_weights, refine_adaptive,
-    refine_fixed, representative_table, sample_representatives, split_costs, trace_variance)
+    LocalMatrix, benchmark_cluster_pass, best_split, cluster_cost, cluster_pass, column_weights,
+    refine_adaptive, refine_fixed, representative_table, sample_representatives, split_costs,
+    trace_variance)
 
 Z5 = 5.0   # tolerance in standard errors
 
@@ -421,36 +421,6 @@ def test_nonfinite_entries_are_counted_not_propagated():
     assert np.all(np.isfinite(cl.weight)) and np.all(np.isfinite(cl.c))
 
 
-def synthetic_pass(rng, S=100, N=300, R=1024, P_s=655, rel=0.5, K=2):
-    """A pass shaped like the paper's setting: 256² pixels in 100 slices, ~1024 rows, 300 VRLs
-    with inverse-square falloff, random occlusion per slice, K = 2 integration noise."""
-    rows_per = np.full(S, R // S)
-    rows_per[: R - rows_per.sum()] += 1
-    rows_slice = np.repeat(np.arange(S), rows_per)
-    x = rng.random((S, 3))[rows_slice] + 0.03 * rng.normal(size=(R, 3))
-    y, phi = rng.random((N, 3)), rng.exponential(1.0, N)
-    d2 = ((x[:, None, :] - y[None]) ** 2).sum(-1)
-    A = phi * (rng.random((S, N)) < 0.7)[rows_slice] / (d2 + 0.02) / N
-    xi2 = (rel * A) ** 2 / K * rng.chisquare(K - 1, A.shape) / (K - 1)
-    A = (A * (1 + rel / np.sqrt(K) * rng.normal(size=A.shape))).clip(0)
-    A[:, :7] = 0
-    xi2[:, :7] = 0
-    return A.astype(np.float32), xi2.astype(np.float32), rows_slice, np.full(S, P_s)
-
-
-def test_cluster_pass_speed_paper_setting():
-    # target < 0.15 s on the 2-core dev machine; asserted loosely so a loaded CI box passes
-    A, xi2, rs, sizes = synthetic_pass(np.random.default_rng(26))
-    best = np.inf
-    for seed in range(3):
-        t = time.perf_counter()
-        cl = cluster_pass(A, xi2, rs, sizes, 300, rng=np.random.default_rng(seed))
-        best = min(best, time.perf_counter() - t)
-    check_csr(cl, 300)
-    assert 2 <= cl.clusters_per_slice[:-1].mean() <= 100
-    assert best < 1.0, best
-
-
 def test_fallback_built_only_when_needed():
     rng = np.random.default_rng(27)
     N = 40
@@ -488,150 +458,87 @@ def test_gather_of_the_csr_lists_is_unbiased_over_passes():
 
 
 # ---------------------------------------------------------------------------------------------
-# The lockstep machinery (many slices refined together): segments, lane-layout prefix sums
+# The compiled refinement (refine.py) against the direct formulas
 # ---------------------------------------------------------------------------------------------
 
-from vrlcl import clustering as _cl   # noqa: E402  (internals, for the tests below)
-
-
-def test_segments_sort_prefix_and_first_min_match_per_segment_numpy():
-    rng = np.random.default_rng(40)
-    n = np.array([2, 1, 17, 16, 33, 5, 64, 3])             # around the lane width 16
-    sg = _cl._Segments(n)
-    T, d = int(n.sum()), 5
-    table = np.vstack([rng.standard_normal((T, d)), np.zeros((1, d))])
-    rows = rng.permutation(T)
-    starts = np.concatenate([[0], np.cumsum(n)[:-1]])
-    # sort every segment by a key in [-1, 1]
-    key = rng.uniform(-1, 1, T)
-    o = sg.argsort(key)
-    for a, m in zip(starts, n):
-        assert set(o[a:a + m]) == set(range(a, a + m)) and np.all(np.diff(key[o[a:a + m]]) >= 0)
-    # prefix sums in the lane layout: C[b] + P[l, b] is the inclusive per-segment cumsum
-    X, _ = sg.lay_out(table, rows)
-    P, C, tot = sg.prefix(X)
-    for q, (a, m) in enumerate(zip(starts, n)):
-        ref = np.cumsum(table[rows[a:a + m]], axis=0)
-        slot = sg.slot[a:a + m]
-        lane, blk = np.divmod(slot, sg.NB)
-        assert np.allclose(C[blk] + P[lane, blk], ref, rtol=1e-13, atol=1e-13)
-        assert np.allclose(tot[q], ref[-1], rtol=1e-13, atol=1e-13)
-    # first minimum per segment, in flat order, with ties
-    f = np.full((_cl._LANES, sg.NB), np.inf)
-    vals = rng.integers(0, 3, T).astype(float)
-    f.ravel()[sg.slot] = vals
-    at = sg.lane_first_min(f)
-    for q, (a, m) in enumerate(zip(starts, n)):
-        assert at[q] == sg.slot[a + int(np.argmin(vals[a:a + m]))]
-
-
-def test_prefix_sums_do_not_leak_rounding_across_segments():
-    # a dim segment after a bright one keeps its own relative accuracy
-    n = np.array([40, 40])
-    sg = _cl._Segments(n)
-    rng = np.random.default_rng(41)
-    vals = np.concatenate([1e12 * rng.random(40), 1e-6 * rng.random(40)])
-    table = np.append(vals, 0.0)[:, None]
-    X, _ = sg.lay_out(table, np.arange(80))
-    P, C, tot = sg.prefix(X)
-    lane, blk = np.divmod(sg.slot[40:], sg.NB)
-    got = (C[blk] + P[lane, blk])[:, 0]
-    assert np.allclose(got, np.cumsum(vals[40:]), rtol=1e-14, atol=0)
-
-
-def lockstep_case(rng, S=9, rows=6, N=70):
-    """A stack of S slices (different row counts) with local zero columns and a zero VRL."""
-    A = rng.random((S * rows, N)) ** 3 * (rng.random((S * rows, N)) < 0.8)
-    A[:, 3] = 0.0
-    rs = np.repeat(np.arange(S), rows)
-    rs[::7] = -1                                             # fallback-only rows
-    xi2 = (0.3 * A) ** 2 * rng.uniform(0.5, 1.5, A.shape)
-    order = np.argsort(rs, kind="stable")
-    bounds = np.searchsorted(rs[order], np.arange(S + 1))
-    stack = _cl._slice_stack(A, xi2, _cl._row_var(A, xi2), order, bounds, False, _cl.FLOOR)
-    zero = ~((A != 0).any(axis=0) | (xi2 != 0).any(axis=0))
-    return A, xi2, order, bounds, stack, zero
-
-
-def test_lockstep_best_split_equals_brute_force_per_slice():
-    """One lockstep round on all slices: every slice's chosen split point and halves' costs
-    equal the prefix-sum split of its own LocalMatrix (split_costs) for the same order."""
+@pytest.mark.parametrize("debiased", [False, True])
+def test_compiled_split_is_the_best_split_of_its_order(debiased):
+    """One split (refine_fixed to 2 clusters): the two halves are consecutive in the order the
+    split sorted them, the cut is the first arg-min of the brute-force split cost over that
+    order, and the halves' (U, I) are the direct formulas'."""
     rng = np.random.default_rng(42)
-    A, xi2, order, bounds, stack, zero = lockstep_case(rng)
-    ref = _cl._Refiner(stack, zero, np.random.default_rng(43))
-    S = stack.S
-    before = ref.perm.copy()
-    ref.split(np.arange(S))                                  # S > _FEW: the lockstep path
-    for s in range(S):
-        rows = order[bounds[s]:bounds[s + 1]]
-        local = LocalMatrix(A[rows], xi2[rows])
-        n = int(ref.node[s, 0, 1])                           # the root: [0, n)
-        sorted_cols = ref.perm[s, :n]
-        assert set(sorted_cols) == set(before[s, :n])
-        costs = split_costs(local, sorted_cols)
-        k = int(ref.node[s, 2, 1])                           # head = [0, k)
-        assert np.isclose(costs[k - 1], costs.min(), rtol=1e-10, atol=1e-12 * abs(costs).max())
-        for node, members in ((2, sorted_cols[:k]), (3, sorted_cols[k:])):
-            tot, I = local.cost(members)
-            assert np.isclose(ref.node[s, node, 2], tot, rtol=1e-10)
-            assert np.isclose(ref.node[s, node, 3], I, rtol=1e-10)
+    for trial in range(15):
+        A, xi2 = structured_matrix(rng, rows=int(rng.integers(2, 9)), groups=3, per_group=7)
+        local = LocalMatrix(A, xi2, debiased=debiased)
+        res = refine_fixed(local, np.zeros(A.shape[1], bool), 2, np.random.default_rng(trial))
+        head, tail = res.clusters
+        order = np.concatenate([head, tail])
+        slow = brute_force_split_cost(A, xi2, local.w, order, None, debiased)
+        assert len(head) == int(np.argmin(slow)) + 1 or np.isclose(slow[len(head) - 1], slow.min(),
+                                                                    rtol=1e-12)
+        for m, U, I in zip(res.clusters, res.U, res.I):
+            U_d, I_d = cluster_cost(A, xi2, local.w, m, debiased=debiased)
+            assert np.isclose(U + I, U_d + I_d, rtol=1e-10) and np.isclose(I, I_d, rtol=1e-10)
 
 
-def test_lockstep_and_single_slice_refinements_agree_in_distribution():
-    """The lockstep refinement of a stack and refine_adaptive of each slice alone (the same
-    algorithm, other code and random streams) give the same mean number of clusters and mean c,
-    within 5 standard errors."""
+def test_patience_stops_no_later_than_the_bound_and_keeps_its_choice_here():
+    rng = np.random.default_rng(11)
+    A, xi2 = structured_matrix(rng, rows=8, groups=5, per_group=12, rel_noise=0.4)
+    local = LocalMatrix(A, xi2)
+    zero = np.zeros(A.shape[1], bool)
+    exact = refine_adaptive(local, zero, 0.05, np.random.default_rng(12))
+    for patience in (1, 2, 4):
+        fast = refine_adaptive(local, zero, 0.05, np.random.default_rng(12), patience=patience)
+        assert len(fast.c_trace) <= len(exact.c_trace)
+        assert np.allclose(fast.c_trace, exact.c_trace[:len(fast.c_trace)], rtol=1e-12)
+        best = int(np.argmin(fast.c_trace))
+        assert len(fast.c_trace) - 1 - best <= patience      # stopped `patience` splits after it
+    assert refine_adaptive(local, zero, 0.05, np.random.default_rng(12), patience=4).K == exact.K
+
+
+def test_a_slice_clustering_depends_only_on_its_own_rows_and_the_seed():
+    """Each slice draws from its own stream: changing another slice's rows (or how many slices
+    there are before the fallback) leaves a slice's clusters and draws as they were."""
+    rng = np.random.default_rng(43)
+    N = 50
+    A, xi2, rs, sizes = make_pass(rng, N=N)
+    a = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(7), need_fallback=False)
+    A2, xi22 = A.copy(), xi2.copy()
+    A2[rs == 3] *= np.float32(3.0)
+    xi22[rs == 3] *= np.float32(9.0)
+    b = cluster_pass(A2, xi22, rs, sizes, N, rng=np.random.default_rng(7), need_fallback=False)
+    for s in (0, 1, 2, 4, 5):
+        assert all(np.array_equal(x, y) for x, y in zip(a.clusters[s], b.clusters[s]))
+        assert np.array_equal(a.entries(s)[0], b.entries(s)[0])
+    c = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(7), need_fallback=False)
+    assert np.array_equal(a.vrl, c.vrl) and np.array_equal(a.weight, c.weight)   # reproducible
+
+
+def test_kappa_predicts_the_variance_of_a_gather_with_fewer_samples():
+    """With κ = K_matrix / K_gather the gather's F̂ has variance κ ξ²: the model's U + I with
+    kappa equals the simulated variance of the clustered estimator with that noise."""
     rng = np.random.default_rng(44)
-    A, xi2, order, bounds, stack, zero = lockstep_case(rng)
-    S = stack.S
-    rho = np.full(S, 0.05)
-    M = 120
-    lock, single = np.zeros((M, S, 2)), np.zeros((M, S, 2))
-    locals_ = [LocalMatrix(A[order[bounds[s]:bounds[s + 1]]], xi2[order[bounds[s]:bounds[s + 1]]])
-               for s in range(S)]
-    for m in range(M):
-        ref, steps, trace = _cl._refine_adaptive(stack, zero, rho, np.random.default_rng(1000 + m))
-        K = np.bincount(ref.clusters(steps)[0], minlength=S)
-        cbest = np.array([min(c[list(a).index(s)] for a, c in trace if s in a) for s in range(S)])
-        lock[m] = np.stack([K, cbest], axis=1)
-        for s, local in enumerate(locals_):
-            res = refine_adaptive(local, zero, rho[s], np.random.default_rng(5000 + m * S + s))
-            single[m, s] = res.K, min(res.c_trace)
-    for i in range(2):
-        d = lock[..., i].mean(axis=0) - single[..., i].mean(axis=0)
-        se = np.sqrt(lock[..., i].var(axis=0, ddof=1) / M + single[..., i].var(axis=0, ddof=1) / M)
-        tol = Z5 * se + 1e-12 * np.abs(single[..., i]).mean(axis=0)
-        assert np.all(np.abs(d) <= tol), (i, d, se)
+    A, xi2 = structured_matrix(rng, rows=5, groups=3, per_group=8, rel_noise=0.5)
+    kappa = 2.0
+    local = LocalMatrix(A, xi2, kappa=kappa)
+    perm = np.random.default_rng(5).permutation(A.shape[1])
+    clusters = [perm[:1], perm[1:6], perm[6:14], perm[14:]]
+    predicted = sum(sum(cluster_cost(A, xi2, local.w, m, kappa=kappa)) for m in clusters)
+    assert np.isclose(predicted, sum(local.cost(m)[0] for m in clusters), rtol=1e-12)
+    M = 200_000
+    Y = np.zeros((M, A.shape[0]))
+    for members in clusters:
+        p, weight = representative_table(local.w, members)
+        pick = rng.choice(len(members), size=M, p=p)
+        rep = members[pick]
+        noise = rng.standard_normal((M, A.shape[0])) * np.sqrt(kappa * xi2[:, rep].T)
+        Y += weight[pick][:, None] * (A[:, rep].T + noise)
+    d = ((Y - A.sum(axis=1)) ** 2).mean(axis=1)
+    se = d.std(ddof=1) / np.sqrt(M)
+    assert abs(d.mean() - predicted) < Z5 * se, (d.mean(), predicted, se)
 
 
-def test_benchmark_helper_runs_and_compares():
-    out = _cl.benchmark_cluster_pass(R=120, N=40, S=12, repeats=2, seed=1,
-                                     reference=_cl.cluster_pass)
-    assert len(out["cpu"]) == 2 and out["cpu_min"] > 0 and out["reference_cpu_min"] > 0
-    assert out["speedup"] > 0 and 1 <= out["clusters_per_slice"] <= 41
-
-
-def test_slice_groups_partition_by_row_count_and_keep_per_slice_estimates():
-    """Uneven row counts split into groups (each padded to its own maximum) that partition the
-    slices in row-count order; even ones stay one group. The per-slice estimates of cluster_pass
-    on uneven slices equal each slice's own LocalMatrix, and its CSR lists stay valid."""
-    assert len(_cl._slice_groups(np.full(100, 10))) == 1
-    n_rows = np.array([2] * 60 + [20] * 30 + [80] * 10)[np.random.default_rng(50).permutation(100)]
-    groups = _cl._slice_groups(n_rows)
-    assert len(groups) > 1
-    assert np.array_equal(np.sort(np.concatenate(groups)), np.arange(100))
-    assert all(n_rows[a].max() <= n_rows[b].min() for a, b in zip(groups, groups[1:]))
-    rng = np.random.default_rng(51)
-    N, S = 40, 30
-    n_rows = np.where(np.arange(S) % 10 == 0, 60, 2)
-    rs = np.repeat(np.arange(S), n_rows)
-    A = rng.random((rs.size, N)) ** 2 * (rng.random((rs.size, N)) < 0.7)
-    xi2 = (0.3 * A) ** 2
-    assert len(_cl._slice_groups(n_rows)) > 1
-    cl = cluster_pass(A, xi2, rs, np.full(S, 500), N, rng=np.random.default_rng(52))
-    check_csr(cl, N)
-    for s in range(S):
-        local = LocalMatrix(A[rs == s], xi2[rs == s])
-        assert np.isclose(cl.v_trace[s], local.v_trace, rtol=1e-10, atol=1e-15)
-        assert np.isclose(cl.v_unc[s], local.v_unc, rtol=1e-10, atol=1e-15)
-        assert cl.v_clust[s] >= 0 and cl.v_int[s] >= 0
+def test_benchmark_helper_runs():
+    out = benchmark_cluster_pass(R=120, N=40, S=12, repeats=2, seed=1)
+    assert len(out["wall"]) == 2 and out["wall_min"] <= max(out["wall"])
+    assert 1 <= out["clusters_per_slice"] <= 40

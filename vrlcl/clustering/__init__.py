@@ -1,0 +1,40 @@
+"""Per-slice VRL clustering with an adaptive number of clusters (host side, float64, no OpenCL).
+
+ALGORITHM.md §8–§12 and the paper's §3, Eq. (1). The device builds the reduced matrices Â, ξ̂²
+(float32); everything here runs in float64 (§7, §15.7).
+
+- model.py: the variance model by its direct formulas (the reference the tests check against);
+- refine.py: the compiled refinement (numba): local tables, splits, stopping rule, draws;
+- passes.py: one pass (cluster_pass → Clustering, the gather's CSR lists), the fallback;
+- synthetic.py: a synthetic pass and a timing helper for benchmarks.
+"""
+from .model import (FLOOR, LocalMatrix, best_split, cluster_cost, column_weights,
+                    representative_table, sample_representatives, split_costs, trace_variance)
+from .passes import (FALLBACK_UNDERSAMPLING, Clustering, Refinement, cluster_pass,
+                     refine_adaptive, refine_fixed)
+from .synthetic import benchmark_cluster_pass, synthetic_pass
+
+
+
+def warm_up():
+    """Compile (or load from numba's cache) the compiled parts of the host pipeline: the
+    refinement and the row sampler. The first compile takes ~30 s on 2 cores; ``./vrl`` runs
+    this once right after installing, so that no render waits for it."""
+    import time
+    import numpy as np
+    from ..slicing import RowSampler
+    t0 = time.perf_counter()
+    A, xi2, rows_slice, sizes = synthetic_pass(np.random.default_rng(0), R=24, N=16, S=3, pixels=300)
+    for method in ("adaptive", "fixed", "unclustered"):
+        cluster_pass(A, xi2, rows_slice, sizes, 16, method=method, beta=4.0,
+                     rng=np.random.default_rng(0))
+    RowSampler(np.repeat(np.arange(3), 100)).pick(10.0, np.random.default_rng(0))
+    return time.perf_counter() - t0
+
+
+__all__ = ["warm_up", 
+    "Clustering", "LocalMatrix", "Refinement", "column_weights", "trace_variance",
+    "cluster_cost", "split_costs", "best_split", "refine_adaptive", "refine_fixed",
+    "representative_table", "sample_representatives", "cluster_pass", "benchmark_cluster_pass",
+    "synthetic_pass", "FLOOR", "FALLBACK_UNDERSAMPLING",
+]
