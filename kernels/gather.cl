@@ -4,7 +4,8 @@
  * offsets[list+1]) of (VRL index, weight W_C / w_rep) entries: a slice's clustering, the fallback
  * clustering, or (unclustered) every VRL with weight 1. Output: rgb[3*pixel + c], the VRL term
  * L_j = Σ weight · F̂(j, rep) (W/(m² sr)), with fresh K_vv + K_vs samples per pair (§4.3).
- * Non-finite pair estimates are left out and counted in nonfinite[0].
+ * Non-finite pair estimates are left out and counted in counts[0]; counts[1] += the pairs
+ * evaluated (list entries of pixels with an eye segment in a medium or a surface end).
  * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl). */
 #include "vrl/pair.h"
 
@@ -15,7 +16,7 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                      __global const int* pixel_list, __global const int* offsets,
                      __global const int* list_vrl, __global const float* list_weight,
                      uint seed, uint pass, int kvv, int kvs, __global float* rgb,
-                     __global int* nonfinite)
+                     __global int* counts)
 {
     int pix = get_global_id(0);
     if (pix >= num_pixels) return;
@@ -25,6 +26,7 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
     if (eh.nseg > 0 || eh.shape >= 0) {
         int list = pixel_list[pix];
         int a = offsets[list], b = offsets[list + 1];
+        if (b > a) atomic_add(counts + 1, b - a);
         __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
         for (int e = a; e < b; ++e) {
             int l = list_vrl[e];
@@ -32,7 +34,7 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
             PairEstimate pe = pair_estimate(&s, vrls[l], mysegs, &eh, kvv, kvs, &rng);
             float3 c = pe.rgb * list_weight[e];
             if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
-            else atomic_inc(nonfinite);
+            else atomic_inc(counts);
         }
     }
     rgb[3 * pix + 0] = L.x;

@@ -8,8 +8,10 @@
  * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
  * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
  * of every piece of the chain); emitted[pixel] (RGB), the emission term E: Le × throughput of
- * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3); dropped[0] += the
- * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent). */
+ * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3); counts[0] += the
+ * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent);
+ * counts[1] += 1 per pixel with gather work (an eye segment or a surface end) whose slice_of
+ * entry is < 0: such pixels need the fallback clustering in this pass (§11). */
 #include "common/scene.h"
 #include "common/rng.h"
 #include "common/camera.h"
@@ -22,7 +24,8 @@
 
 __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass,
                         int centre, int max_seg, __global EyeSegment* segs,
-                        __global EyeHit* hits, __global float* emitted, __global int* dropped)
+                        __global EyeHit* hits, __global float* emitted,
+                        __global const int* slice_of, __global int* counts)
 {
     int pix = get_global_id(0);
     SCENE_INIT(s);
@@ -48,7 +51,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             Medium m = s.media[medium];
             float3 ss = medium_sigma_s(m);
             int scatters = ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f;
-            if (scatters && nseg == max_seg) atomic_inc(dropped);
+            if (scatters && nseg == max_seg) atomic_inc(counts);
             if (scatters && nseg < max_seg) {
                 __global EyeSegment* sg = myseg + nseg++;
                 sg->ox = o.x; sg->oy = o.y; sg->oz = o.z; sg->dx = d.x; sg->dy = d.y; sg->dz = d.z;
@@ -84,6 +87,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
         }
     }
     eh.nseg = nseg;
+    if ((nseg > 0 || eh.shape >= 0) && slice_of[pix] < 0) atomic_inc(counts + 1);
     eh.tr = beta.x; eh.tg = beta.y; eh.tb = beta.z;
     hits[pix] = eh;
     emitted[3 * pix + 0] = le.x; emitted[3 * pix + 1] = le.y; emitted[3 * pix + 2] = le.z;

@@ -5,7 +5,8 @@ import time
 import numpy as np
 import pytest
 
-from vrlcl.slicing import build_slices, fallback_rows, pick_representatives, slice_features
+from vrlcl.slicing import (RowSampler, auto_alpha_slices, build_slices, pick_representatives,
+                           slice_features)
 
 
 def random_hits(rng, P):
@@ -93,21 +94,44 @@ def test_pick_representatives_counts_and_membership():
     assert np.all(sid[rows] == row_slice)              # each row lies in its slice
     assert len(set(rows.tolist())) == rows.size        # without replacement
     assert np.all(np.diff(row_slice) >= 0)             # concatenated slice by slice
-    assert np.array_equal(fallback_rows(row_slice), np.arange(rows.size))
-    # optional rows for the pixels without a slice, marked -1, appended last
-    rows2, rs2, _ = pick_representatives(sid, alpha, rng, fallback_alpha=10)
-    assert np.sum(rs2 == -1) == 5 and np.all(sid[rows2[rs2 == -1]] == -1)
-    assert np.all(rs2[-5:] == -1)
+    for s in range(6):                                 # ascending inside a slice
+        assert np.all(np.diff(rows[row_slice == s]) > 0)
 
 
 def test_pick_representatives_is_uniform():
+    """Every pixel, and every pair of pixels, of a slice is drawn equally often (uniform
+    without replacement), whatever the slice's place in the layout."""
     rng = np.random.default_rng(6)
-    sid = np.zeros(40, np.int32)                       # one slice of 40 pixels, 4 rows
+    sid = np.repeat([1, 0], [7, 40]).astype(np.int32)  # slice 0: 40 pixels, 4 rows
+    sampler = RowSampler(sid)
     M = 20_000
-    counts = np.zeros(40)
+    counts, pairs = np.zeros(47), np.zeros((47, 47))
     for _ in range(M):
-        rows, _, _ = pick_representatives(sid, 10, rng)
-        counts[rows] += 1
+        rows, rs, _ = sampler.pick(10, rng)
+        r0 = rows[rs == 0]
+        counts[r0] += 1
+        pairs[np.ix_(r0, r0)] += 1
     p = 4 / 40
     se = np.sqrt(p * (1 - p) / M)
-    assert np.all(np.abs(counts / M - p) < 5 * se)     # 5 standard errors
+    assert np.all(np.abs(counts[7:] / M - p) < 5 * se)     # 5 standard errors
+    q = 4 * 3 / (40 * 39)                                    # a given pair, both drawn
+    off = pairs[7:, 7:][~np.eye(40, dtype=bool)] / M
+    assert np.all(np.abs(off - q) < 5 * np.sqrt(q * (1 - q) / M))
+    assert counts[:7].sum() == 0
+
+
+def test_auto_alpha_and_slices_follow_the_rule():
+    # matrix pairs 2x a gather pair, 6 clusters per pixel, N = 300, 65536 pixels
+    alpha, S = auto_alpha_slices(65536, 300, 6.0, 2.0)
+    assert np.isclose(alpha, 300 * 2.0 / (0.15 * 6.0))     # N_prep·ratio = 0.15·N_rend
+    assert S == round(65536 / (alpha * 8))                   # 8 rows per slice
+    n_prep, n_rend = 65536 * 300 / alpha, 65536 * 6.0
+    assert np.isclose(n_prep * 2.0, 0.15 * n_rend)
+    # explicit slices: α shrinks so that each slice keeps its 8 rows; explicit α is kept
+    a2, S2 = auto_alpha_slices(65536, 300, 6.0, 2.0, slices=100)
+    assert S2 == 100 and np.isclose(a2, 65536 / 800)
+    a3, S3 = auto_alpha_slices(65536, 300, 6.0, 2.0, alpha=64.0)
+    assert a3 == 64.0 and S3 == 128
+    # tiny images: at least one slice, α at least 1
+    assert auto_alpha_slices(10, 300, 5.0, 2.0)[1] == 1
+    assert auto_alpha_slices(100, 10, 50.0, 0.5)[0] == 1.0

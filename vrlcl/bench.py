@@ -25,7 +25,7 @@ from .errors import VrlclError
 
 
 def add_parser(sub):
-    from .cli import _size
+    from .cli import _auto_or, _positive, _size
     b = sub.add_parser("bench", help="benchmarks (ratios measured side by side in one run)")
     bs = b.add_subparsers(dest="bench", required=True, parser_class=type(b))
     c = bs.add_parser("convergence", help="convergence constant per method, speed-ups")
@@ -35,9 +35,12 @@ def add_parser(sub):
     c.add_argument("--passes", type=int, default=8, help="passes per repeat (default 8)")
     c.add_argument("--repeats", type=int, default=3, help="seeds per method (default 3)")
     c.add_argument("--vrls", type=int, default=300)
-    c.add_argument("--alpha", type=float, help="pixel undersampling (default: the paper's for its "
-                   "scenes, 100 box, 50 glass and brain; else 64)")
-    c.add_argument("--slices", type=int, default=100)
+    c.add_argument("--alpha", default="auto",
+                   help="pixel undersampling: a number, auto (default, the renderer's rule) or "
+                        "paper (the paper's for its scenes: 100 box, 50 glass and brain; else 64)")
+    c.add_argument("--slices", type=_auto_or(int), default="auto")
+    c.add_argument("--gather-k", type=_positive(int), default=1,
+                   help="samples per pair and part in the gather (default 1, the renderer's)")
     c.add_argument("--methods", default="adaptive,unclustered",
                    help="comma list of adaptive, unclustered, fixed:BETA")
     c.add_argument("--betas", help="comma list of fixed betas to sweep (Fig. 2), e.g. 5,10,20,50")
@@ -77,20 +80,26 @@ def _load(args):
 def _cmd_convergence(args):
     from pathlib import Path
     from . import convergence as cv
+    from .cli import _auto_or
     scene = _load(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     methods += [f"fixed:{b.strip()}" for b in (args.betas or "").split(",") if b.strip()]
     for m in methods:
         cv.parse_method(m)
     methods = list(dict.fromkeys(methods + ["unclustered"]))
-    alpha = args.alpha if args.alpha is not None else cv.paper_alpha(args.scene)
+    alpha = (cv.paper_alpha(args.scene) if args.alpha == "paper" else
+             _auto_or(float)(args.alpha) if isinstance(args.alpha, str) else args.alpha)
     ref = cv.read_reference(args.reference) if args.reference else None
     res = cv.convergence(scene, methods, passes=args.passes, repeats=args.repeats, reference=ref,
                          device=args.device, progress=False,
-                         vrls=args.vrls, alpha=alpha, slices=args.slices)
+                         vrls=args.vrls, alpha=alpha, slices=args.slices, gather_k=args.gather_k)
     rows = cv.speedups(res)
     w, h = scene.camera.width, scene.camera.height
-    head = (f"{args.scene} {w}x{h}, N = {args.vrls} VRLs, alpha = {alpha:g}, {args.slices} slices; "
+    chosen = res["adaptive"]["slicing"][0] if res.get("adaptive", {}).get("slicing") else {}
+    shown = (f"alpha = {alpha}" + (f" ({chosen['chosen_alpha']:.0f})" if alpha == "auto" and chosen else "")
+             + f", slices = {args.slices}" + (f" ({chosen['chosen_slices']})" if args.slices == "auto" and chosen else "")
+             + f", gather K = {args.gather_k}")
+    head = (f"{args.scene} {w}x{h}, N = {args.vrls} VRLs, {shown}; "
             f"{args.passes} passes x {args.repeats} seeds per method"
             + (f"; reference {args.reference} ({ref['passes']} passes)" if ref else
                "; no reference: c from the per-pass variance only"))

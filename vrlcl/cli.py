@@ -58,6 +58,15 @@ def _positive(kind):
     return conv
 
 
+def _auto_or(kind):
+    """'auto' or a positive number."""
+    positive = _positive(kind)
+
+    def conv(text):
+        return "auto" if text.strip().lower() == "auto" else positive(text)
+    return conv
+
+
 def build_parser():
     p = _Parser(prog="vrlcl", description="OpenCL Virtual Ray Light renderer with adaptive "
                 "LightSlice clustering, for Mitsuba 3 scenes with participating media.")
@@ -76,9 +85,14 @@ def build_parser():
     r.add_argument("--method", default="adaptive", choices=["adaptive", "fixed", "unclustered"])
     r.add_argument("--beta", type=_positive(float), help="VRL undersampling for --method fixed")
     r.add_argument("--vrls", type=_positive(int), default=300, help="VRLs per pass (default 300)")
-    r.add_argument("--slices", type=_positive(int), default=100, help="pixel slices (default 100)")
-    r.add_argument("--alpha", type=_positive(float), default=64.0,
-                   help="pixel undersampling of the sample matrix (default 64)")
+    r.add_argument("--slices", type=_auto_or(int), default="auto",
+                   help="pixel slices, or auto (default: from the resolution and a pilot pass)")
+    r.add_argument("--alpha", type=_auto_or(float), default="auto",
+                   help="pixel undersampling of the sample matrix, or auto (default: from the "
+                        "resolution, the VRLs and a pilot pass)")
+    r.add_argument("--gather-k", type=_positive(int), default=1,
+                   help="samples per pixel-VRL pair and part in the gather (default 1; the "
+                        "matrix uses 2)")
     r.add_argument("--components", default="direct,vrl,residual",
                    help="terms to render, comma-separated (default direct,vrl,residual; "
                         "e.g. vrl for the convergence experiments)")
@@ -111,6 +125,7 @@ def cmd_render(args):
     out.parent.mkdir(parents=True, exist_ok=True)
     settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
                                    alpha=args.alpha, beta=args.beta, seed=args.seed,
+                                   gather_k=args.gather_k,
                                    components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
     state_path = integrator.state_path_for(out)
     if args.resume:

@@ -134,7 +134,11 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
     Returns {spec: {metric: [value per repeat], ...}} with the metrics of the module docstring
     (``c`` and ``wall`` only with a ``reference``) and per repeat: ``pairs`` (W), ``seconds``,
     ``mse``, ``variance`` (of one pass, pixel mean), ``clusters_per_slice``, ``clustering_share``
-    (host clustering and representative sampling over the render's seconds). ``callback(spec,
+    (host clustering and representative sampling over the passes' wall seconds), ``prep_share``
+    (that and the matrix), ``stage_shares`` (seconds per stage over the passes' wall; device
+    stages from profiling events, which overlap the host's), ``slicing`` (the renderer's
+    slicing_info: α and slices chosen). ``seconds`` (the "wall" metrics) is the passes' wall time
+    plus the slicing pilot. ``callback(spec,
     rep, renderer)`` runs after each render. ``warmup`` renders one uncounted pass first, so the
     first render's seconds do not include kernel compiles (only its seconds depend on it)."""
     from .cl import DeviceContext
@@ -144,7 +148,8 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
     out = {}
     for spec, method, beta in parsed:
         res = {k: [] for k in (*METRICS, "pairs", "seconds", "mse", "variance",
-                               "clusters_per_slice", "clustering_share")}
+                               "clusters_per_slice", "clustering_share", "prep_share",
+                               "stage_shares", "slicing")}
         for rep in range(repeats):
             r = Renderer(scene, Settings(method=method, beta=beta, seed=seed + rep,
                                          components=("vrl",), **settings), device=dctx)
@@ -155,7 +160,9 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
             r.run(passes=passes, progress=progress)
             t = r.totals()
             work = t["n_prep"] + t["n_rend"]
-            secs = sum(t["seconds"].values())
+            # the render's wall seconds: its passes and the slicing pilot (kernel builds and
+            # numba compiles happen once per process and are left out)
+            secs = t["wall"] + r.setup_seconds.get("slices", 0.0)
             var1 = float(r.film.variance("vrl").mean())      # one pass' variance
             res["pairs"].append(work)
             res["seconds"].append(secs)
@@ -169,7 +176,11 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
                 res["wall"].append(secs * mse)
             res["clusters_per_slice"].append(float(np.mean([h.mean_clusters for h in r.history])))
             host = t["seconds"].get("clustering", 0.0) + t["seconds"].get("representatives", 0.0)
-            res["clustering_share"].append(host / max(secs, 1e-12))
+            res["clustering_share"].append(host / max(t["wall"], 1e-12))
+            prep = host + t["seconds"].get("matrix", 0.0)
+            res["prep_share"].append(prep / max(t["wall"], 1e-12))
+            res["stage_shares"].append({k: v / max(t["wall"], 1e-12) for k, v in t["seconds"].items()})
+            res["slicing"].append(r.slicing_info)
             if callback is not None:
                 callback(spec, rep, r)
         out[spec] = res
@@ -193,8 +204,11 @@ def speedups(results, baseline="unclustered"):
     for spec, r in results.items():
         row = {key: _ratio(base[key], r[key]) for key in METRICS if r[key] and base[key]}
         row["clusters_per_slice"] = float(np.mean(r["clusters_per_slice"]))
-        for key in ("seconds", "pairs", "clustering_share"):
+        for key in ("seconds", "pairs", "clustering_share", "prep_share"):
             row[key] = float(np.median(r[key]))
+        stages = {k for d in r["stage_shares"] for k in d}
+        row["stage_shares"] = {k: float(np.median([d.get(k, 0.0) for d in r["stage_shares"]]))
+                               for k in sorted(stages)}
         rows[spec] = row
     return rows
 
@@ -211,13 +225,13 @@ def format_table(rows, metric_names=None):
     names = metric_names or {"c": "pairs × MSE", "c_var": "pairs × var", "wall": "wall × MSE",
                              "wall_var": "wall × var"}
     head = "| method | " + " | ".join(f"speed-up {names[k]}" for k in keys) + \
-           " | clusters/slice | s/render | Mpairs/render | host share |"
-    lines = [head, "|" + "---|" * (len(keys) + 5)]
+           " | clusters/slice | s/render | Mpairs/render | host share | prep share |"
+    lines = [head, "|" + "---|" * (len(keys) + 6)]
     for spec, row in rows.items():
         cells = [f"{row[k][0]:.2f} ± {row[k][1]:.2f}" if k in row else "" for k in keys]
         lines.append(f"| {spec} | " + " | ".join(cells) + f" | {row['clusters_per_slice']:.1f} | "
                      f"{row['seconds']:.2f} | {row['pairs'] / 1e6:.2f} | "
-                     f"{100 * row['clustering_share']:.1f} % |")
+                     f"{100 * row['clustering_share']:.1f} % | {100 * row['prep_share']:.1f} % |")
     return "\n".join(lines)
 
 

@@ -28,11 +28,14 @@ class DirectLighting(PixelStage):
     def render(self, seed, pass_index, emission=True, samples=None):
         """The E + D image of the pass whose eye chains are in ``eye`` (D only with
         ``emission=False``) and the number of NaN/Inf light samples left out."""
+        return self.enqueue(seed, pass_index, emission, samples).result()
+
+    def enqueue(self, seed, pass_index, emission=True, samples=None):
+        """render() without waiting: a stage.Pending. The eye pass' emission is read now, before
+        a later pass can overwrite it."""
         n = self.samples if samples is None else int(samples)
         eye = self.eye
-        img, nf = self._run(eye.segments, eye.hits, np.int32(eye.max_segments),
+        emitted = eye.read_emitted() if emission else None
+        return self._launch(eye.segments, eye.hits, np.int32(eye.max_segments),
                             np.int32(eye.num_pixels), np.uint32(seed), np.uint32(pass_index),
-                            np.int32(n))
-        if emission:
-            img += self.eye.read_emitted()
-        return img, nf
+                            np.int32(n), finish=None if emitted is None else (lambda img: img + emitted))

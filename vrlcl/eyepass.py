@@ -27,20 +27,53 @@ class EyePass:
         self.hits = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * EYE_HIT.itemsize)
         self.emitted = cl.Buffer(dctx.ctx, mf.READ_WRITE, self.num_pixels * 3 * 4)
         self.kernel = dctx.program("trace_eye.cl").kernel("trace_eye")
-        self._dropped = cl.Buffer(dctx.ctx, mf.READ_WRITE, 4)
-        self.dropped_segments = 0   # eye segments beyond max_segments, over all passes
+        self._counts = cl.Buffer(dctx.ctx, mf.READ_WRITE, 8)
+        self.set_slices(np.zeros(self.num_pixels, np.int32))
+        self._dropped = 0           # eye segments beyond max_segments, over all passes
+        self._pending, self._last_counts = None, np.zeros(2, np.int32)
+
+    def set_slices(self, slice_id):
+        """The slice of every pixel (-1: none), uploaded once per render: the eye pass counts
+        the pixels without a slice that have gather work (they need the fallback)."""
+        self.slice_of = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                                  hostbuf=np.ascontiguousarray(slice_id, np.int32))
 
     def trace(self, seed, pass_index, centre=False):
-        """Trace the eye chains of one pass into the device buffers."""
+        """Enqueue the eye chains of one pass into the device buffers; returns the kernel's
+        event. :meth:`unsliced_work` waits for its counts."""
         q = self.dctx.queue
-        cl.enqueue_fill_buffer(q, self._dropped, np.int32(0), 0, 4)
-        launch(self.dctx.queue, self.kernel, self.num_pixels, *self.dscene.args(), self.camera,
+        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
+        ev = launch(q, self.kernel, self.num_pixels, *self.dscene.args(), self.camera,
                     np.uint32(seed), np.uint32(STREAM_CENTRE_PASS if centre else pass_index),
                     np.int32(1 if centre else 0), np.int32(self.max_segments),
-                    self.segments, self.hits, self.emitted, self._dropped)
-        n = np.empty(1, np.int32)
-        cl.enqueue_copy(q, n, self._dropped)
-        self.dropped_segments += int(n[0])
+                    self.segments, self.hits, self.emitted, self.slice_of, self._counts)
+        counts = np.zeros(2, np.int32)
+        self._pending = (cl.enqueue_copy(q, counts, self._counts, is_blocking=False), counts)
+        self.event = ev
+        return ev
+
+    def _collect(self):
+        if self._pending is not None:
+            copy, counts = self._pending
+            copy.wait()
+            self._dropped += int(counts[0])
+            self._last_counts, self._pending = counts, None
+        return self._last_counts
+
+    @property
+    def dropped_segments(self):
+        """Eye segments beyond max_segments, over all passes traced (waits for the last)."""
+        self._collect()
+        return self._dropped
+
+    @dropped_segments.setter
+    def dropped_segments(self, value):
+        self._collect()
+        self._dropped = int(value)
+
+    def unsliced_work(self):
+        """Pixels of the last pass without a slice that have gather work (waits for the pass)."""
+        return int(self._collect()[1])
 
     def read_hits(self):
         h = np.empty(self.num_pixels, EYE_HIT)

@@ -6,22 +6,32 @@ import pyopencl as cl
 from .stage import PixelStage
 
 
+def read_only_buffer(ctx, a, dtype):
+    """A device copy of ``a`` (at least one element: OpenCL has no empty buffers)."""
+    a = np.ascontiguousarray(a, dtype)
+    if a.size == 0:
+        a = np.zeros(1, dtype)
+    return cl.Buffer(ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=a)
+
+
 class Gather(PixelStage):
     def __init__(self, dctx, dscene, eye):
         super().__init__(dctx, dscene, eye, "gather.cl", "gather")
 
-    def render(self, vrl_buf, pixel_list, offsets, list_vrl, list_weight, seed, pass_index, kvv, kvs):
-        """The VRL image (H, W, 3) float32 of one pass and its NaN/Inf pair count."""
-        mf = cl.mem_flags
+    def enqueue(self, vrl_buf, pixel_list, offsets, list_vrl, list_weight, seed, pass_index,
+                kvv, kvs):
+        """Launch the VRL image of one pass: a stage.Pending whose result() is (image (H, W, 3)
+        float32, NaN/Inf pair count) and whose ``work`` is the pairs evaluated. ``pixel_list``
+        (the list of each pixel) may be a device buffer, uploaded once per render."""
+        ctx, eye = self.dctx.ctx, self.eye
+        if not isinstance(pixel_list, cl.Buffer):
+            pixel_list = read_only_buffer(ctx, pixel_list, np.int32)
+        return self._launch(vrl_buf, eye.segments, eye.hits, np.int32(eye.max_segments),
+                            np.int32(eye.num_pixels), pixel_list, read_only_buffer(ctx, offsets, np.int32),
+                            read_only_buffer(ctx, list_vrl, np.int32),
+                            read_only_buffer(ctx, list_weight, np.float32), np.uint32(seed),
+                            np.uint32(pass_index), np.int32(kvv), np.int32(kvs))
 
-        def buf(a, dt):
-            a = np.ascontiguousarray(a, dt)
-            if a.size == 0:
-                a = np.zeros(1, dt)
-            return cl.Buffer(self.dctx.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a)
-
-        eye = self.eye
-        return self._run(vrl_buf, eye.segments, eye.hits, np.int32(eye.max_segments),
-                         np.int32(eye.num_pixels), buf(pixel_list, np.int32), buf(offsets, np.int32),
-                         buf(list_vrl, np.int32), buf(list_weight, np.float32), np.uint32(seed),
-                         np.uint32(pass_index), np.int32(kvv), np.int32(kvs))
+    def render(self, *args):
+        """enqueue() and wait: (image, NaN/Inf pair count)."""
+        return self.enqueue(*args).result()

@@ -27,7 +27,7 @@ from .direct import DirectLighting
 from .errors import VrlclError
 from .eyepass import EyePass
 from .film import Film
-from .gather import Gather
+from .gather import Gather, read_only_buffer
 from .lighttrace import LightTracer
 from .matrix import SampleMatrix
 from .progress import Progress
@@ -43,12 +43,14 @@ COMPONENTS = ("direct", "vrl", "residual")   # ALGORITHM.md A.3: E+D, V, R
 class Settings:
     method: str = "adaptive"
     vrls: int = 300             # N, VRLs per pass (A.5)
-    slices: int = 100           # target slice count (§6)
-    alpha: float = 64.0         # pixel undersampling, P_repr = max(2, P/α) (§7)
+    slices: object = "auto"     # target slice count (§6), or "auto" (C.3, slicing.auto_alpha_slices)
+    alpha: object = "auto"      # pixel undersampling, P_repr = max(2, P/α) (§7), or "auto" (C.3)
     beta: float = None          # fixed VRL undersampling (method "fixed")
     seed: int = 0
     k_vv: int = 2               # samples per (pixel, VRL) pair, medium→medium part (§4.3)
     k_vs: int = 2               # samples per pair, medium→surface part
+    gather_k: int = 1           # samples per pair and part in the gather (C.4; ξ² rescaled by
+                                # k_vv/gather_k where the clustering reads it)
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
@@ -59,12 +61,20 @@ class Settings:
             raise VrlclError(f"unknown method '{self.method}' (choose from {', '.join(METHODS)})")
         if self.method == "fixed" and (self.beta is None or self.beta < 1):
             raise VrlclError("method 'fixed' needs --beta B with B >= 1")
-        for name in ("vrls", "slices", "k_vv", "k_vs", "max_segments"):
-            if getattr(self, name) < (2 if name.startswith("k_") else 1):
+        for name in ("vrls", "k_vv", "k_vs", "max_segments", "gather_k"):
+            if getattr(self, name) < (2 if name in ("k_vv", "k_vs") else 1):
                 raise VrlclError(f"--{name.replace('_', '-')} must be at least "
-                                 f"{2 if name.startswith('k_') else 1}")
-        if self.alpha < 1:
-            raise VrlclError("--alpha must be at least 1")
+                                 f"{2 if name in ('k_vv', 'k_vs') else 1}")
+        for name, low, kind in (("slices", 1, int), ("alpha", 1, float)):
+            v = getattr(self, name)
+            if v != "auto":
+                try:
+                    v = kind(v)
+                except (TypeError, ValueError):
+                    raise VrlclError(f"--{name} must be 'auto' or a number, not {v!r}") from None
+                if v < low:
+                    raise VrlclError(f"--{name} must be at least {low}")
+                setattr(self, name, v)
         self.components = tuple(self.components)
         bad = [c for c in self.components if c not in COMPONENTS]
         if bad or not self.components:
@@ -80,6 +90,7 @@ class PassStats:
     n_rend: int = 0
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
+    wall: float = 0.0           # the whole pass, host and device, seconds
 
 
 def state_path_for(output):
@@ -89,12 +100,17 @@ def state_path_for(output):
 
 
 class _Clock:
-    """Seconds per named stage; the queue is drained at each stage end so times are honest."""
+    """Seconds per named stage of one pass: device stages from their kernels' profiling events
+    (read once the pass is done, so nothing waits for them), host stages by the wall clock."""
 
-    def __init__(self, queue):
-        self.queue, self.seconds = queue, {}
+    def __init__(self):
+        self.seconds, self._events = {}, []
 
-    def stage(self, name):
+    def device(self, name, event):
+        if event is not None:
+            self._events.append((name, event))
+
+    def host(self, name):
         clock = self
 
         class _Stage:
@@ -102,9 +118,28 @@ class _Clock:
                 self.t0 = time.perf_counter()
 
             def __exit__(self, *exc):
-                clock.queue.finish()
-                clock.seconds[name] = clock.seconds.get(name, 0.0) + time.perf_counter() - self.t0
+                clock.add(name, time.perf_counter() - self.t0)
         return _Stage()
+
+    def add(self, name, seconds):
+        self.seconds[name] = self.seconds.get(name, 0.0) + seconds
+
+    def finish(self):
+        for name, ev in self._events:
+            ev.wait()
+            self.add(name, 1e-9 * (ev.profile.end - ev.profile.start))
+        self._events = []
+        return self.seconds
+
+
+class _Black:
+    """The result of a layer with nothing to render (a pass without VRLs)."""
+
+    def __init__(self, h, w):
+        self.img = np.zeros((h, w, 3), np.float32)
+
+    def result(self):
+        return self.img, 0
 
 
 class Renderer:
@@ -140,23 +175,6 @@ class Renderer:
         self.history = []           # PassStats of the passes rendered by this object
         self.prior_totals = {}      # totals of the passes a resumed render started with
 
-        # slices from the pixel-centre first hits (§6), once per render
-        t0 = time.perf_counter()
-        self.eye.trace(settings.seed, 0, centre=True)
-        hits = self.eye.read_hits()
-        self.eye.dropped_segments = 0       # count render passes only
-        pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
-        nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
-        valid = hits["shape"] >= 0
-        # τ of §6 from the diagonal of what the pixels see, not of the whole scene: an off-screen
-        # floor 10 units wide made the brain's normals outweigh its positions (slices spread
-        # over the brain by normal, and its VRL light is local)
-        lo, hi = (pos[valid].min(0), pos[valid].max(0)) if valid.any() else scene.bounds()
-        self.slice_id = slicing.build_slices(pos, nrm, valid, float(np.linalg.norm(hi - lo)),
-                                             target=settings.slices)
-        self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
-        self.setup_seconds["slices"] = time.perf_counter() - t0
-
         # N_p fixed for the render from a pilot pass (A.5)
         t0 = time.perf_counter()
         self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if vrl else 0
@@ -166,84 +184,180 @@ class Renderer:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
         self._vrl_buf = None
+        self.kappa = max(settings.k_vv, settings.k_vs) / settings.gather_k   # C.4: gather ξ² / matrix ξ²
+        t0 = time.perf_counter()
+        self._choose_slices()
+        self.setup_seconds["slices"] = time.perf_counter() - t0
+
+    # --- slices, α (§6, §7, C.3) ------------------------------------------------------------------
+    PILOT_PASS = 0xFFFFFFFE     # the pass index of the pilot (render passes count up from 0)
+
+    def _choose_slices(self):
+        """Slices from the pixel-centre first hits (§6), once per render, and α. With
+        ``alpha``/``slices`` "auto" both follow C.3's rule (slicing.auto_alpha_slices) from the
+        clusters per pixel that a pilot pass measures (an adaptive clustering of its own light
+        paths and eye rays, never rendered); the choice is held for the whole render and shown
+        in the sidecar under "slicing"."""
+        s = self.settings
+        self.eye.trace(s.seed, 0, centre=True)
+        hits = self.eye.read_hits()
+        self.eye.dropped_segments = 0       # count render passes only
+        pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
+        nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
+        valid = hits["shape"] >= 0
+        # τ of §6 from the diagonal of what the pixels see, not of the whole scene: an off-screen
+        # floor 10 units wide made the brain's normals outweigh its positions (slices spread
+        # over the brain by normal, and its VRL light is local)
+        lo, hi = (pos[valid].min(0), pos[valid].max(0)) if valid.any() else self.scene.bounds()
+        diag = float(np.linalg.norm(hi - lo))
+        P = int(valid.sum())
+        alpha = None if s.alpha == "auto" else float(s.alpha)
+        slices = None if s.slices == "auto" else int(s.slices)
+        info = {"alpha": s.alpha, "slices": s.slices, "rows_per_slice_min": slicing.R_MIN,
+                "prep_budget": slicing.PREP_BUDGET, "sliced_pixels": P}
+        clustered = "vrl" in self.layers and s.method != "unclustered" and self.num_paths > 0
+        if not clustered or (alpha is not None and slices is not None):
+            alpha = alpha or 64.0
+            slices = slices or slicing.PILOT_SLICES
+        else:
+            if s.method == "fixed":
+                k = s.vrls / s.beta
+            else:                           # the pilot pass: clusters per pixel at R_MIN rows
+                S0 = slices or max(1, min(slicing.PILOT_SLICES, P // (4 * slicing.R_MIN)))
+                sid = slicing.build_slices(pos, nrm, valid, diag, target=S0)
+                k = self._pilot_clusters(sid, alpha or max(1.0, P / (S0 * slicing.R_MIN)))
+                info["pilot_slices"] = int(sid.max()) + 1 if P else 0
+            info["clusters_per_pixel"] = k
+            alpha, slices = slicing.auto_alpha_slices(P, s.vrls, k, s.k_vv / s.gather_k,
+                                                      alpha=alpha, slices=slices)
+        self.alpha = alpha
+        self.slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices)
+        self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
+        self._rows = slicing.RowSampler(self.slice_id, self.num_slices)
+        info.update(chosen_alpha=alpha, chosen_slices=self.num_slices)
+        self.slicing_info = info
+        self.eye.set_slices(self.slice_id)
+        # each pixel's CSR list in the gather: its slice, S for the fallback; 0 when unclustered
+        lists = (np.zeros(self.slice_id.size, np.int32) if s.method == "unclustered" else
+                 np.where(self.slice_id >= 0, self.slice_id, self.num_slices).astype(np.int32))
+        self._pixel_list = read_only_buffer(self.dctx.ctx, lists, np.int32)
+        log.info("slicing: %d slices, alpha %.3g (%s)", self.num_slices, alpha,
+                 ", ".join(f"{k} {v}" for k, v in info.items()))
+
+    def _pilot_clusters(self, slice_id, alpha):
+        """Clusters per pixel, Σ_s P_s K_s / Σ_s P_s, of an adaptive clustering of the pilot pass."""
+        s = self.settings
+        S = int(slice_id.max()) + 1 if (slice_id >= 0).any() else 0
+        if S == 0:
+            return 1.0
+        k = self.PILOT_PASS
+        self.eye.trace(s.seed, k)
+        vrls = self.lights.trace(s.seed, k, self.num_paths)
+        if len(vrls) == 0:
+            return 1.0
+        buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vrls)
+        rng = np.random.default_rng([s.seed, k, 0xC1])
+        rows, row_slice, sizes = slicing.pick_representatives(slice_id, alpha, rng, num_slices=S)
+        A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
+        c = cluster_pass(A, xi2, row_slice, sizes, len(vrls), rng=rng, debiased=s.debiased_cost,
+                         need_fallback=False, kappa=self.kappa)
+        self.matrix.nonfinite = 0
+        return float(np.sum(c.clusters_per_slice[:S] * sizes) / max(sizes.sum(), 1))
 
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
-        """Render one pass and add it to the film; returns its :class:`PassStats`."""
+        """Render one pass and add it to the film; returns its :class:`PassStats`.
+
+        The device works through an in-order queue: eye pass, light tracing, the sample matrix,
+        then the direct and residual layers, which it renders while the host clusters the
+        matrix; then the gather. Only the light tracing, the matrix and the end of the pass
+        wait for the device."""
+        t_pass = time.perf_counter()
         k = self.film.passes
         seed = self.settings.seed
-        clock = _Clock(self.dctx.queue)
+        clock = _Clock()
         st = PassStats()
-
-        images, nonfinite = {}, {}
-        with clock.stage("eye_pass"):
-            self.eye.trace(seed, k)
+        clock.device("eye_pass", self.eye.trace(seed, k))
+        vrl = self._vrl_prepare(seed, k, clock, st) if "vrl" in self.layers else None
+        pending = {}
         if self.direct is not None:
-            with clock.stage("direct"):
-                images["direct"], nonfinite["direct"] = self.direct.render(seed, k)
+            pending["direct"] = self.direct.enqueue(seed, k)
         if self.residual is not None:
-            with clock.stage("residual"):
-                images["residual"], nonfinite["residual"] = self.residual.render(seed, k)
-        if "vrl" in self.layers:
-            images["vrl"], nonfinite["vrl"] = self._vrl_term(seed, k, clock, st)
-        with clock.stage("film"):
+            pending["residual"] = self.residual.enqueue(seed, k)
+        for name, p in pending.items():
+            clock.device(name, p.event)
+        if vrl is not None:
+            pending["vrl"] = self._vrl_gather(seed, k, clock, st, *vrl)
+        images, nonfinite = {}, {}
+        for name in self.layers:
+            images[name], nonfinite[name] = pending[name].result()
+        if "vrl" in pending and st.vrls:
+            st.n_rend = pending["vrl"].work
+        with clock.host("film"):
             self.film.add_pass(images, nonfinite=nonfinite)
         self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
-        st.seconds = clock.seconds
+        st.seconds = clock.finish()
+        st.wall = time.perf_counter() - t_pass
         self.history.append(st)
         return st
 
-    def _vrl_term(self, seed, k, clock, st):
-        """The VRL term V of one pass (Part B §12): light tracing → matrix → clustering → gather."""
+    def _vrl_prepare(self, seed, k, clock, st):
+        """The VRL term's first half (Part B §12): light tracing, representatives, and the
+        sample matrix enqueued. Returns what _vrl_gather needs."""
         s = self.settings
-        with clock.stage("light_tracing"):
+        with clock.host("light_tracing"):
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
             N = len(vrls)
             if N:
                 self._vrl_buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
                                           hostbuf=vrls)
-        P = self.width * self.height
         st.vrls = N
+        if N == 0 or s.method == "unclustered":
+            return N, None, None
+        P = self.width * self.height
+        rng = np.random.default_rng([seed, k, 0xC1])
+        with clock.host("representatives"):
+            rows, row_slice, sizes = self._rows.pick(self.alpha, rng)
+            if (self.slice_id < 0).any() and len(rows) < 2:
+                # every pixel missed: the fallback rows come from all pixels
+                rows, row_slice, sizes = slicing.pick_representatives(
+                    np.zeros(P, np.int32), self.alpha, rng, num_slices=1)
+                row_slice[:] = -1
+        pm = self.matrix.enqueue(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
+        clock.device("matrix", pm.event)
+        return N, pm, (rng, row_slice, sizes)
+
+    def _vrl_gather(self, seed, k, clock, st, N, pm, prep):
+        """The VRL term's second half: clustering on the host (while the device renders the other
+        layers), then the gather enqueued; returns its stage.Pending."""
+        s = self.settings
         if N == 0:
-            return np.zeros((self.height, self.width, 3), np.float32), 0
-        if s.method == "unclustered":
-            pixel_list = np.zeros(P, np.int32)
+            return _Black(self.height, self.width)
+        if pm is None:                      # unclustered: every VRL for every pixel
             offsets = np.array([0, N], np.int32)
             list_vrl = np.arange(N, dtype=np.int32)
             list_weight = np.ones(N, np.float32)
             st.mean_clusters = float(N)
-            st.n_rend = N * int(self.eye.gather_mask().sum())    # as below: pairs evaluated
         else:
-            rng = np.random.default_rng([seed, k, 0xC1])
-            with clock.stage("representatives"):
-                rows, row_slice, sizes = slicing.pick_representatives(
-                    self.slice_id, s.alpha, rng, num_slices=self.num_slices)
-                if (self.slice_id < 0).any() and len(rows) < 2:
-                    # every pixel missed: the fallback rows come from all pixels
-                    rows, row_slice, sizes = slicing.pick_representatives(
-                        np.zeros(P, np.int32), s.alpha, rng, num_slices=1)
-                    row_slice[:] = -1
-            with clock.stage("matrix"):
-                A, xi2 = self.matrix.evaluate(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
-            with clock.stage("clustering"):
+            rng, row_slice, sizes = prep
+            A, xi2 = pm.result()
+            need_fallback = self.eye.unsliced_work() > 0
+            with clock.host("clustering"):
                 c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
-                                 rng=rng, debiased=s.debiased_cost,
-                                 need_fallback=bool((self.slice_id < 0).any()))
+                                 rng=rng, debiased=s.debiased_cost, need_fallback=need_fallback,
+                                 kappa=self.kappa)
             S = len(sizes)
-            pixel_list = np.where(self.slice_id >= 0, self.slice_id, S).astype(np.int32)
             offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
-            # count the pairs that are evaluated: pixels without an eye segment in a medium or a
+            # pairs counted on the device: pixels without an eye segment in a medium or a
             # surface end cost nothing in the matrix or the gather (the sky around the box)
-            work = self.eye.gather_mask()
-            st.n_prep = int(N * work[rows].sum())
-            st.n_rend = int(np.diff(offsets)[pixel_list][work].sum())
+            st.n_prep = N * pm.work_rows
             st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
             st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
             self.last_clustering = c
-        with clock.stage("gather"):
-            img, nf = self.gather.render(self._vrl_buf, pixel_list, offsets, list_vrl, list_weight,
-                                         seed, k, s.k_vv, s.k_vs)
-        return img, nf
+        p = self.gather.enqueue(self._vrl_buf, self._pixel_list, offsets, list_vrl, list_weight,
+                                seed, k, s.gather_k, s.gather_k)
+        clock.device("gather", p.event)
+        return p
 
     # --- driving ----------------------------------------------------------------------------------
     def run(self, passes=None, seconds=None, progress=None, callback=None):
@@ -287,6 +401,7 @@ class Renderer:
                 "n_prep": int(prior.get("n_prep", 0) + sum(h.n_prep for h in self.history)),
                 "n_rend": int(prior.get("n_rend", 0) + sum(h.n_rend for h in self.history)),
                 "vrls": int(prior.get("vrls", 0) + sum(h.vrls for h in self.history)),
+                "wall": float(prior.get("wall", 0.0) + sum(h.wall for h in self.history)),
                 "seconds": secs}
 
     def sidecar(self):
@@ -301,14 +416,15 @@ class Renderer:
             "vrls_total": t["vrls"],
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
                                  "total": t["n_prep"] + t["n_rend"]},
-            "seconds": {"setup": self.setup_seconds, "stages": t["seconds"]},
+            "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"]},
+            "slicing": self.slicing_info,
             "eye_segments_dropped": self.eye.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
                           "gather_pairs": self.gather.nonfinite if self.gather else 0},
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
-                          "seconds": h.seconds} for h in self.history],
+                          "seconds": h.seconds, "wall": h.wall} for h in self.history],
         }
 
     def save(self, path, png=True, sidecar=True, aux=False, exposure=0.0):

@@ -3,35 +3,58 @@ import numpy as np
 import pyopencl as cl
 
 from .cl.device import launch
+from .gather import read_only_buffer
+
+
+class PendingMatrix:
+    """An enqueued matrix: ``result()`` waits and returns (A, xi2), float32 (R, N); ``work_rows``
+    the rows whose pixel has gather work (N_prep = N × work_rows); ``event`` the kernel's."""
+
+    def __init__(self, owner, event, copies, A, xi2, counts):
+        self.owner, self.event, self._copies = owner, event, copies
+        self.A, self.xi2, self._counts, self._done = A, xi2, counts, False
+
+    def result(self):
+        if not self._done:
+            cl.wait_for_events(self._copies)
+            self.owner.nonfinite += int(self._counts[0])
+            self._done = True
+        return self.A, self.xi2
+
+    @property
+    def work_rows(self):
+        self.result()
+        return int(self._counts[1])
 
 
 class SampleMatrix:
     def __init__(self, dctx, dscene, eye):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
         self.kernel = dctx.program("eval_matrix.cl").kernel("eval_matrix")
-        self._nonfinite = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 4)
+        self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 8)
         self.nonfinite = 0
 
-    def evaluate(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
-        """Return (A, xi2), float32 (R, N), for the pixels ``rows`` against the pass' VRLs."""
+    def enqueue(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
+        """Launch the matrix of the pixels ``rows`` against the pass' VRLs; a PendingMatrix."""
         ctx, q = self.dctx.ctx, self.dctx.queue
         R, N = len(rows), int(num_vrls)
         A = np.zeros((R, N), np.float32)
         xi2 = np.zeros((R, N), np.float32)
+        counts = np.zeros(2, np.int32)
         if R == 0 or N == 0:
-            return A, xi2
-        mf = cl.mem_flags
-        rows_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(rows, np.int32))
-        a_buf = cl.Buffer(ctx, mf.WRITE_ONLY, A.nbytes)
-        x_buf = cl.Buffer(ctx, mf.WRITE_ONLY, xi2.nbytes)
-        cl.enqueue_fill_buffer(q, self._nonfinite, np.int32(0), 0, 4)
-        launch(q, self.kernel, N * R, *self.dscene.args(), vrl_buf, np.int32(N),
+            return PendingMatrix(self, None, [], A, xi2, counts)
+        a_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, A.nbytes)
+        x_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, xi2.nbytes)
+        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
+        ev = launch(q, self.kernel, N * R, *self.dscene.args(), vrl_buf, np.int32(N),
                     self.eye.segments, self.eye.hits, np.int32(self.eye.max_segments),
-                    rows_buf, np.int32(R), np.uint32(seed), np.uint32(pass_index),
-                    np.int32(kvv), np.int32(kvs), a_buf, x_buf, self._nonfinite)
-        cl.enqueue_copy(q, A, a_buf)
-        cl.enqueue_copy(q, xi2, x_buf)
-        nf = np.empty(1, np.int32)
-        cl.enqueue_copy(q, nf, self._nonfinite)
-        self.nonfinite += int(nf[0])
-        return A, xi2
+                    read_only_buffer(ctx, rows, np.int32), np.int32(R), np.uint32(seed),
+                    np.uint32(pass_index), np.int32(kvv), np.int32(kvs), a_buf, x_buf, self._counts)
+        copies = [cl.enqueue_copy(q, A, a_buf, is_blocking=False),
+                  cl.enqueue_copy(q, xi2, x_buf, is_blocking=False),
+                  cl.enqueue_copy(q, counts, self._counts, is_blocking=False)]
+        return PendingMatrix(self, ev, copies, A, xi2, counts)
+
+    def evaluate(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
+        """(A, xi2), float32 (R, N), for the pixels ``rows`` against the pass' VRLs."""
+        return self.enqueue(vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs).result()

@@ -25,5 +25,9 @@ class Residual(PixelStage):
 
     def render(self, seed, pass_index, samples=None):
         """The R image of pass ``pass_index`` and the number of NaN/Inf paths left out."""
+        return self.enqueue(seed, pass_index, samples).result()
+
+    def enqueue(self, seed, pass_index, samples=None):
+        """render() without waiting: a stage.Pending."""
         n = self.samples if samples is None else int(samples)
-        return self._run(self.eye.camera, np.uint32(seed), np.uint32(pass_index), np.int32(n))
+        return self._launch(self.eye.camera, np.uint32(seed), np.uint32(pass_index), np.int32(n))

@@ -1,6 +1,6 @@
 """Pixel slices and their representative rows (host side, numpy).
 
-ALGORITHM.md §6 (slices) and §7 (representative pixels). Pure numpy, no OpenCL.
+ALGORITHM.md §6 (slices) and §7 (representative pixels). numpy and numba, no OpenCL.
 
 Slices [§6, ALVRL Preprocessor::getSlicesPQ]: every valid pixel gets the 6-D feature
 q = (p, τ·n), τ = scene_diagonal/8 · curvature, from the first real surface hit of its
@@ -10,16 +10,19 @@ right, as in ALVRL) and pushes both halves, until there are `target` slices or t
 diagonal is 0 (all remaining slices hold identical features). Every slice is non-empty.
 
 Representatives [§7, ALVRL sampleRepresentativePixels]: per slice n_s = max(2, round(P_s/α)),
-capped at P_s, drawn uniformly without replacement. Pixels without a slice (-1) need no rows:
-the fallback clustering (§11) uses all representative rows flattened with uniform λ. Optionally
-(`fallback_alpha`) they get rows of their own, marked with row slice -1, which only the fallback
-uses.
+capped at P_s, drawn uniformly without replacement (compiled: a pass draws them for 65k pixels
+in well under a millisecond). Pixels without a slice (-1) need no rows: the fallback clustering
+(§11) uses all representative rows flattened with uniform λ.
+
+α and the slice count are chosen by auto_alpha_slices (ALGORITHM.md C.3).
 """
 import heapq
 
 import numpy as np
+from numba import njit
 
-__all__ = ["build_slices", "slice_features", "pick_representatives", "fallback_rows"]
+__all__ = ["build_slices", "slice_features", "RowSampler", "pick_representatives",
+           "auto_alpha_slices"]
 
 
 def slice_features(position, normal, scene_diagonal, curvature=0.5):
@@ -75,46 +78,81 @@ def build_slices(position, normal, valid, scene_diagonal, target=100, curvature=
     return slice_id
 
 
-def pick_representatives(slice_id, alpha, rng, num_slices=None, fallback_alpha=None):
-    """Representative rows per slice [§7].
-
-    Returns (rows, row_slice, slice_sizes): rows (R,) int32 pixel indices, concatenated slice by
-    slice (ascending pixel index inside a slice); row_slice (R,) int32 slice of each row;
-    slice_sizes (S,) int64 pixel count P_s per slice. n_s = max(2, round(P_s/alpha)) capped at
-    P_s, uniform without replacement. With `fallback_alpha`, pixels with slice -1 also get
-    max(2, round(P_-1/fallback_alpha)) rows, appended last with row_slice -1 (used by the
-    fallback clustering only).
-    """
-    if alpha <= 0:
-        raise ValueError("pick_representatives: alpha must be > 0")
-    sid = np.asarray(slice_id).reshape(-1).astype(np.int64)
-    S = int(sid.max()) + 1 if num_slices is None and sid.size else int(num_slices or 0)
-    sizes = np.bincount(sid[sid >= 0], minlength=S).astype(np.int64)
-    n_rep = np.minimum(np.maximum(2, np.floor(sizes / alpha + 0.5).astype(np.int64)), sizes)
-
-    groups = [(sid >= 0, sid, n_rep)]
-    if fallback_alpha is not None and (sid < 0).any():
-        p_fb = int((sid < 0).sum())
-        groups.append((sid < 0, np.zeros_like(sid), np.array([min(p_fb, max(2, int(p_fb / fallback_alpha + 0.5)))])))
-
-    rows, row_slice = [], []
-    for mask, key, counts in groups:
-        pix = np.flatnonzero(mask)
-        k = key[pix]
-        # a random key per pixel; within a slice the first n_s by key are a uniform subset
-        order = np.lexsort((rng.random(pix.size), k))
-        pix, k = pix[order], k[order]
-        start = np.searchsorted(k, np.arange(counts.size))
-        rank = np.arange(pix.size) - start[k]
-        keep = rank < counts[k]
-        pix, k = pix[keep], k[keep]
-        order = np.lexsort((pix, k))
-        rows.append(pix[order])
-        row_slice.append(k[order] if len(rows) == 1 else np.full(order.size, -1))
-    return (np.concatenate(rows).astype(np.int32), np.concatenate(row_slice).astype(np.int32), sizes)
+@njit(cache=True)
+def _sample_rows(pixels, starts, counts, seed):
+    """counts[s] distinct pixels of every slice s (pixels[starts[s]:starts[s+1]]), uniform
+    without replacement (a partial Fisher–Yates shuffle of a copy), ascending within a slice."""
+    out = np.empty(counts.sum(), np.int32)
+    pool = pixels.copy()
+    state = np.uint64(seed)
+    o = 0
+    for s in range(counts.size):
+        a, n = starts[s], starts[s + 1] - starts[s]
+        for t in range(counts[s]):
+            state += np.uint64(0x9E3779B97F4A7C15)          # splitmix64
+            z = (state ^ (state >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+            z ^= z >> np.uint64(31)
+            j = t + int((z >> np.uint64(11)) % np.uint64(n - t))
+            pool[a + t], pool[a + j] = pool[a + j], pool[a + t]
+        out[o:o + counts[s]] = np.sort(pool[a:a + counts[s]])
+        o += counts[s]
+    return out
 
 
-def fallback_rows(row_slice):
-    """Row positions (into the R rows) that the fallback clustering uses: all of them, flattened
-    with uniform λ [§11]. Pixels with slice -1 need no rows of their own."""
-    return np.arange(np.asarray(row_slice).size, dtype=np.int32)
+class RowSampler:
+    """Representative rows per slice [§7] for the slice_id of a render, laid out once."""
+
+    def __init__(self, slice_id, num_slices=None):
+        sid = np.asarray(slice_id).reshape(-1).astype(np.int64)
+        S = int(sid.max()) + 1 if num_slices is None and sid.size else int(num_slices or 0)
+        self.sizes = np.bincount(sid[sid >= 0], minlength=S).astype(np.int64)
+        self.pixels = np.flatnonzero(sid >= 0)
+        self.pixels = self.pixels[np.argsort(sid[self.pixels], kind="stable")].astype(np.int32)
+        self.starts = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
+
+    def pick(self, alpha, rng):
+        """(rows, row_slice, slice_sizes): rows (R,) int32 pixel indices, concatenated slice by
+        slice (ascending pixel index inside a slice); row_slice (R,) int32 slice of each row;
+        slice_sizes (S,) int64 P_s. n_s = max(2, round(P_s/alpha)) capped at P_s, uniform
+        without replacement. Pixels with slice -1 get no rows: the fallback clustering (§11)
+        uses all rows flattened with uniform λ."""
+        if alpha <= 0:
+            raise ValueError("pick_representatives: alpha must be > 0")
+        n = np.minimum(np.maximum(2, np.floor(self.sizes / alpha + 0.5).astype(np.int64)), self.sizes)
+        rows = _sample_rows(self.pixels, self.starts, n, int(rng.integers(0, 2 ** 63 - 1)))
+        return rows, np.repeat(np.arange(n.size, dtype=np.int32), n), self.sizes
+
+
+def pick_representatives(slice_id, alpha, rng, num_slices=None):
+    """RowSampler(slice_id, num_slices).pick(alpha, rng) (a renderer keeps its RowSampler)."""
+    return RowSampler(slice_id, num_slices).pick(alpha, rng)
+
+
+# --- automatic α and slice count (ALGORITHM.md C.3) ----------------------------------------------
+R_MIN = 8             # representative rows per slice: the cost estimate's variance falls like 1/R
+PREP_BUDGET = 0.15    # matrix time at most this fraction of the gather's (with clustering and the
+                      # representatives the preparation then stays under 20 % of a pass)
+PILOT_SLICES = 100    # slices of the pilot pass that measures the clusters per pixel
+
+
+def auto_alpha_slices(pixels, vrls, clusters, pair_cost_ratio, alpha=None, slices=None,
+                      r_min=R_MIN, budget=PREP_BUDGET, max_slices=4096):
+    """(α, S) by C.3's rule from the variance model's cost c = (N_prep + N_rend)·V [§11].
+
+    N_prep = P·N/α pairs at ``pair_cost_ratio`` times the cost of a gather pair (K_matrix /
+    K_gather samples), N_rend = P·k with k the ``clusters`` per pixel measured in a pilot pass.
+    The matrix may cost ``budget`` of the gather: α ≥ N·ratio/(budget·k). Every slice needs
+    ``r_min`` rows for its cost estimate, P_s/α ≥ r_min; within that, more slices are more
+    local clusterings (lower V at the same pairs), so the budget goes to slices:
+    S = P/(α·r_min). An explicit α or S is kept and the other follows: with an explicit S,
+    α = min(α_budget, P/(S·r_min)), so that every slice still has r_min rows."""
+    P, N = max(int(pixels), 1), max(int(vrls), 1)
+    k = max(float(clusters), 1.0)
+    if alpha is None:
+        alpha = max(1.0, N * pair_cost_ratio / (budget * k))
+        if slices is not None:
+            alpha = max(1.0, min(alpha, P / (int(slices) * r_min)))
+    if slices is None:
+        slices = int(np.clip(round(P / (alpha * r_min)), 1, max_slices))
+    return float(alpha), int(slices)

@@ -74,7 +74,8 @@ class DeviceContext:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.ctx = cl.Context([device])
-        self.queue = cl.CommandQueue(self.ctx)
+        # profiling on: stage times come from the kernels' events, not from draining the queue
+        self.queue = cl.CommandQueue(self.ctx, properties=cl.command_queue_properties.PROFILING_ENABLE)
         self.description = f"{device.platform.name.strip()} / {device.name.strip()}"
         self._programs = {}
 
