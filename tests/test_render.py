@@ -96,19 +96,24 @@ def test_render_is_reproducible_bit_for_bit():
 
 @pytest.fixture(scope="module")
 def three_methods():
+    """Renders with independent seeds (shared VRLs and random numbers would correlate the
+    images and make the Z test lenient); "auto" is the adaptive method at its defaults,
+    automatic α and slices (C.3) and the K = 1+1 gather (C.4)."""
     out = {}
-    for method, kw in (("unclustered", {}), ("adaptive", {}), ("fixed", {"beta": 10})):
-        r = _renderer(method, seed=11, res=24, alpha=16, slices=16, **kw)
+    for seed, (name, method, kw) in enumerate((
+            ("unclustered", "unclustered", {}), ("adaptive", "adaptive", {"alpha": 16, "slices": 16}),
+            ("fixed", "fixed", {"beta": 10, "alpha": 16, "slices": 16}), ("auto", "adaptive", {}))):
+        r = _renderer(method, seed=11 + seed, res=24, **kw)
         r.run(passes=24, progress=False)
-        out[method] = r
+        out[name] = r
     return out
 
 
-@pytest.mark.parametrize("method", ["adaptive", "fixed"])
+@pytest.mark.parametrize("method", ["adaptive", "fixed", "auto"])
 def test_clustered_methods_converge_to_the_unclustered_image(three_methods, method):
-    """Per-pixel Z test of the clustered image against the unclustered one, with the variance
-    of both means; Bonferroni-corrected over pixels and channels at α = 0.01 overall. Plus the
-    image mean: within 4 combined standard errors."""
+    """Per-pixel Z test of the clustered image against the unclustered one (independent
+    renders), with the variance of both means; Bonferroni-corrected over pixels and channels at
+    α = 0.01 overall. Plus the image mean: within 4 combined standard errors."""
     a, b = three_methods[method].film, three_methods["unclustered"].film
     z = (a.mean("vrl") - b.mean("vrl")) / np.sqrt(a.variance_of_mean("vrl") + b.variance_of_mean("vrl") + 1e-30)
     n = z.size
@@ -118,6 +123,17 @@ def test_clustered_methods_converge_to_the_unclustered_image(three_methods, meth
     # standard error of an image mean from the per-pass image means' spread
     se = np.sqrt(a.variance_of_mean("vrl").mean() / n * 3 + b.variance_of_mean("vrl").mean() / n * 3)
     assert abs(ma - mb) < 4 * max(se, 1e-3 * mb), (ma, mb, se)
+
+
+def test_auto_alpha_and_slices_show_in_the_sidecar(three_methods):
+    info = three_methods["auto"].sidecar()["slicing"]
+    assert info["alpha"] == "auto" and info["slices"] == "auto"
+    assert info["clusters_per_pixel"] >= 1 and info["chosen_slices"] >= 1
+    sc = three_methods["auto"].sidecar()
+    rows = sc["pair_evaluations"]["preprocessing"] / sc["vrls_total"]      # per pass
+    assert rows >= 8 * info["chosen_slices"] * 0.9       # R_MIN rows per slice (minus no-work rows)
+    fixed = three_methods["adaptive"].sidecar()["slicing"]
+    assert fixed["chosen_alpha"] == 16 and fixed["chosen_slices"] == 16
 
 
 def test_adaptive_has_a_lower_convergence_constant_than_unclustered(three_methods):

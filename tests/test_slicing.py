@@ -5,8 +5,8 @@ import time
 import numpy as np
 import pytest
 
-from vrlcl.slicing import (RowSampler, auto_alpha_slices, build_slices, pick_representatives,
-                           slice_features)
+from vrlcl.slicing import (RowSampler, build_slice_levels, build_slices, pick_representatives,
+                           slice_features, slicing_candidates, slicing_cost)
 
 
 def random_hits(rng, P):
@@ -120,18 +120,39 @@ def test_pick_representatives_is_uniform():
     assert counts[:7].sum() == 0
 
 
-def test_auto_alpha_and_slices_follow_the_rule():
-    # matrix pairs 2x a gather pair, 6 clusters per pixel, N = 300, 65536 pixels
-    alpha, S = auto_alpha_slices(65536, 300, 6.0, 2.0)
-    assert np.isclose(alpha, 300 * 2.0 / (0.15 * 6.0))     # N_prep·ratio = 0.15·N_rend
-    assert S == round(65536 / (alpha * 8))                   # 8 rows per slice
-    n_prep, n_rend = 65536 * 300 / alpha, 65536 * 6.0
-    assert np.isclose(n_prep * 2.0, 0.15 * n_rend)
-    # explicit slices: α shrinks so that each slice keeps its 8 rows; explicit α is kept
-    a2, S2 = auto_alpha_slices(65536, 300, 6.0, 2.0, slices=100)
-    assert S2 == 100 and np.isclose(a2, 65536 / 800)
-    a3, S3 = auto_alpha_slices(65536, 300, 6.0, 2.0, alpha=64.0)
-    assert a3 == 64.0 and S3 == 128
-    # tiny images: at least one slice, α at least 1
-    assert auto_alpha_slices(10, 300, 5.0, 2.0)[1] == 1
-    assert auto_alpha_slices(100, 10, 50.0, 0.5)[0] == 1.0
+def test_slice_levels_are_nested_and_match_build_slices():
+    rng = np.random.default_rng(7)
+    pos = rng.random((3000, 3))
+    nrm = rng.normal(size=(3000, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    valid = rng.random(3000) > 0.1
+    levels = build_slice_levels(pos, nrm, valid, np.sqrt(3.0), [1, 4, 16, 64])
+    for t, sid in levels.items():
+        assert np.array_equal(sid, build_slices(pos, nrm, valid, np.sqrt(3.0), target=t))
+        assert sid.max() + 1 == t and np.all((sid >= 0) == valid)
+    fine, coarse = levels[64], levels[16]
+    for f in range(64):                                # every fine slice lies in one coarse slice
+        assert np.unique(coarse[fine == f]).size == 1
+    assert slicing_candidates(65536) == [1, 2, 4, 8, 16, 32, 64, 128, 256]
+    assert slicing_candidates(1000) == [1, 2, 4, 8] and slicing_candidates(10) == [1]
+
+
+def test_slicing_cost_prefers_slices_that_separate_the_light():
+    """Two halves of the image, each lit by its own family of VRLs: one slice must mix them
+    (its clusters serve both halves), two slices do not. The model's c is lower for two, and
+    lower still than for one slice whose matrix is as cheap."""
+    rng = np.random.default_rng(8)
+    P, N = 2000, 60
+    half = np.arange(P) >= P // 2
+    pos = np.stack([half + 0.01 * rng.random(P), rng.random(P), rng.random(P)], 1)
+    nrm = np.tile([0.0, 0.0, 1.0], (P, 1))
+    levels = build_slice_levels(pos, nrm, np.ones(P, bool), 2.0, [1, 2])
+    assert np.array_equal(levels[2], half.astype(np.int32)) or np.array_equal(levels[2], 1 - half)
+    rows, _, _ = RowSampler(levels[2]).pick(50.0, rng)
+    fam = np.arange(N) % 2
+    A = np.where(fam[None, :] == half[rows, None], 1.0, 0.0) * rng.lognormal(0, 0.5, (rows.size, N))
+    xi2 = (0.2 * A) ** 2
+    c1, k1 = slicing_cost(A, xi2, rows, levels[1], N, np.random.default_rng(1))
+    c2, k2 = slicing_cost(A, xi2, rows, levels[2], N, np.random.default_rng(1))
+    assert c2 < c1, (c1, c2)
+    assert 1 <= k2 <= N and 1 <= k1 <= N

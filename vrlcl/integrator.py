@@ -43,7 +43,7 @@ COMPONENTS = ("direct", "vrl", "residual")   # ALGORITHM.md A.3: E+D, V, R
 class Settings:
     method: str = "adaptive"
     vrls: int = 300             # N, VRLs per pass (A.5)
-    slices: object = "auto"     # target slice count (§6), or "auto" (C.3, slicing.auto_alpha_slices)
+    slices: object = "auto"     # target slice count (§6), or "auto" (C.3: Renderer._pilot_slicing)
     alpha: object = "auto"      # pixel undersampling, P_repr = max(2, P/α) (§7), or "auto" (C.3)
     beta: float = None          # fixed VRL undersampling (method "fixed")
     seed: int = 0
@@ -185,6 +185,7 @@ class Renderer:
                         "the vrl layer will be black")
         self._vrl_buf = None
         self.kappa = max(settings.k_vv, settings.k_vs) / settings.gather_k   # C.4: gather ξ² / matrix ξ²
+        self.prep_cost = (settings.k_vv + settings.k_vs) / (2.0 * settings.gather_k)  # matrix pair / gather pair
         t0 = time.perf_counter()
         self._choose_slices()
         self.setup_seconds["slices"] = time.perf_counter() - t0
@@ -194,10 +195,10 @@ class Renderer:
 
     def _choose_slices(self):
         """Slices from the pixel-centre first hits (§6), once per render, and α. With
-        ``alpha``/``slices`` "auto" both follow C.3's rule (slicing.auto_alpha_slices) from the
-        clusters per pixel that a pilot pass measures (an adaptive clustering of its own light
-        paths and eye rays, never rendered); the choice is held for the whole render and shown
-        in the sidecar under "slicing"."""
+        ``slices`` "auto" the count is the one with the lowest convergence constant that the
+        variance model predicts from a pilot pass (_pilot_slicing); with ``alpha`` "auto" every
+        slice gets R_MIN representative rows on average (C.3). The choice is held for the whole
+        render and shown in the sidecar under "slicing"."""
         s = self.settings
         self.eye.trace(s.seed, 0, centre=True)
         hits = self.eye.read_hits()
@@ -213,23 +214,14 @@ class Renderer:
         P = int(valid.sum())
         alpha = None if s.alpha == "auto" else float(s.alpha)
         slices = None if s.slices == "auto" else int(s.slices)
-        info = {"alpha": s.alpha, "slices": s.slices, "rows_per_slice_min": slicing.R_MIN,
-                "prep_budget": slicing.PREP_BUDGET, "sliced_pixels": P}
+        info = {"alpha": s.alpha, "slices": s.slices, "rows_per_slice": slicing.R_MIN,
+                "sliced_pixels": P}
         clustered = "vrl" in self.layers and s.method != "unclustered" and self.num_paths > 0
-        if not clustered or (alpha is not None and slices is not None):
-            alpha = alpha or 64.0
-            slices = slices or slicing.PILOT_SLICES
-        else:
-            if s.method == "fixed":
-                k = s.vrls / s.beta
-            else:                           # the pilot pass: clusters per pixel at R_MIN rows
-                S0 = slices or max(1, min(slicing.PILOT_SLICES, P // (4 * slicing.R_MIN)))
-                sid = slicing.build_slices(pos, nrm, valid, diag, target=S0)
-                k = self._pilot_clusters(sid, alpha or max(1.0, P / (S0 * slicing.R_MIN)))
-                info["pilot_slices"] = int(sid.max()) + 1 if P else 0
-            info["clusters_per_pixel"] = k
-            alpha, slices = slicing.auto_alpha_slices(P, s.vrls, k, s.k_vv / s.gather_k,
-                                                      alpha=alpha, slices=slices)
+        if slices is None and clustered and P > 0:
+            slices = self._pilot_slicing(pos, nrm, valid, diag, P, alpha, info)
+        slices = slices or 100
+        if alpha is None:               # R_MIN rows per slice on average
+            alpha = max(1.0, P / (slices * slicing.R_MIN)) if P else 64.0
         self.alpha = alpha
         self.slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices)
         self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
@@ -244,25 +236,35 @@ class Renderer:
         log.info("slicing: %d slices, alpha %.3g (%s)", self.num_slices, alpha,
                  ", ".join(f"{k} {v}" for k, v in info.items()))
 
-    def _pilot_clusters(self, slice_id, alpha):
-        """Clusters per pixel, Σ_s P_s K_s / Σ_s P_s, of an adaptive clustering of the pilot pass."""
+    def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info):
+        """The slice count whose convergence constant, as the variance model predicts it from a
+        pilot pass, is lowest (C.3): candidate counts 1, 2, 4, …, one matrix of the pilot's own
+        light paths and eye rays on rows drawn uniformly (2·R_MIN per slice of the finest
+        candidate), each candidate clustered on as many rows as a render gives it and its
+        variance measured on the other rows (slicing.slicing_cost). The pilot is never rendered."""
         s = self.settings
-        S = int(slice_id.max()) + 1 if (slice_id >= 0).any() else 0
-        if S == 0:
-            return 1.0
+        candidates = slicing.slicing_candidates(P)
+        levels = slicing.build_slice_levels(pos, nrm, valid, diag, candidates)
         k = self.PILOT_PASS
         self.eye.trace(s.seed, k)
         vrls = self.lights.trace(s.seed, k, self.num_paths)
         if len(vrls) == 0:
-            return 1.0
+            return None
         buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vrls)
         rng = np.random.default_rng([s.seed, k, 0xC1])
-        rows, row_slice, sizes = slicing.pick_representatives(slice_id, alpha, rng, num_slices=S)
+        fine = levels[candidates[-1]]
+        rows, _, _ = slicing.RowSampler(fine).pick(max(1.0, P / (candidates[-1] * 2 * slicing.R_MIN)), rng)
         A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
-        c = cluster_pass(A, xi2, row_slice, sizes, len(vrls), rng=rng, debiased=s.debiased_cost,
-                         need_fallback=False, kappa=self.kappa)
         self.matrix.nonfinite = 0
-        return float(np.sum(c.clusters_per_slice[:S] * sizes) / max(sizes.sum(), 1))
+        costs = {}
+        for S in candidates:
+            costs[S] = slicing.slicing_cost(
+                A, xi2, rows, levels[S], len(vrls), rng, alpha=alpha, prep_cost=self.prep_cost,
+                method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa)
+        best = min(candidates, key=lambda S: costs[S][0])
+        info.update(pilot_rows=int(len(rows)), predicted_c={S: c for S, (c, _) in costs.items()},
+                    clusters_per_pixel=costs[best][1])
+        return int(levels[best].max()) + 1
 
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
@@ -345,7 +347,7 @@ class Renderer:
             with clock.host("clustering"):
                 c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
                                  rng=rng, debiased=s.debiased_cost, need_fallback=need_fallback,
-                                 kappa=self.kappa)
+                                 kappa=self.kappa, prep_cost=self.prep_cost)
             S = len(sizes)
             offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
             # pairs counted on the device: pixels without an eye segment in a medium or a

@@ -14,15 +14,16 @@ capped at P_s, drawn uniformly without replacement (compiled: a pass draws them 
 in well under a millisecond). Pixels without a slice (-1) need no rows: the fallback clustering
 (§11) uses all representative rows flattened with uniform λ.
 
-α and the slice count are chosen by auto_alpha_slices (ALGORITHM.md C.3).
+α and the slice count are chosen with slicing_cost (ALGORITHM.md C.3): the variance model's
+convergence constant of each candidate slicing, from one pilot matrix.
 """
 import heapq
 
 import numpy as np
 from numba import njit
 
-__all__ = ["build_slices", "slice_features", "RowSampler", "pick_representatives",
-           "auto_alpha_slices"]
+__all__ = ["build_slices", "build_slice_levels", "slice_features", "RowSampler",
+           "pick_representatives", "slicing_candidates", "slicing_cost"]
 
 
 def slice_features(position, normal, scene_diagonal, curvature=0.5):
@@ -36,19 +37,34 @@ def slice_features(position, normal, scene_diagonal, curvature=0.5):
 def build_slices(position, normal, valid, scene_diagonal, target=100, curvature=0.5):
     """Slice id per pixel: (P,) int32 in 0..S-1, -1 where `valid` is false (or the hit is not
     finite). S ≤ target; S < target only when fewer distinct features exist than `target`."""
-    if int(target) < 1:
+    return build_slice_levels(position, normal, valid, scene_diagonal, [target], curvature)[int(target)]
+
+
+def build_slice_levels(position, normal, valid, scene_diagonal, targets, curvature=0.5):
+    """build_slices for several targets in one partition: {target: slice id per pixel}. The
+    kd partition is top-down, so the slices for a smaller target are unions of the slices for
+    a larger one (each level is a prefix of the same split sequence)."""
+    targets = sorted({int(t) for t in targets})
+    if not targets or targets[0] < 1:
         raise ValueError("build_slices: target must be >= 1")
     q = slice_features(position, normal, scene_diagonal, curvature)
     ok = np.asarray(valid, dtype=bool).reshape(-1) & np.isfinite(q).all(axis=1)
-    slice_id = np.full(q.shape[0], -1, dtype=np.int32)
     pix = np.flatnonzero(ok)
-    if pix.size == 0:
+    out = {}
+
+    def labels(heap):
+        # number the slices by their first pixel, so ids do not depend on heap order
+        slice_id = np.full(q.shape[0], -1, dtype=np.int32)
+        for sl, ix in enumerate(sorted((h[2] for h in heap), key=lambda ix: int(ix[0]))):
+            slice_id[pix[ix]] = sl
         return slice_id
-    q = q[pix]
+
+    if pix.size == 0:
+        return {t: np.full(q.shape[0], -1, dtype=np.int32) for t in targets}
+    f = q[pix]
 
     def node(idx):
-        f = q[idx]
-        lo, hi = f.min(axis=0), f.max(axis=0)
+        lo, hi = f[idx].min(axis=0), f[idx].max(axis=0)
         ext = hi - lo
         return float(np.sqrt(ext @ ext)), idx, lo, hi
 
@@ -56,26 +72,23 @@ def build_slices(position, normal, valid, scene_diagonal, target=100, curvature=
     heap, count = [], 0
     diag, idx, lo, hi = node(np.arange(pix.size))
     heap.append((-diag, count, idx, lo, hi))
-    while len(heap) < target and -heap[0][0] > 0:
-        _, _, idx, lo, hi = heapq.heappop(heap)
-        ext = hi - lo
-        d = int(np.argmax(ext))
-        mid = lo[d] + 0.5 * ext[d]
-        right = q[idx, d] > mid
-        if right.all():                      # mid rounded onto lo: only when hi is lo's next float
-            right = q[idx, d] > lo[d]
-        elif not right.any():                # mid rounded onto hi
-            right = q[idx, d] >= hi[d]
-        for part in (idx[~right], idx[right]):
-            count += 1
-            diag, sub, slo, shi = node(part)
-            heapq.heappush(heap, (-diag, count, sub, slo, shi))
-
-    # number the slices by their first pixel, so ids do not depend on heap order
-    leaves = sorted((h[2] for h in heap), key=lambda ix: int(ix[0]))
-    for s, ix in enumerate(leaves):
-        slice_id[pix[ix]] = s
-    return slice_id
+    for target in targets:
+        while len(heap) < target and -heap[0][0] > 0:
+            _, _, idx, lo, hi = heapq.heappop(heap)
+            ext = hi - lo
+            d = int(np.argmax(ext))
+            mid = lo[d] + 0.5 * ext[d]
+            right = f[idx, d] > mid
+            if right.all():                  # mid rounded onto lo: only when hi is lo's next float
+                right = f[idx, d] > lo[d]
+            elif not right.any():            # mid rounded onto hi
+                right = f[idx, d] >= hi[d]
+            for part in (idx[~right], idx[right]):
+                count += 1
+                diag, sub, slo, shi = node(part)
+                heapq.heappush(heap, (-diag, count, sub, slo, shi))
+        out[target] = labels(heap)
+    return out
 
 
 @njit(cache=True)
@@ -111,6 +124,12 @@ class RowSampler:
         self.pixels = self.pixels[np.argsort(sid[self.pixels], kind="stable")].astype(np.int32)
         self.starts = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
 
+    def pick_counts(self, counts, rng):
+        """Like pick, with counts[s] rows of slice s (capped at P_s)."""
+        n = np.minimum(np.asarray(counts, np.int64), self.sizes)
+        rows = _sample_rows(self.pixels, self.starts, n, int(rng.integers(0, 2 ** 63 - 1)))
+        return rows, np.repeat(np.arange(n.size, dtype=np.int32), n), self.sizes
+
     def pick(self, alpha, rng):
         """(rows, row_slice, slice_sizes): rows (R,) int32 pixel indices, concatenated slice by
         slice (ascending pixel index inside a slice); row_slice (R,) int32 slice of each row;
@@ -119,9 +138,7 @@ class RowSampler:
         uses all rows flattened with uniform λ."""
         if alpha <= 0:
             raise ValueError("pick_representatives: alpha must be > 0")
-        n = np.minimum(np.maximum(2, np.floor(self.sizes / alpha + 0.5).astype(np.int64)), self.sizes)
-        rows = _sample_rows(self.pixels, self.starts, n, int(rng.integers(0, 2 ** 63 - 1)))
-        return rows, np.repeat(np.arange(n.size, dtype=np.int32), n), self.sizes
+        return self.pick_counts(np.maximum(2, np.floor(self.sizes / alpha + 0.5).astype(np.int64)), rng)
 
 
 def pick_representatives(slice_id, alpha, rng, num_slices=None):
@@ -131,28 +148,65 @@ def pick_representatives(slice_id, alpha, rng, num_slices=None):
 
 # --- automatic α and slice count (ALGORITHM.md C.3) ----------------------------------------------
 R_MIN = 8             # representative rows per slice: the cost estimate's variance falls like 1/R
-PREP_BUDGET = 0.15    # matrix time at most this fraction of the gather's (with clustering and the
-                      # representatives the preparation then stays under 20 % of a pass)
-PILOT_SLICES = 100    # slices of the pilot pass that measures the clusters per pixel
+MAX_SLICES = 256      # the finest slicing the pilot considers (its rows: 2·R_MIN per slice)
 
 
-def auto_alpha_slices(pixels, vrls, clusters, pair_cost_ratio, alpha=None, slices=None,
-                      r_min=R_MIN, budget=PREP_BUDGET, max_slices=4096):
-    """(α, S) by C.3's rule from the variance model's cost c = (N_prep + N_rend)·V [§11].
+def slicing_candidates(pixels, r_min=R_MIN, max_slices=MAX_SLICES):
+    """Slice counts 1, 2, 4, … whose pilot rows (2·R_MIN per slice) stay within a quarter of the
+    pixels."""
+    out = [1]
+    while out[-1] * 2 <= max_slices and out[-1] * 2 * 2 * r_min * 4 <= pixels:
+        out.append(out[-1] * 2)
+    return out
 
-    N_prep = P·N/α pairs at ``pair_cost_ratio`` times the cost of a gather pair (K_matrix /
-    K_gather samples), N_rend = P·k with k the ``clusters`` per pixel measured in a pilot pass.
-    The matrix may cost ``budget`` of the gather: α ≥ N·ratio/(budget·k). Every slice needs
-    ``r_min`` rows for its cost estimate, P_s/α ≥ r_min; within that, more slices are more
-    local clusterings (lower V at the same pairs), so the budget goes to slices:
-    S = P/(α·r_min). An explicit α or S is kept and the other follows: with an explicit S,
-    α = min(α_budget, P/(S·r_min)), so that every slice still has r_min rows."""
-    P, N = max(int(pixels), 1), max(int(vrls), 1)
-    k = max(float(clusters), 1.0)
-    if alpha is None:
-        alpha = max(1.0, N * pair_cost_ratio / (budget * k))
-        if slices is not None:
-            alpha = max(1.0, min(alpha, P / (int(slices) * r_min)))
-    if slices is None:
-        slices = int(np.clip(round(P / (alpha * r_min)), 1, max_slices))
-    return float(alpha), int(slices)
+
+def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN, prep_cost=1.0,
+                 kappa=1.0, **cluster_kw):
+    """The convergence constant c = (N_prep·prep_cost + N_rend)·MSE [paper Eq. (1), §11] that
+    rendering with the slicing ``slice_id`` would have, predicted from a pilot matrix (A, xi2) of
+    the pixels ``rows`` (drawn uniformly). Each slice is clustered as a render would cluster it,
+    on as many of its pilot rows as a render gives it (r_min, or P_s/alpha), and that
+    clustering's variance [§8] is then measured on the slice's other pilot rows, which it did
+    not see, by the debiased form of (3): E[Â²] = A² + ξ² and E[(ΣÂ)²] = (ΣA)² + Σξ². So a
+    coarse slicing is not credited with the many rows the pilot happens to have, nor a fine
+    one with fitting its own rows. Returns (c, clusters per pixel)."""
+    from .clustering import cluster_pass, column_weights, trace_variance
+    S, N = int(slice_id.max()) + 1, int(num_vrls)
+    sizes = np.bincount(slice_id[slice_id >= 0], minlength=S)
+    n = (np.minimum(sizes, r_min) if alpha is None else
+         np.minimum(np.maximum(2, np.floor(sizes / alpha + 0.5)), sizes)).astype(np.int64)
+    rho = n / np.maximum(sizes, 1)
+    rs = slice_id[rows]
+    m = np.bincount(rs, minlength=S)
+    n_fit = np.minimum(n, np.maximum(1, m // 2))          # hold out at least half where few
+    order = np.lexsort((rng.random(rs.size), rs))
+    rank = np.arange(rs.size) - np.searchsorted(rs[order], rs[order])
+    fit = np.zeros(rs.size, bool)
+    fit[order[rank < n_fit[rs[order]]]] = True
+    c = cluster_pass(A[fit], xi2[fit], rs[fit], sizes, N, rng=rng, need_fallback=False,
+                     prep_cost=prep_cost, rho=rho, kappa=kappa, **cluster_kw)
+    A, xi2 = np.asarray(A, np.float64), np.asarray(xi2, np.float64)
+    debiased = cluster_kw.get("debiased", False)
+    V = np.zeros(S)
+    for s in np.flatnonzero(m > 0).tolist():
+        f_rows = np.flatnonzero(fit & (rs == s))
+        e_rows = np.flatnonzero(~fit & (rs == s))
+        e_rows = e_rows if e_rows.size else f_rows
+        K = int(c.clusters_per_slice[s])
+        label = np.empty(N, np.int64)
+        b = c.bounds[s]
+        for t in range(K):
+            label[c.perm[s, b[t]:b[t + 1]]] = t
+        w = column_weights(A[f_rows], xi2[f_rows], debiased=debiased, kappa=kappa)
+        Ae, Xe = A[e_rows], xi2[e_rows]
+        lam = 1.0 / e_rows.size
+        g2 = lam * ((Ae * Ae).sum(0) + (kappa - 1.0) * Xe.sum(0))
+        Sc = np.zeros((e_rows.size, K))
+        np.add.at(Sc.T, label, Ae.T)
+        cost = (np.bincount(label, w, K) * np.bincount(label, g2 / w, K)
+                - lam * (Sc * Sc).sum(0) + lam * np.bincount(label, Xe.sum(0), K))
+        V[s] = trace_variance(Ae, Xe) + cost.sum()
+    K = c.clusters_per_slice[:S]
+    work = float(np.sum(sizes * (N * rho * prep_cost + K)))
+    mse = float(np.sum(sizes * V) / max(sizes.sum(), 1))
+    return work * mse, float(np.sum(sizes * K) / max(sizes.sum(), 1))

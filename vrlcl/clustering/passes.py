@@ -107,7 +107,7 @@ class Clustering:
 
 def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", beta=None,
                  rng=None, debiased=False, floor=FLOOR, fallback_undersampling=FALLBACK_UNDERSAMPLING,
-                 need_fallback=True, kappa=1.0, patience=PATIENCE):
+                 need_fallback=True, kappa=1.0, patience=PATIENCE, prep_cost=1.0, rho=None):
     """Cluster the VRLs of one pass, per slice, and draw the representatives [§9–§12].
 
     A, xi2: (R, N) Â and ξ̂² of the representative rows (any float dtype; converted to float64).
@@ -116,6 +116,10 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     need_fallback=False (no pixel without a slice has gather work in this pass) builds the
     fallback only if a slice needs it; otherwise its list is left empty. kappa = K_matrix /
     K_gather: the gather's integration variance relative to the matrix entries' (§5, C.4).
+    prep_cost: the cost of a matrix pair in gather pairs (K_matrix / K_gather samples), so that
+    c = (N_prep·prep_cost + N_rend)·V counts what the passes spend [§11]. rho: (S,) the pixel
+    undersampling ρ_s = n_s/P_s to cost the matrix with, where it differs from these rows'
+    (the pilot that chooses the slicing costs each candidate at the rows it would use).
     """
     t0 = time.perf_counter()
     if method not in ("adaptive", "fixed", "unclustered"):
@@ -142,8 +146,8 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     order = np.concatenate([order[starts[0]:], np.arange(R)]).astype(np.int64)
     starts = np.append(starts - starts[0], starts[-1] - starts[0] + R)
     n_rows_all = np.append(n_rows, R)
-    rho = np.append(np.where(sizes > 0, n_rows / np.maximum(sizes, 1), 0.0),
-                    R / max(int(sizes.sum()), 1))
+    rho = np.append(np.where(sizes > 0, n_rows / np.maximum(sizes, 1), 0.0) if rho is None
+                    else np.asarray(rho, np.float64), R / max(int(sizes.sum()), 1)) * float(prep_cost)
 
     E = S + 1
     perm = np.tile(np.arange(N, dtype=np.int64), (E, 1))
