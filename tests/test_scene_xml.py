@@ -672,6 +672,17 @@ def test_error_semantics(tmp_path, body, match):
     expect_error(tmp_path, body, match, sensor="<sensor" not in body)
 
 
+def test_error_zero_area_emitter(tmp_path):
+    """An area emitter on a shape scaled to nothing would render black: refused, at the to_world
+    (without an emitter such a shape is merely invisible, and loads)."""
+    shape = ('<shape type="rectangle">\n<transform name="to_world"><scale value="0"/></transform>'
+             '{}\n{}</shape>')
+    expect_error(tmp_path, shape.format(" <!--X-->", '<emitter type="area"/>\n'),
+                 "shape 'rectangle' has zero area after its to_world, so its area emitter would "
+                 "emit nothing")
+    assert load(tmp_path, shape.format("", "")).shapes[0].emitter is None
+
+
 def test_error_no_sensor(tmp_path):
     expect_error(tmp_path, '<scene version="3.0.0"> <!--X-->\n<shape type="cube"/>\n</scene>\n',
                  "no <sensor>", raw=True)

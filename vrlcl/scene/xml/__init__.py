@@ -1,0 +1,51 @@
+"""Mitsuba 3 XML scene loader: the subset vrlcl renders (see CONVENTIONS.md), strict like Mitsuba.
+
+Usage::
+
+    scene = load_scene("scenes/cornell-fog.xml", defines={"res": "64"})
+
+Reading happens in two passes, as in Mitsuba's own parser:
+
+1. *parse* (:mod:`.parse`): expat reads each file with line numbers; elements are visited in
+   document order, ``$name`` parameters substituted (``<default>`` values, overridden by
+   ``defines``, Mitsuba's ``-D``), ``<include>`` files spliced in, properties parsed and
+   type-checked, ids registered.
+2. *build* (:mod:`.build`): the scene's objects are instantiated into :mod:`vrlcl.scene.model`
+   dataclasses by their plugins (:mod:`.plugins`: one builder per plugin type, its parameter table
+   beside it), resolving ``<ref>`` ids (forward references are fine), applying plugin defaults and
+   checking values. Every property a plugin does not read is an error, as in Mitsuba.
+
+Then :mod:`.placement` checks that the camera and point emitters sit in the media they name.
+
+Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
+legal scenes (a camera or point light inside a medium it does not name) give a
+:class:`SceneWarning`.
+"""
+import os
+
+from .build import Builder
+from .parse import Parser
+from .placement import check_placement, medium_at
+from .plugins import PLUGINS
+from .plugins.bsdfs import IOR_TABLE
+from .report import SceneWarning
+
+__all__ = ["load_scene", "medium_at", "SceneWarning", "IOR_TABLE", "PLUGINS"]
+
+
+def load_scene(path, defines=None):
+    """Load a Mitsuba 3 XML scene file into a :class:`vrlcl.scene.model.Scene`.
+
+    ``defines`` maps parameter names to values (the CLI's ``-D name=value``); they override the
+    scene's ``<default>`` values, and one the scene never substitutes is an error, as in Mitsuba.
+    Raises :class:`VrlclError` (naming file and line) on any problem; warns
+    (:class:`SceneWarning`) about a camera or point emitter that seems to sit in a medium it does
+    not name. Besides the dataclass fields the returned scene carries ``rr_depth`` (integrator)
+    and ``sample_count`` (sampler, None if absent), which vrlcl itself does not use.
+    """
+    display = os.fspath(path)
+    parser = Parser(display, defines, PLUGINS)
+    root = parser.parse_file(display, display)
+    scene = Builder(parser).scene(root, display)
+    check_placement(scene)
+    return scene

@@ -1,0 +1,104 @@
+"""The build pass: turns the parsed tree into a :class:`vrlcl.scene.model.Scene`. Resolves
+``<ref>`` ids (forward references are fine), builds each object once through its plugin builder
+(:data:`plugins.PLUGINS`), with a guard against objects that reference themselves, checks what is
+nested in what, and assembles the scene from its top-level objects."""
+import numpy as np
+
+from .. import model
+from .parse import NESTING, Ref
+from .plugins import PLUGINS
+from .report import err, warn
+
+_BUILDING = object()        # cache mark of an object being built (cycle guard)
+
+
+class Builder:
+    """What plugin builders get as ``b``: builds nested objects and knows the scene's ids and
+    files."""
+
+    def __init__(self, parser):
+        self.ids = parser.ids
+        self.main_dir = parser.main_dir
+        self.main_display = parser.main_display
+        self.cache = {}
+        # the bsdfs of the shapes that name none, one each per scene (black for emitters)
+        self.default_bsdf = model.Bsdf("diffuse", reflectance=np.full(3, 0.5))
+        self.default_emitter_bsdf = model.Bsdf("diffuse", reflectance=np.zeros(3))
+
+    def build(self, obj):
+        """The value of a parsed object, built once by its plugin."""
+        key = id(obj)
+        if key not in self.cache:
+            self.cache[key] = _BUILDING
+            self.cache[key] = PLUGINS[obj.tag][obj.type](self, obj)
+        elif self.cache[key] is _BUILDING:
+            raise err(f"{obj.desc} references itself", obj)
+        return self.cache[key]
+
+    # -- nested objects -----------------------------------------------------------------------
+    def resolve(self, child):
+        """(Obj, name, where) for a child that is an object or a <ref>."""
+        if isinstance(child, Ref):
+            obj = self.ids.get(child.id)
+            if obj is None:
+                raise err(f"reference to unknown id '{child.id}'", child)
+            return obj, child.name, child
+        return child, child.name, child
+
+    def kids(self, obj):
+        return [self.resolve(c) for c in obj.children]
+
+    def no_kids(self, obj, msg):
+        """Refuse nested objects in ``obj`` with ``msg``, at the first one."""
+        if obj.children:
+            raise err(msg, self.kids(obj)[0][2])
+
+    def check_kid(self, parent, kid, where):
+        """Refuse a (possibly referenced) ``kid`` that cannot be nested in ``parent``."""
+        allowed = NESTING[parent.tag]
+        if kid.tag not in allowed:
+            what = f"'{kid.id}' is a <{kid.tag}>" if isinstance(where, Ref) \
+                else f"a <{kid.tag}>"
+            raise err(f"{what}, which cannot be used inside {parent.desc} (expected "
+                      f"{' or '.join('<%s>' % a for a in allowed)})", where)
+
+    def endpoint_medium(self, obj, kids):
+        """The single medium nested in (or referenced by) a sensor or point emitter."""
+        med = None
+        for kid, _, where in kids:
+            if kid.tag == "medium":
+                if med is not None:
+                    raise err(f"{obj.desc} can name only one medium", where)
+                med = self.build(kid)
+        return med
+
+    # -- the scene ------------------------------------------------------------------------------
+    def scene(self, root, path):
+        shapes, points, camera, integ = [], [], None, None
+        for kid, _, where in self.kids(root):
+            t = kid.tag
+            if t == "emitter" and kid.type == "area":
+                raise err("an area emitter must be nested in a <shape>", where)
+            if t == "sensor" and camera is not None:
+                warn("only the first <sensor> is used", kid.file, kid.line, stacklevel=2)
+            if t == "integrator" and integ is not None:
+                raise err("the scene can have only one <integrator>", where)
+            value = self.build(kid)        # bsdfs, media and phases: checked, used where named
+            if t == "shape":
+                shapes.append(value)
+            elif t == "emitter":
+                points.append(value)
+            elif t == "sensor" and camera is None:
+                camera = value
+            elif t == "integrator":
+                integ = value
+        if camera is None:
+            raise err("the scene has no <sensor> (vrlcl needs a perspective camera)", root)
+        cam, spp = camera
+        max_depth, rr_depth = integ if integ else (-1, 5)
+        scene = model.Scene(shapes=shapes, camera=cam, point_emitters=points,
+                            max_depth=max_depth, path=path)
+        # extra, informative attributes (not dataclass fields): Mitsuba settings vrlcl ignores
+        scene.rr_depth = rr_depth
+        scene.sample_count = spp
+        return scene

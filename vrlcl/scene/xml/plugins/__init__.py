@@ -1,0 +1,21 @@
+"""The plugins vrlcl reads, as in Mitsuba 3 one builder per plugin type, each with its parameter
+table beside it: :data:`PLUGINS` maps an object tag and a plugin type name to the builder
+``(builder, obj) -> value``, so adding a plugin is one entry here (every other type is an error
+that lists these). Builders read their properties through :class:`..params.Args` and build what
+is nested in them through the :class:`..build.Builder` they get."""
+from . import bsdfs, emitters, integrators, media, sensors, shapes
+
+PLUGINS = {
+    "shape": {"obj": shapes.obj_file, "ply": shapes.ply_file, "rectangle": shapes.rectangle,
+              "cube": shapes.cube, "sphere": shapes.sphere},
+    "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
+             "conductor": bsdfs.conductor, "twosided": bsdfs.twosided, "null": bsdfs.null},
+    "medium": {"homogeneous": media.homogeneous},
+    "phase": {"isotropic": media.isotropic, "hg": media.hg},
+    "emitter": {"area": emitters.area, "point": emitters.point},
+    "sensor": {"perspective": sensors.perspective},
+    "film": {"hdrfilm": sensors.hdrfilm},
+    "sampler": dict.fromkeys(sensors.SAMPLERS, sensors.sampler),
+    "integrator": dict.fromkeys(integrators.INTEGRATORS, integrators.integrator),
+    "rfilter": dict.fromkeys(sensors.RFILTERS, sensors.rfilter),
+}

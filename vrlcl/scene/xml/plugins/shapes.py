@@ -1,0 +1,121 @@
+"""Shape plugins: meshes ``obj``, ``ply``, ``rectangle``, ``cube`` and the analytic ``sphere``.
+Each is a geometry function under :func:`shape`, which reads the parameters every shape has and
+the nested bsdf, area emitter and interior/exterior media into a :class:`model.Shape`."""
+import os
+
+import numpy as np
+
+from ... import model
+from ... import shapes as shp
+from ..params import Args, Bool, Float, Point, String, Transform
+from ..parse import Ref, find_file
+from ..report import err
+
+SHAPE = {"to_world": Transform(), "flip_normals": Bool(False)}
+
+
+def shape(params):
+    """Decorator: a shape plugin from its parameter table and its geometry function
+    ``(b, obj, args, to_world, flip_normals) -> geometry fields of model.Shape``."""
+    def plugin(geometry):
+        def build(b, obj):
+            return _shape(b, obj, Args(obj, params), geometry)
+        build.__doc__ = geometry.__doc__
+        return build
+    return plugin
+
+
+def _shape(b, obj, args, geometry):
+    geom = geometry(b, obj, args, args["to_world"], args["flip_normals"])
+    if geom["kind"] == "mesh" and not np.all(np.isfinite(geom["vertices"])):
+        raise err("the shape's transformed vertices are not finite", obj)
+    args.finish()
+    bsdf = emitter = None
+    media = {"interior": None, "exterior": None}
+    for kid, name, where in b.kids(obj):
+        b.check_kid(obj, kid, where)
+        if name in media and kid.tag != "medium":
+            what = f"'{kid.id}' is a <{kid.tag}>" if isinstance(where, Ref) \
+                else f"this is a <{kid.tag}>"
+            raise err(f"{what}, but the shape's {name} must be a <medium>", where)
+        if kid.tag == "bsdf":
+            if bsdf is not None:
+                raise err("a shape can have only one bsdf", where)
+            bsdf = b.build(kid)
+        elif kid.tag == "emitter":
+            if emitter is not None:
+                raise err("a shape can have only one emitter", where)
+            if kid.type != "area":
+                raise err(f"only an area emitter can be nested in a shape, not '{kid.type}'",
+                          where)
+            emitter = b.build(kid)
+        else:
+            if name not in media:
+                raise err("a medium inside a shape must be named \"interior\" or \"exterior\" "
+                          "(e.g. <ref name=\"interior\" id=\"...\"/>)", where)
+            medium = b.build(kid)
+            if media[name] is not None:
+                raise err(f"the shape already has an {name} medium", where)
+            media[name] = medium
+    if emitter is not None and geom["kind"] == "mesh" and not _area(geom) > 0:
+        after = " after its to_world" if args.has("to_world") else ""
+        raise err(f"{obj.desc} has zero area{after}, so its area emitter would emit nothing",
+                  args.where("to_world"))
+    if bsdf is None:
+        bsdf = b.default_emitter_bsdf if emitter is not None else b.default_bsdf
+    return model.Shape(bsdf=bsdf, emitter=emitter, id=obj.id, source=obj.source, **media,
+                       **geom)
+
+
+def _area(geom):
+    return 0.5 * np.linalg.norm(shp.face_normals(geom["vertices"], geom["faces"]), axis=1).sum()
+
+
+def _mesh(vertices, faces, to_world, flip):
+    v, f = shp.place_mesh(vertices, faces, to_world, flip)
+    return dict(kind="mesh", vertices=v, faces=f)
+
+
+def _mesh_file(b, obj, args, to_world, flip):
+    """An obj/ply file, found as Mitsuba finds files (see :func:`find_file`)."""
+    fn = args["filename"]
+    if fn is None:
+        raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
+    p = args.where("filename")
+    path, display = find_file(fn, obj, b.main_dir, b.main_display)
+    if path is None:
+        raise err(f"mesh file '{fn}' not found (looked next to {display})"
+                  if not os.path.isabs(fn) else f"mesh file '{fn}' not found", p)
+    args.ignore_rest()
+    v, f = shp.load_mesh_file(path, obj.type, p.file, p.line, fn)
+    return _mesh(v, f, to_world, flip)
+
+
+PLY = {**SHAPE, "filename": String(None), "face_normals": Bool(False)}   # face_normals ignored
+OBJ = {**PLY, "flip_tex_coords": Bool(True)}                            # ignored
+
+obj_file = shape(OBJ)(_mesh_file)
+ply_file = shape(PLY)(_mesh_file)
+
+
+@shape(SHAPE)
+def rectangle(b, obj, args, to_world, flip):
+    """[-1, 1]^2 in the XY plane, facing +Z."""
+    return _mesh(shp.RECT_VERTICES, shp.RECT_FACES, to_world, flip)
+
+
+@shape(SHAPE)
+def cube(b, obj, args, to_world, flip):
+    """[-1, 1]^3, normals outwards."""
+    return _mesh(shp.CUBE_VERTICES, shp.CUBE_FACES, to_world, flip)
+
+
+@shape({**SHAPE, "center": Point(), "radius": Float(1.0)})
+def sphere(b, obj, args, to_world, flip):
+    """to_world · translate(center) · scale(radius) of the unit sphere (uniform scales only)."""
+    center, radius = args["center"], args["radius"]
+    if not radius > 0:
+        raise err(f"sphere radius must be positive (got {radius:g})", args.where("radius"))
+    where = args.where("to_world")
+    c, r, mirrored = shp.sphere_params(center, radius, to_world, where.file, where.line)
+    return dict(kind="sphere", center=c, radius=r, flip_normals=flip != mirrored)
