@@ -105,7 +105,8 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
             Medium m = s.media[medium];
             float3 st = medium_sigma_t(m);
             if (res_scatters(m)) {
-                float t = ff_sample(st, rng_next(&rng), rng_next(&rng));
+                float xc = rng_next(&rng), xt = rng_next(&rng);   /* in this order (not as arguments) */
+                float t = ff_sample(st, xc, xt);
                 if (t < t_surf) {
                     /* a medium vertex */
                     if (have_v1 && first_conn && !delta) break;      /* v2 medium, straight: V's */

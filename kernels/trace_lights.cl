@@ -67,8 +67,14 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
             Medium m = s.media[medium];
             float3 st = medium_sigma_t(m), ss = medium_sigma_s(m);
             int scatters = ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f;
-            /* channel-mixture free flight (§2 RGB note); absorbing-only media are not sampled */
-            float t = scatters ? ff_sample(st, rng_next(&rng), rng_next(&rng)) : INFINITY;
+            /* channel-mixture free flight (§2 RGB note); absorbing-only media are not sampled.
+             * Random numbers are drawn into variables, in order, before any call that takes two
+             * of them: C leaves the evaluation order of arguments unspecified. */
+            float t = INFINITY;
+            if (scatters) {
+                float xc = rng_next(&rng), xt = rng_next(&rng);
+                t = ff_sample(st, xc, xt);
+            }
             medium_event = t < t_surf;
             float len = medium_event ? t : t_surf;
             int store = scatters && (pend.x > 0.0f || pend.y > 0.0f || pend.z > 0.0f);
@@ -77,8 +83,8 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
                 /* medium event: beta *= T(t)·σs / pdf_t(t); the short VRL ends here (§2.3) */
                 beta *= ff_event_weight(st, ss, t);
                 o = o + t * d;
-                d = m.phase == PHASE_HG ? sample_hg(d, m.g, rng_next(&rng), rng_next(&rng))
-                                        : sample_uniform_sphere(rng_next(&rng), rng_next(&rng));
+                float p1 = rng_next(&rng), p2 = rng_next(&rng);
+                d = m.phase == PHASE_HG ? sample_hg(d, m.g, p1, p2) : sample_uniform_sphere(p1, p2);
             } else {
                 /* reached the surface: beta *= T(t_surf) / P_surv(t_surf) */
                 beta *= scatters ? ff_pass_weight(st, t_surf) : hom_transmittance(st, t_surf);

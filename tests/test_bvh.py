@@ -112,11 +112,16 @@ def test_build_structure(n):
     assert seen == (b.stats.get("leaves", 0) if n else 0)
 
 
-def test_build_million_is_fast_enough_smoke():
-    """Scaling smoke test on 50k triangles (the 1M figure is measured by bench_geometry)."""
+def test_build_50k_smoke():
+    """A larger build (50k triangles) keeps every triangle exactly once and fits the device stack.
+    Build time is measured by vrlcl.experiments.geometry, not tested here."""
     rng = np.random.default_rng(0)
-    b = B.build_bvh(soup(50000, rng, 0.02))
-    assert b.build_seconds < 5.0
+    n = 50000
+    b = B.build_bvh(soup(n, rng, 0.02))
+    ti = b.tri_index
+    assert np.array_equal(np.sort(ti[ti >= 0]), np.arange(n))
+    assert b.max_stack + B.WIDTH <= B.STACK_SIZE
+    assert len(b.nodes) == 64 * b.num_nodes
 
 
 # --- kernels (the session fixture `dctx` is in conftest.py) -------------------------------------
@@ -179,7 +184,7 @@ def _ray_set(rng, n, sph):
 
 
 def test_closest_hit_vs_brute_force(dctx, soup_scene):
-    from vrlcl.bench_geometry import trace_closest
+    from vrlcl.experiments.geometry import trace_closest
     ds, tri, sph = soup_scene
     rng = np.random.default_rng(3)
     n = 4000
@@ -222,7 +227,7 @@ def test_closest_hit_vs_brute_force(dctx, soup_scene):
 
 
 def test_occlusion_vs_brute_force(dctx, soup_scene):
-    from vrlcl.bench_geometry import trace_any
+    from vrlcl.experiments.geometry import trace_any
     ds, tri, sph = soup_scene
     rng = np.random.default_rng(4)
     n = 4000
@@ -244,7 +249,7 @@ def test_occlusion_vs_brute_force(dctx, soup_scene):
 
 def test_axis_aligned_quad_edges_are_watertight(dctx):
     """Rays along an axis through a grid of quads sharing edges and vertices never leak."""
-    from vrlcl.bench_geometry import trace_any
+    from vrlcl.experiments.geometry import trace_any
     from vrlcl.scene.device import DeviceScene
     g = np.linspace(-1, 1, 9)
     x, y = np.meshgrid(g, g, indexing="ij")
@@ -308,7 +313,7 @@ def _slab_reference(a, b, media):
 
 
 def test_transmittance_through_null_slabs(dctx, slab_scene):
-    from vrlcl.bench_geometry import transmittance
+    from vrlcl.experiments.geometry import transmittance
     ds, media = slab_scene
     rng = np.random.default_rng(5)
     n = 200
@@ -330,7 +335,7 @@ def test_transmittance_through_null_slabs(dctx, slab_scene):
 
 
 def test_transmittance_start_inside_and_fast_path(dctx, slab_scene):
-    from vrlcl.bench_geometry import transmittance
+    from vrlcl.experiments.geometry import transmittance
     ds, media = slab_scene
     idx = {id(m): i for i, m in enumerate(ds.scene.media)}
     k1 = idx[id(media[1])]
@@ -353,10 +358,10 @@ def test_transmittance_start_inside_and_fast_path(dctx, slab_scene):
 
 
 def test_transmittance_blocked_by_surface(dctx, slab_scene):
-    from vrlcl.bench_geometry import transmittance
+    from vrlcl.experiments.geometry import transmittance
     ds, _ = slab_scene
     a = np.array([[-1.0, 0.0, 0.0], [6.0, 0.0, 0.0], [7.5, 0.0, 0.0], [6.9, 0.0, 0.0]])
     b = np.array([[8.0, 0.0, 0.0], [7.5, 0.1, 0.0], [-0.5, 0.0, 0.0], [6.99, 0, 0]])
     got = transmittance(dctx, ds, a, b, -1)
     assert np.all(got[:3] == 0.0)
-    assert np.all(got[3] > 0.0)            # stops short of the wall
+    assert np.all(got[3] == 1.0)           # stops short of the wall: clear vacuum, exactly 1

@@ -8,7 +8,10 @@ from vrlcl.cl import dtypes
 
 
 def _probe_source():
-    lines = [dtypes.c_declarations(), "__kernel void probe(__global int* out) {", "    int k = 0;"]
+    # types.h is a header (it says #pragma once, which vrlcl/cl/program.py drops when it inlines
+    # it); pasted into this main file the pragma only earns a compiler warning, so drop it too
+    decl = "\n".join(ln for ln in dtypes.c_declarations().splitlines() if ln.strip() != "#pragma once")
+    lines = [decl, "__kernel void probe(__global int* out) {", "    int k = 0;"]
     for name, dt in dtypes.STRUCTS.items():
         lines.append(f"    {{ {name} v; out[k++] = (int)sizeof({name});")
         for f in dt.names:

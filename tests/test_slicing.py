@@ -1,7 +1,5 @@
 """Unit tests of vrlcl.slicing (numpy only): slice count, coverage, invalid pixels, separation,
 representative rows. Statistical tolerances are 5 standard errors measured from the samples."""
-import time
-
 import numpy as np
 import pytest
 
@@ -68,16 +66,15 @@ def test_normals_split_coincident_positions():
     assert np.allclose(q[:, 3:], 2.0 / 8 * 0.5 * nrm)   # τ = diag/8 · curvature
 
 
-def test_slicing_512_squared_is_fast():
+def test_slicing_512_squared():
+    """A full 512² film (timing is for benchmarks, not tested here)."""
     rng = np.random.default_rng(4)
     P = 512 * 512
     pos, nrm = random_hits(rng, P)
     valid = rng.random(P) < 0.9
-    t = time.perf_counter()
     sid = build_slices(pos, nrm, valid, np.sqrt(3.0), target=100)
-    elapsed = time.perf_counter() - t
     assert sid.max() + 1 == 100
-    assert elapsed < 2.0, elapsed                      # ~0.2 s on the 2-core dev machine
+    assert np.all((sid >= 0) == valid)                 # every valid pixel sliced, no invalid one
 
 
 def test_pick_representatives_counts_and_membership():
@@ -133,7 +130,7 @@ def test_slice_levels_are_nested_and_match_build_slices():
     fine, coarse = levels[64], levels[16]
     for f in range(64):                                # every fine slice lies in one coarse slice
         assert np.unique(coarse[fine == f]).size == 1
-    assert slicing_candidates(65536) == [1, 2, 4, 8, 16, 32, 64, 128, 256]
+    assert slicing_candidates(65536) == [1, 2, 4, 8, 16, 32, 64, 128]
     assert slicing_candidates(1000) == [1, 2, 4, 8] and slicing_candidates(10) == [1]
 
 

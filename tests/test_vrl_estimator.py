@@ -9,28 +9,32 @@ kernels/tests/vrl_test.cl. ALGORITHM.md Part B §2–§5.
    The closed-form weights are also checked sample by sample against 1/(pdf·‖x−y‖²).
 2. The vv estimator (RGB σt, short-VRL factor, isotropic and HG) against quadrature of §3.
 3. The vs estimator (diffuse surface) against quadrature of its single integral.
-4. The §5 variance ξ̂² (K = 2 + 2) against the empirical variance of the K-sample means.
+4. The production pair estimate (kernels/vrl/pair.h pair_estimate, K = 2 + 2, in a scene without
+   geometry): its mean against quadrature, and the §5 variance ξ̂² against the empirical variance
+   of the K-sample means and against quadrature of the samples' second moments.
 5. Free-flight sampling and P_surv, the short-VRL factor and the HG phase function.
 
 Run: .venv/bin/python -m pytest tests/test_vrl_estimator.py -q
 Throughput probe (information only): .venv/bin/python tests/test_vrl_estimator.py
 """
 import numpy as np
+import pyopencl as cl
 import pytest
+from scipy import stats
 
-cl = pytest.importorskip("pyopencl")
-stats = pytest.importorskip("scipy.stats")
-
-from vrlcl.cl import DeviceContext  # noqa: E402
-from vrlcl.cl.dtypes import EYE_HIT, EYE_SEGMENT, MEDIUM, VRL  # noqa: E402
+from vrlcl.bvh import build_bvh
+from vrlcl.cl import DeviceContext
+from vrlcl.cl.device import LOCAL_SIZE
+from vrlcl.cl.dtypes import BSDF, ENUMS, EYE_HIT, EYE_SEGMENT, MEDIUM, SCENE_INFO, SHAPE, VRL
 
 SEED = 20240611
 H_MIN = 1e-6
 N_CHI2_TESTS = 7 * 2 + 3 + 2           # vv: 7 geometries × (v, joint); vs: 3; free flight: 2
 ALPHA = 1e-3 / N_CHI2_TESTS            # Bonferroni
-# Estimator-vs-quadrature comparisons: 5 vv + 3 vs configurations × 3 channels = 24 comparisons.
-# |diff| < 4.5 σ has a two-sided false-alarm rate of 6.8e-6 per comparison, so ≤ 1.6e-4 over all
-# of them (Bonferroni), well inside the 1e-3 family-wise level used for the χ² tests.
+# Estimator-vs-quadrature comparisons: 5 vv + 3 vs configurations × 3 channels, and the mean and
+# the mean ξ̂² of the pair estimate (luminance) = 26 comparisons. |diff| < 4.5 σ has a two-sided
+# false-alarm rate of 6.8e-6 per comparison, so ≤ 1.8e-4 over all of them (Bonferroni), well
+# inside the 1e-3 family-wise level used for the χ² tests.
 Z_MAX = 4.5
 
 
@@ -48,10 +52,10 @@ def _buf(d, a):
                      hostbuf=np.ascontiguousarray(a))
 
 
-def _run(d, kernel, n, out_shape, *args):
+def _run(d, kernel, n, out_shape, *args, local=None):
     out = np.empty(out_shape, np.float32)
     ob = cl.Buffer(d.ctx, cl.mem_flags.WRITE_ONLY, out.nbytes)
-    kernel(d.queue, (n,), None, *args, ob)
+    kernel(d.queue, (n,), None if local is None else (local,), *args, ob)
     cl.enqueue_copy(d.queue, out, ob)
     return out
 
@@ -259,7 +263,9 @@ def test_vv_weight_closed_form(vv_samples, name):
 
 
 def test_vv_degenerate_inputs_finite(dev):
-    """Zero lengths, intersecting and overlapping collinear segments: finite weights ≥ 0."""
+    """Zero lengths, intersecting and overlapping collinear segments: finite weights ≥ 0, equal to
+    the closed forms of the host model (vv: ΔA Δα / sθ, or ℓ Δα / D near-parallel; vs: Δβ / D_s,
+    towards x_s = the eye origin e; with h and D clamped to h_min)."""
     d, prg = dev
     cases = [
         VV((0, 0, 0), (1, 0, 0), 0.0, (0.5, -1, 0), (0, 1, 0), 2.0),     # ℓ = 0
@@ -273,8 +279,15 @@ def test_vv_degenerate_inputs_finite(dev):
     out = _run(d, prg.degenerate, len(cases), (len(cases), 5), _buf(d, geo)).astype(np.float64)
     assert np.all(np.isfinite(out)) and np.all(out[:, [0, 3]] >= 0), out
     assert out[0, 0] == 0 and out[1, 0] == 0                     # nothing to integrate
-    for c, o in zip(cases, out):
+    for i, (c, o) in enumerate(zip(cases, out)):
         assert 0 <= o[1] <= c.U and 0 <= o[2] <= c.L and 0 <= o[4] <= c.L
+        ty, D = c.ty_D(np.array(o[2]))
+        da = np.arctan((c.U - ty) / D) - np.arctan(-ty / D)
+        G_ref = c.L * da / D if c.par else c.dA * da / c.st
+        vs = VS(c.s, c.dl, c.L, c.e)
+        assert np.isclose(o[0], G_ref, rtol=1e-5, atol=0), f"case {i}: G_vv {o[0]}, host {G_ref}"
+        Gs_ref = vs.db / vs.D
+        assert np.isclose(o[3], Gs_ref, rtol=1e-5, atol=0), f"case {i}: G_vs {o[3]}, host {Gs_ref}"
 
 
 def test_inline_math(dev):
@@ -295,7 +308,7 @@ def test_inline_math(dev):
     o, x, _ = ev(rng.uniform(-87, 88, n))
     assert rel(o[:, 0], np.exp(x)) < 2.5e-7
     o, x, _ = ev([-1e30, -100, -87.5, 1e30])
-    assert np.all(o[:3, 0] == 0) and np.isfinite(o[3, 0])
+    assert np.all(o[:3, 0] == 0) and abs(o[3, 0] / np.exp(88.0) - 1) < 2.5e-7    # clamped at 88
     o, x, _ = ev(10 ** rng.uniform(-30, 30, n))
     assert np.max(np.abs(o[:, 1] - np.log(x))) < 5e-6
     o, x, _ = ev(10 ** rng.uniform(-12, 13, n))
@@ -398,6 +411,7 @@ MEDIA = np.array([medium((0.3, 0.8, 1.5), 0.8),                       # 0: isotr
                   medium((0.2, 0.4, 0.1), (0.6, 0.8, 0.9), g=-0.3),     # 2: HG backward
                   medium(0.5, 0.5)], dtype=MEDIUM)                      # 3: grey connection medium
 PHI = np.array([1.0, 0.7, 0.4])
+LUM = np.array([0.212671, 0.715160, 0.072169])        # luminance weights (Mitsuba's, math.h)
 SEG_THR = np.array([0.9, 0.8, 1.0])
 HIT_THR = np.array([0.7, 0.6, 0.5])
 
@@ -454,6 +468,21 @@ class VVPair:
         f = self.g_num(u, np.broadcast_to(v[:, None], u.shape))
         return np.einsum("i,ij,ijc->c", wA, wal, f) / g.st
 
+    def lum_moments(self, panels):
+        """E[Y] and E[Y²] of one sample's luminance Y = lum(F) (not near-parallel): the sampler
+        is uniform in (A, α), each sample is F = g·ΔA·Δα/sθ, so
+        E[Y^k] = ∫∫ Y^k dA dα / (ΔA Δα)."""
+        g = self.g
+        A, wA = gauss_panels(g.A0, g.A1, panels)
+        v = g.vh + g.h / g.st * np.sinh(A)
+        ty, D = g.ty_D(v)
+        a0, a1 = np.arctan(-ty / D), np.arctan((g.U - ty) / D)
+        al, wal = gauss_panels(a0, a1, panels)
+        u = ty[:, None] + D[:, None] * np.tan(al)
+        Y = self.g_num(u, np.broadcast_to(v[:, None], u.shape)) @ LUM * (g.dA * (a1 - a0) / g.st)[:, None]
+        w = wA[:, None] * wal / (g.dA * (a1 - a0))[:, None]
+        return np.sum(w * Y), np.sum(w * Y ** 2)
+
 
 VV_PAIRS = {
     "generic_iso": VVPair(VV_GEOMS["generic"], 0, 0, 0),
@@ -500,7 +529,8 @@ def test_vv_estimator_vs_quadrature(dev):
 class VSPair:
     def __init__(self, geom, mv, n, wo, rho, mc):
         self.g, self.mv, self.n, self.wo, self.mc = geom, mv, unit(n), unit(wo), mc
-        self.fs = np.asarray(rho, np.float32) / np.float32(np.pi)
+        self.rho = np.asarray(rho, np.float32)
+        self.fs = self.rho / np.float32(np.pi)
 
     def records(self):
         vr = np.zeros((), VRL)
@@ -531,6 +561,23 @@ class VSPair:
         f = (PHI * HIT_THR * ssl * self.fs.astype(np.float64) * short_factor(stl, v)
              * np.exp(-dist[:, None] * stc) * (hg(gl, -(wxy @ g.dl)) * cosx)[:, None])
         return wb @ f / g.D
+
+    def lum_moments(self, panels):
+        """E[Y] and E[Y²] of one sample's luminance Y = lum(F): the sampler is uniform in β,
+        each sample is F = g·Δβ/D_s, so E[Y^k] = ∫ Y^k dβ / Δβ."""
+        g = self.g
+        (stl, ssl, gl), (stc, _, _) = m_par(MEDIA[self.mv]), m_par(MEDIA[self.mc])
+        b, wb = gauss_panels(g.b0, g.b0 + g.db, panels)
+        v = g.tx + g.D * np.tan(b)
+        y = g.s + v[:, None] * g.dl
+        dxy = y - g.xs
+        dist = np.linalg.norm(dxy, axis=1)
+        wxy = dxy / dist[:, None]
+        cosx = np.abs(wxy @ self.n) * ((wxy @ self.n) * (self.wo @ self.n) > 0)
+        f = (PHI * HIT_THR * ssl * self.fs.astype(np.float64) * short_factor(stl, v)
+             * np.exp(-dist[:, None] * stc) * (hg(gl, -(wxy @ g.dl)) * cosx)[:, None])
+        Y = f @ LUM * (g.db / g.D)
+        return wb @ Y / g.db, wb @ Y ** 2 / g.db
 
 
 VS_PAIRS = {
@@ -575,24 +622,73 @@ def test_vs_opposite_side_is_zero(dev):
 
 # ---------------------------------------------------------------------------------------------
 # §5: ξ̂² of the K-sample mean
+def empty_scene_args(d, media, rho, half_extent=4.0):
+    """SCENE_ARGS of a scene without geometry (every connection clear, so visibility is 1 and
+    shadow_transmittance is the transmittance of the start medium), the given media, and one
+    shape (index 0, no geometry, names no media) with a one-sided diffuse BSDF of albedo rho,
+    for the EyeHit of a vs pair. Bounding sphere and hull box: the cube of half side half_extent
+    round the origin, which holds every test point; h_min = VRL_HMIN_REL·2·br."""
+    bvh = build_bvh(np.zeros((0, 3, 3)))
+    shape = np.zeros(1, SHAPE)
+    shape["kind"], shape["bsdf"] = ENUMS["SHAPE_MESH"], 0
+    shape["interior"] = shape["exterior"] = ENUMS["NO_MEDIUM"]
+    shape["emitter"], shape["has_media"] = ENUMS["NO_INDEX"], 0
+    bsdf = np.zeros(1, BSDF)
+    bsdf["type"], bsdf["twosided"], bsdf["eta"] = ENUMS["BSDF_DIFFUSE"], 0, 1.0
+    bsdf["r"], bsdf["g"], bsdf["b"] = rho
+    info = np.zeros(1, SCENE_INFO)
+    info["num_nodes"], info["max_depth"], info["rr_depth"] = bvh.num_nodes, -1, 5
+    info["br"] = half_extent * np.sqrt(3)
+    for k in "xyz":
+        info["hl" + k], info["hh" + k] = -half_extent, half_extent
+    zf, zi = np.zeros(16, np.float32), np.zeros(1, np.int32)
+    return [_buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, zf), _buf(d, zi),
+            _buf(d, shape), _buf(d, bsdf), _buf(d, media), _buf(d, zf), _buf(d, np.ones(1, np.float32)),
+            _buf(d, zf), _buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, info)]
+
+
 def test_xi2_unbiased_variance(dev):
+    """pair_estimate (vrl/pair.h, the estimator eval_matrix.cl and gather.cl run) on one pair with
+    a vv part (one eye segment) and a vs part (a diffuse surface end): E[ξ̂²] = Var(Â)."""
     d, prg = dev
     vr, sg = VV_PAIRS["generic_iso"].records()
     _, hit = VS_PAIRS["generic_iso"].records()
     hit["px"], hit["py"], hit["pz"] = VS_GEOMS["generic"].xs
-    fs = VS_PAIRS["generic_iso"].fs.astype(np.float32)
+    # every connection of this pair lies in medium 0, as pair_estimate assumes (vv: the VRL's
+    # medium; vs: the medium the chain arrives in, the shape naming no media)
+    assert vr["medium"] == sg["medium"] == hit["medium"] == 0
+    scene = empty_scene_args(d, MEDIA, VS_PAIRS["generic_iso"].rho)
     R, K = 1 << 19, 2
-    out = _run(d, prg.pair_entry, R, (R, 4), _buf(d, np.array([vr], VRL)),
+    # the renderer's work-group size (vrlcl.cl.device.LOCAL_SIZE; R is a multiple of it). Left
+    # to PoCL (local size None), this launch segfaulted from R = 2^16 on the pthread device
+    # (probably the large work-group's private BVH stacks exhausting the worker's stack)
+    assert R % LOCAL_SIZE == 0
+    out = _run(d, prg.pair_entry, R, (R, 4), *scene, _buf(d, np.array([vr], VRL)),
                _buf(d, np.array([sg], EYE_SEGMENT)), _buf(d, np.array([hit], EYE_HIT)),
-               _buf(d, MEDIA), _buf(d, fs), np.int32(K), np.float32(H_MIN),
-               np.uint32(SEED + 3)).astype(np.float64)
+               np.int32(K), np.uint32(SEED + 3), local=LOCAL_SIZE).astype(np.float64)
     A, xi2 = out[:, 2], out[:, 3]
-    assert np.allclose(A, out[:, 0] + out[:, 1], rtol=1e-6)
+    assert np.all(np.isfinite(out))
+    # Â of the whole pair = the vv part + the vs part, each on the same random numbers
+    assert np.allclose(A, out[:, 0] + out[:, 1], rtol=1e-5, atol=0)
+    # the mean of Â against the quadratures of the vv part and of the vs part (luminance); the
+    # vs part joins this VRL (VV_GEOMS["generic"]'s) to the surface point of VS_PAIRS["generic_iso"]
+    vv, vs = VV_PAIRS["generic_iso"], VS_PAIRS["generic_iso"]
+    vs = VSPair(VS(vv.g.s, vv.g.dl, vv.g.L, vs.g.xs), vs.mv, vs.n, vs.wo, vs.rho, vs.mc)
+    ref_vv, ref_vs = vv.quad_angular(16), vs.quad(64)
+    assert np.allclose(vv.quad_angular(8), ref_vv, rtol=1e-8) and np.allclose(vs.quad(32), ref_vs, rtol=1e-8)
+    ref = LUM @ ref_vv + LUM @ ref_vs
+    se = A.std(ddof=1) / np.sqrt(R)
+    assert abs(A.mean() - ref) < Z_MAX * se, f"mean Â {A.mean():.6g}, quadrature {ref:.6g}, se {se:.3g}"
     # E[ξ̂²] = Var(Â) and E[(Â − Ā)²]·R/(R−1) = Var(Â): their per-repeat difference has mean 0.
     dlt = xi2 - (A - A.mean()) ** 2 * R / (R - 1)
     z = dlt.mean() / (dlt.std(ddof=1) / np.sqrt(R))
     assert abs(z) < Z_MAX, f"mean ξ² {xi2.mean():.6g} vs var {A.var(ddof=1):.6g}, z = {z:.2f}"
-    assert xi2.mean() > 0
+    # and E[ξ̂²] = Var(Y_vv)/K + Var(Y_vs)/K from the quadrature moments of one sample
+    (m1, m2), (n1, n2) = vv.lum_moments(16), vs.lum_moments(64)
+    assert np.allclose((m1, m2, n1, n2), vv.lum_moments(8) + vs.lum_moments(32), rtol=1e-8)
+    ref_xi2 = (m2 - m1 ** 2) / K + (n2 - n1 ** 2) / K
+    z = (xi2.mean() - ref_xi2) / (xi2.std(ddof=1) / np.sqrt(R))
+    assert abs(z) < Z_MAX, f"mean ξ² {xi2.mean():.6g} vs quadrature {ref_xi2:.6g}, z = {z:.2f}"
 
 
 # ---------------------------------------------------------------------------------------------

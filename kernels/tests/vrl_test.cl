@@ -1,8 +1,10 @@
-/* Test-only entry kernels for the VRL estimator (vrl/estimator.h) and the media helpers
- * (vrl/media.h); driven by tests/test_vrl_estimator.py. Every work-item owns its own RNG stream
- * rng_init(seed, 0, gid, tag, 0), so every result is reproducible. */
+/* Test-only entry kernels for the VRL estimator (vrl/estimator.h), the pair estimate the renderer
+ * uses (vrl/pair.h) and the media helpers (vrl/media.h); driven by tests/test_vrl_estimator.py.
+ * Every work-item owns its own RNG stream rng_init(seed, 0, gid, tag, 0), so every result is
+ * reproducible. */
 #include "common/rng.h"
 #include "vrl/estimator.h"
+#include "vrl/pair.h"
 
 inline float3 ld3(__global const float* p) { return (float3)(p[0], p[1], p[2]); }
 
@@ -85,38 +87,32 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
     out[3 * gid + 2] = f.z;
 }
 
-/* §5 matrix entry of one pair (vrls[0], segs[0], hits[0]) from K_vv = K_vs = K iid samples of
- * luminance each, repeated once per work-item: out[4 gid ..] = mean_vv, mean_vs, Â, ξ̂². */
-__kernel void pair_entry(__global const Vrl* vrls, __global const EyeSegment* segs,
-                         __global const EyeHit* hits, __global const Medium* media,
-                         __global const float* fs, int K, float h_min, uint seed,
-                         __global float* out)
+/* §5 matrix entry of one pair (vrls[0], its eye chain segs[0 .. hits[0].nseg), end hits[0]) from
+ * K_vv = K_vs = K samples, repeated once per work-item, by the production estimator
+ * (vrl/pair.h pair_estimate, as eval_matrix.cl and gather.cl call it) in the scene SCENE_ARGS.
+ * out[4 gid ..] = mean_vv, mean_vs, Â, ξ̂² (luminance). Â and ξ̂² come from one call on the whole
+ * pair; mean_vv and mean_vs from two more calls on the same random numbers (the vv part alone,
+ * then the vs part alone from where the vv part left the stream), so the host can check that
+ * Â = mean_vv + mean_vs. */
+__kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSegment* segs,
+                         __global const EyeHit* hits, int K, uint seed, __global float* out)
 {
     int gid = get_global_id(0);
+    SCENE_INIT(s);
     Vrl vr = vrls[0];
-    Medium mv = media[vr.medium];
-    EyeSegment sg = segs[0];
-    Medium me = media[sg.medium];
-    float3 sig_conn = medium_sigma_t(me);
+    EyeHit eh = hits[0];
+    EyeHit eh_vv = eh, eh_vs = eh;
+    eh_vv.shape = -1;                  /* no surface end: the vv part alone */
+    eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
     Rng r = rng_init(seed, 0, gid, 5, 0);
-    PairStats a = pair_stats_init(), b = pair_stats_init();
-    for (int k = 0; k < K; ++k) {
-        float xi1 = rng_next(&r), xi2 = rng_next(&r);
-        float3 x, y;
-        float dist;
-        float3 f = vrl_vv_unoccluded_factor(vr, mv, sg, me, h_min, xi1, xi2, &x, &y, &dist);
-        pair_stats_add(&a, luminance(f * hom_transmittance(sig_conn, dist)));
-    }
-    for (int k = 0; k < K; ++k) {
-        float3 y;
-        float dist;
-        float3 f = vrl_vs_unoccluded_factor(vr, mv, hits[0], ld3(fs), h_min, rng_next(&r), &y, &dist);
-        pair_stats_add(&b, luminance(f * hom_transmittance(sig_conn, dist)));
-    }
-    out[4 * gid] = a.mean;
-    out[4 * gid + 1] = b.mean;
-    out[4 * gid + 2] = a.mean + b.mean;
-    out[4 * gid + 3] = pair_stats_xi2(a) + pair_stats_xi2(b);
+    Rng r_parts = r;
+    PairEstimate vv = pair_estimate(&s, vr, segs, &eh_vv, K, K, &r_parts);
+    PairEstimate vs = pair_estimate(&s, vr, segs, &eh_vs, K, K, &r_parts);
+    PairEstimate pe = pair_estimate(&s, vr, segs, &eh, K, K, &r);
+    out[4 * gid] = vv.mean;
+    out[4 * gid + 1] = vs.mean;
+    out[4 * gid + 2] = pe.mean;
+    out[4 * gid + 3] = pe.xi2;
 }
 
 /* Free-flight samples of the channel mixture for sigma_t = st[0..2]. */
