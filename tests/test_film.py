@@ -1,8 +1,6 @@
 """Film accumulation, render state, and image/sidecar I/O (numpy + OpenEXR, no OpenCL)."""
 
 import json
-import struct
-import zlib
 
 import numpy as np
 import pytest
@@ -282,25 +280,13 @@ def test_write_exr_rejects_mismatch(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# PNG, false colour, sidecar
+# PNG (read back with Pillow), false colour, sidecar
 # ---------------------------------------------------------------------------------------------
-def _decode_png(data):
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    pos, chunks = 8, {}
-    while pos < len(data):
-        (length,) = struct.unpack(">I", data[pos:pos + 4])
-        tag = data[pos + 4:pos + 8]
-        body = data[pos + 8:pos + 8 + length]
-        (crc,) = struct.unpack(">I", data[pos + 8 + length:pos + 12 + length])
-        assert crc == zlib.crc32(tag + body) & 0xFFFFFFFF
-        chunks.setdefault(tag, b"")
-        chunks[tag] += body
-        pos += 12 + length
-    w, h, depth, ctype = struct.unpack(">IIBB", chunks[b"IHDR"][:10])
-    assert (depth, ctype) == (8, 2) and b"IEND" in chunks
-    raw = np.frombuffer(zlib.decompress(chunks[b"IDAT"]), np.uint8).reshape(h, 1 + 3 * w)
-    assert np.all(raw[:, 0] == 0)
-    return raw[:, 1:].reshape(h, w, 3)
+def _read_png(path):
+    from PIL import Image
+    with Image.open(path) as im:
+        assert im.format == "PNG" and im.mode == "RGB" and im.info.get("srgb") == 0
+        return np.asarray(im)
 
 
 def test_srgb_transfer():
@@ -315,39 +301,61 @@ def test_write_png(tmp_path):
     img[1, 0] = 0.25
     path = tmp_path / "p.png"
     write_png(path, img)
-    px = _decode_png(path.read_bytes())
-    assert px.shape == (H, W, 3)
+    px = _read_png(path)
+    assert px.shape == (H, W, 3) and px.dtype == np.uint8
     assert tuple(px[0, 0]) == (255, 118, 0)
     assert tuple(px[0, 1]) == (255, 0, 0)
     assert tuple(px[1, 0]) == (137, 137, 137)
     write_png(path, img, exposure=2)                   # 0.25 * 4 = 1
-    assert tuple(_decode_png(path.read_bytes())[1, 0]) == (255, 255, 255)
+    assert tuple(_read_png(path)[1, 0]) == (255, 255, 255)
     write_png(path, img[..., 1])                       # single channel -> grey
-    assert tuple(_decode_png(path.read_bytes())[0, 0]) == (118, 118, 118)
+    assert tuple(_read_png(path)[0, 0]) == (118, 118, 118)
     fc = false_colour(np.arange(H * W, dtype=float).reshape(H, W))
     write_png(path, fc)                                # uint8 written unchanged
-    np.testing.assert_array_equal(_decode_png(path.read_bytes()), fc)
+    np.testing.assert_array_equal(_read_png(path), fc)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.png"]   # no temporary left
+    with pytest.raises(ValueError):
+        write_png(path, fc, exposure=1)                # exposure is for linear images
 
 
 def test_false_colour():
+    from matplotlib import colormaps
+
+    def mpl(name, t):
+        return tuple(int(c) for c in colormaps[name](t, bytes=True)[:3])
+
     v = np.linspace(0, 1, W)[None, :].repeat(H, 0)
     v[2, 3] = np.nan
     rgb = false_colour(v)
-    assert rgb.shape == (H, W, 3) and rgb.dtype == np.uint8
-    np.testing.assert_allclose(rgb[0, 0], [68, 1, 84], atol=3)       # viridis ends
-    np.testing.assert_allclose(rgb[0, -1], [253, 231, 37], atol=6)
-    assert tuple(rgb[2, 3]) == (255, 0, 255)                         # NaN is magenta
-    s = false_colour(np.array([[-2.0, 0.0, 1.0]]), cmap="diverging")
+    assert rgb.shape == (H, W, 3) and rgb.dtype == np.uint8 and rgb.flags.c_contiguous
+    assert tuple(rgb[0, 0]) == mpl("viridis", 0.0) == (68, 1, 84)     # viridis ends
+    assert tuple(rgb[0, -1]) == mpl("viridis", 1.0) == (253, 231, 36)
+    assert tuple(rgb[0, 2]) == mpl("viridis", v[0, 2])
+    assert tuple(rgb[2, 3]) == (255, 0, 255)                          # NaN is magenta
+    np.testing.assert_array_equal(false_colour(np.repeat(v[..., None], 3, 2)), rgb)  # RGB: mean
+    fixed = false_colour(np.array([[0.0, 5.0, 10.0, 20.0]]), vmin=0.0, vmax=10.0)
+    assert [tuple(c) for c in fixed[0]] == [mpl("viridis", 0.0), mpl("viridis", 0.5),
+                                            mpl("viridis", 1.0), mpl("viridis", 1.0)]
+    s = false_colour(np.array([[-2.0, 0.0, 1.0, np.inf]]), cmap="diverging")
+    assert [tuple(c) for c in s[0]] == [mpl("coolwarm", 0.0), mpl("coolwarm", 0.5),
+                                        mpl("coolwarm", 0.75), (255, 0, 255)]
     assert s[0, 0, 2] > s[0, 0, 0] and s[0, 2, 0] > s[0, 2, 2]        # blue < 0 < red
-    assert s[0, 1].min() > 200                                       # white at 0
-    ids = np.array([[0, 1, 2, 1, -1]])
+    assert s[0, 1].min() > 200                                       # light at 0
+    z = false_colour(np.array([[-10.0, 2.5]]), vmin=-5, vmax=5, cmap="diverging")
+    assert [tuple(c) for c in z[0]] == [mpl("coolwarm", 0.0), mpl("coolwarm", 0.75)]
+    ids = np.array([[0, 1, 2, 1, -1, 20, np.nan]])
     c = false_colour(ids, cmap="categorical")
+    assert [tuple(x) for x in c[0, :3]] == [mpl("tab20", i) for i in range(3)]
     assert tuple(c[0, 1]) == tuple(c[0, 3]) and tuple(c[0, 0]) != tuple(c[0, 1])
-    assert tuple(c[0, 4]) == (0, 0, 0)
-    lg = false_colour(np.array([[1e-3, 1.0, 1e3, 0.0]]), log=True)
-    assert tuple(lg[0, 0]) == tuple(lg[0, 3])                        # <= 0 at the bottom
+    assert tuple(c[0, 4]) == (0, 0, 0)                               # no id: black
+    assert tuple(c[0, 5]) == tuple(c[0, 0])                          # 20 colours, then again
+    assert tuple(c[0, 6]) == (255, 0, 255)
+    lg = false_colour(np.array([[1e-3, 1.0, 1e3, 0.0, -1.0]]), log=True)
+    assert [tuple(x) for x in lg[0]] == [mpl("viridis", t) for t in (0.0, 0.5, 1.0, 0.0, 0.0)]
     with pytest.raises(ValueError):
         false_colour(v, cmap="jet")
+    with pytest.raises(ValueError):
+        false_colour(v, cmap="diverging", log=True)
 
 
 def test_sidecar(tmp_path):

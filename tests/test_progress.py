@@ -1,12 +1,15 @@
-"""Progress reporting: terminal line, silence on pipes, notebook display, ETA arithmetic."""
+"""Render progress: our rules on top of tqdm (where it shows, time budgets, the work rate in the
+postfix, errors swallowed). tqdm's own drawing is tqdm's business; its clock is frozen here so
+the rates and times are exact."""
 
 import io
 import sys
 import types
 
 import pytest
+import tqdm.std
 
-from vrlcl.progress import Progress, format_si, format_time
+from vrlcl.progress import Progress
 
 
 class FakeTTY(io.StringIO):
@@ -22,139 +25,119 @@ class FakeClock:
         return self.t
 
 
-def test_tty_line_shows_passes_rate_eta():
-    out, clock = FakeTTY(), FakeClock()
-    with Progress(total=10, stream=out, work_unit="pairs", clock=clock, min_interval=0) as p:
+@pytest.fixture
+def clock(monkeypatch):
+    c = FakeClock()
+    monkeypatch.setattr(tqdm.std, "time", c)      # the clock every tqdm bar reads
+    return c
+
+
+def last_line(out):
+    return out.getvalue().split("\r")[-1]
+
+
+def test_terminal_line_shows_passes_rate_eta_and_pairs_rate(clock):
+    out = FakeTTY()
+    with Progress(total=10, stream=out, work_unit="pairs", min_interval=0) as p:
+        assert p.enabled and not p.timed
         for _ in range(4):
             clock.t += 0.5
-            p.update(work=2e6, mse=0.00123456)
-        text = out.getvalue()
-        last = text.split("\r")[-1]
-        assert "render: 4/10 passes" in last
-        assert "2 passes/s" in last                    # 4 passes in 2 s
-        assert "4 Mpairs/s" in last                    # 8e6 pairs in 2 s
-        assert "00:02<00:03" in last                   # 6 passes left at 2/s
-        assert "mse=0.001235" in last
-        assert p.eta == pytest.approx(3.0) and not p.finished
-    assert out.getvalue().endswith("\n")              # close() ends the line
-    assert "\n" not in out.getvalue()[:-1]             # one line rewritten in place
+            p.update(1, work=2e6, mse=0.00123456)
+        # 4 of 10 passes in 2 s: 2 passes/s, 3 s left; 8e6 pairs in 2 s
+        assert "render:  40%" in last_line(out)
+        assert last_line(out).endswith("| 4/10 [00:02<00:03,  2.00pass/s, 4.00Mpairs/s, "
+                                       "mse=0.00123]")
+        assert p.postfix_text() == "4.00Mpairs/s, mse=0.00123"
+        assert p.n == 4 and p.work == 8e6
+    assert out.getvalue().endswith("]\n")            # close() ends the line
+    assert "\n" not in out.getvalue()[:-1]           # one line rewritten in place
 
 
-def test_tty_pads_shorter_line_and_throttles():
-    out, clock = FakeTTY(), FakeClock()
-    p = Progress(total=100, stream=out, clock=clock, min_interval=1.0)
-    clock.t += 2
-    p.update(long_postfix="x" * 30)
-    n_draws = out.getvalue().count("\r")
-    p.update()                                         # same instant: throttled
-    assert out.getvalue().count("\r") == n_draws
-    p.postfix.clear()
-    clock.t += 2
+def test_no_work_rate_before_any_work(clock):
+    p = Progress(total=2, stream=FakeTTY(), work_unit="pairs")
+    clock.t += 1
     p.update()
-    last = out.getvalue().split("\r")[-1]
-    assert last.endswith(" " * 10)                     # old longer text blanked out
+    assert p.postfix_text() == ""                    # no "0 pairs/s" before work is reported
     p.close()
-    p.close()                                          # idempotent
+    p.close()                                        # idempotent
 
 
-def test_non_tty_is_silent_by_default():
-    out = io.StringIO()
+def test_time_budget_is_a_bar_of_seconds(clock):
+    out = FakeTTY()
+    p = Progress(seconds=60, desc="vrl", stream=out, work_unit="pairs", min_interval=0)
+    assert p.timed
+    clock.t += 15
+    p.update(3, work=6e7)
+    assert last_line(out) == ("vrl:  25%|##5       | 00:15/01:00 "
+                              "[<00:45, 3 passes, 0.20pass/s, 4.00Mpairs/s]")
+    clock.t += 50                                    # the last pass overran the budget
+    p.update(1)
+    p.close()
+    line = last_line(out)
+    assert line.startswith("vrl: 100%|##########| 01:05/01:00 [<00:00, 4 passes,")
+    assert p._bar is None
+    # both budgets: the bar counts passes (the pass budget ends it, or the time budget first)
+    q = Progress(total=100, seconds=60, stream=FakeTTY())
+    assert not q.timed and q._bar.total == 100
+    q.close()
+
+
+def test_shown_only_on_a_terminal_or_in_a_notebook(monkeypatch):
+    out = io.StringIO()                              # a pipe / log file: silent
     with Progress(total=3, stream=out) as p:
         for _ in range(3):
             p.update(work=5)
-    assert out.getvalue() == ""
-    assert p.mode == "off" and p.n == 3 and p.finished
+    assert out.getvalue() == "" and not p.enabled and p.n == 3 and p.work == 15
 
-
-def test_enable_false_silences_tty_and_enable_true_logs_lines():
     tty = FakeTTY()
     with Progress(total=3, stream=tty, enable=False) as p:
         p.update()
-    assert tty.getvalue() == ""
-    out, clock = io.StringIO(), FakeClock()
-    with Progress(total=3, stream=out, enable=True, clock=clock) as p:
-        clock.t += 1
-        p.update()                                     # first update draws
-        p.update()                                     # throttled (5 s default)
-    lines = out.getvalue().splitlines()
-    assert len(lines) == 2 and "\r" not in out.getvalue()
-    assert lines[-1].startswith("render: 2/3 passes")
+    assert tty.getvalue() == "" and not p.enabled
+
+    forced = io.StringIO()
+    with Progress(total=3, stream=forced, enable=True) as p:
+        p.update()
+    assert "1/3" in forced.getvalue() and forced.getvalue().endswith("\n")
+
+    # A Jupyter kernel: an IPython shell with a kernel. Shown although the stream is no TTY.
+    ipy = types.ModuleType("IPython")
+    ipy.get_ipython = lambda: types.SimpleNamespace(kernel=object())
+    monkeypatch.setitem(sys.modules, "IPython", ipy)
+    nb = io.StringIO()
+    with Progress(total=2, stream=nb) as p:
+        assert p.enabled
+        p.update(2)
+    assert "2/2" in nb.getvalue()
+    assert not Progress(total=2, stream=io.StringIO(), enable=False).enabled
+    # IPython loaded but no kernel (terminal IPython, scripts): silent
+    ipy.get_ipython = lambda: types.SimpleNamespace(kernel=None)
+    assert not Progress(total=1, stream=io.StringIO()).enabled
+    ipy.get_ipython = lambda: None
+    assert not Progress(total=1, stream=io.StringIO()).enabled
 
 
-def test_time_budget():
-    out, clock = FakeTTY(), FakeClock()
-    p = Progress(seconds=60, desc="vrl", stream=out, clock=clock, min_interval=0)
-    clock.t += 15
-    p.update(3)
-    last = out.getvalue().split("\r")[-1]
-    assert "vrl: 3 passes, 00:15/01:00" in last and "<00:45" in last and "0.2 passes/s" in last
-    clock.t += 50
-    assert p.finished and p.eta == 0.0
-    # both budgets: the sooner one wins
-    q = Progress(total=100, seconds=60, stream=io.StringIO(), clock=clock)
-    clock.t += 10
-    q.update(50)                                       # 5 passes/s: 10 s left by passes
-    assert q.eta == pytest.approx(10.0)
-
-
-def test_write_keeps_line_intact():
-    out, clock = FakeTTY(), FakeClock()
-    p = Progress(total=2, stream=out, clock=clock, min_interval=0)
-    p.update()
-    p.write("warning: 3 NaN samples")
-    assert "warning: 3 NaN samples\n" in out.getvalue()
-    assert out.getvalue().endswith(p.text())           # progress redrawn after the message
-    silent = io.StringIO()
-    Progress(stream=silent).write("msg")               # messages still go out when quiet
-    assert silent.getvalue() == "msg\n"
-
-
-def test_broken_stream_never_raises():
+def test_drawing_errors_never_stop_a_render():
     class Broken(FakeTTY):
         def write(self, s):
             raise BrokenPipeError
 
-    p = Progress(total=2, stream=Broken())
-    p.update()
+    p = Progress(total=2, stream=Broken(), min_interval=0)
+    p.update(work=1)
     p.close()
-    assert p.mode == "off"
+    assert p.n == 1 and p._bar is None
 
+    class BreaksLater(FakeTTY):
+        writes = 0
 
-def test_notebook_display(monkeypatch):
-    shown = []
+        def write(self, s):
+            self.writes += 1
+            if self.writes > 2:
+                raise OSError(32, "Broken pipe")
+            return super().write(s)
 
-    class Handle:
-        def update(self, obj):
-            shown.append(("update", obj.text))
-
-    def display(obj, display_id=False):
-        shown.append(("display", obj.text))
-        return Handle()
-
-    class Pretty:
-        def __init__(self, text):
-            self.text = text
-
-    ipy = types.ModuleType("IPython")
-    ipy.get_ipython = lambda: types.SimpleNamespace(kernel=object())
-    disp = types.ModuleType("IPython.display")
-    disp.display, disp.Pretty = display, Pretty
-    ipy.display = disp
-    monkeypatch.setitem(sys.modules, "IPython", ipy)
-    monkeypatch.setitem(sys.modules, "IPython.display", disp)
-    clock = FakeClock()
-    with Progress(total=4, stream=io.StringIO(), clock=clock, min_interval=0) as p:
-        assert p.mode == "notebook"
-        clock.t += 1
-        p.update(2)
-    assert shown[0][0] == "display" and all(k == "update" for k, _ in shown[1:])
-    assert "2/4 passes" in shown[-1][1]
-    # IPython present but not in a kernel (plain terminal IPython / scripts): quiet
-    ipy.get_ipython = lambda: None
-    assert Progress(total=1, stream=io.StringIO()).mode == "off"
-
-
-def test_formatters():
-    assert format_time(5) == "00:05" and format_time(3725) == "1:02:05"
-    assert format_time(None) == "?" and format_time(float("inf")) == "?"
-    assert format_si(4.1e6, "pairs") == "4.1 Mpairs" and format_si(12, "rays") == "12 rays"
+    out = BreaksLater()
+    with Progress(total=5, stream=out, min_interval=0) as p:
+        assert p._bar is not None
+        for _ in range(5):
+            p.update()
+    assert p.n == 5 and p._bar is None

@@ -1,6 +1,6 @@
 """Image and sidecar output: OpenEXR layers, sRGB PNG previews, false colour, JSON sidecars.
 
-Pure host code (numpy, ``zlib``, ``struct``, the ``OpenEXR`` 3.5 binding); no OpenCL.
+Pure host code (numpy, the ``OpenEXR`` 3.5 binding, Pillow, matplotlib's colour maps); no OpenCL.
 
 EXR layer naming
 ----------------
@@ -39,12 +39,13 @@ groups ``R, G, B`` into one ``RGB`` array on read unless ``separate_channels=Tru
 
 PNG previews
 ------------
-:func:`write_png` writes an 8-bit sRGB PNG (zlib + struct, no PIL) from *linear* radiance:
+:func:`write_png` writes an 8-bit sRGB PNG (Pillow, atomically) from *linear* radiance:
 ``rgb * 2**exposure``, NaN → 0, clip to [0, 1], the piecewise sRGB transfer function, round.
 A ``uint8`` array is taken as already display-encoded (what :func:`false_colour` returns) and
-written as is. :func:`false_colour` maps scalar inspection data to colours: ``viridis``
-(perceptual, for magnitudes), ``diverging`` (blue-white-red, symmetric about 0, for signed
-values) or ``categorical`` (distinct colours for integer ids such as slices or clusters).
+written as is. :func:`false_colour` maps scalar inspection data through matplotlib's colour
+maps: ``viridis`` (perceptual, for magnitudes), ``diverging`` (``coolwarm``, symmetric about
+0, for signed values) or ``categorical`` (``tab20``, for integer ids such as slices or
+clusters).
 
 Sidecars
 --------
@@ -58,9 +59,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import struct
 import tempfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +69,6 @@ __all__ = [
     "write_exr",
     "read_exr",
     "write_png",
-    "encode_png",
     "srgb_encode",
     "false_colour",
     "write_sidecar",
@@ -240,128 +238,73 @@ def _to_uint8(rgb, exposure):
     return np.ascontiguousarray(np.round(srgb_encode(lin) * 255.0).astype(np.uint8))
 
 
-def encode_png(rgb8) -> bytes:
-    """Encode a (H, W, 3) uint8 array as PNG bytes (8-bit RGB, filter 0, zlib)."""
-    rgb8 = np.ascontiguousarray(rgb8, dtype=np.uint8)
-    h, w, _ = rgb8.shape
-
-    def chunk(tag, data):
-        return (struct.pack(">I", len(data)) + tag + data
-                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
-
-    raw = np.concatenate([np.zeros((h, 1), np.uint8), rgb8.reshape(h, w * 3)], axis=1)
-    ihdr = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)   # 8 bit, truecolour, no interlace
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
-            + chunk(b"sRGB", b"\x00")
-            + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6)) + chunk(b"IEND", b""))
-
-
 def write_png(path, rgb, exposure: float = 0.0):
-    """Write an 8-bit sRGB preview PNG.
+    """Write an 8-bit sRGB preview PNG (Pillow, tagged sRGB), atomically.
 
     ``rgb``: linear radiance, (H, W, 3) or (H, W) float; scaled by ``2**exposure`` (stops),
     clipped to [0, 1] and sRGB-encoded. A uint8 array is written unchanged (already encoded).
     """
-    atomic_write_bytes(path, encode_png(_to_uint8(rgb, exposure)))
+    from PIL import Image, PngImagePlugin
+
+    image = Image.fromarray(_to_uint8(rgb, exposure))
+    info = PngImagePlugin.PngInfo()
+    info.add(b"sRGB", b"\x00")                   # sRGB, perceptual rendering intent
+    _atomic_write(path, lambda f: image.save(f, format="PNG", pnginfo=info))
 
 
 # --------------------------------------------------------------------------------------------
 # False colour
 # --------------------------------------------------------------------------------------------
-# Polynomial fit of matplotlib's viridis (Matt Zucker, 2020), max error well below 1/255.
-_VIRIDIS = np.array([
-    [0.2777273272234177, 0.005407344544966578, 0.3340998053353061],
-    [0.1050930431085774, 1.404613529898575, 1.384590162594685],
-    [-0.3308618287255563, 0.214847559468213, 0.09509516302823659],
-    [-4.634230498983486, -5.799100973351585, -19.33244095627987],
-    [6.228269936347081, 14.17993336680509, 56.69055260068105],
-    [4.776384997670288, -13.74514537774601, -65.35303263337234],
-    [-5.435455855934631, 4.645852612178535, 26.3124352495832],
-])
-# Blue - white - red (endpoints of Moreland's cool-warm map), display-encoded.
-_DIVERGING = np.array([[0.230, 0.299, 0.754], [0.865, 0.865, 0.865], [0.706, 0.016, 0.150]])
-_NONFINITE_COLOUR = np.array([1.0, 0.0, 1.0])   # magenta marks NaN / Inf
-
-
-def _viridis(t):
-    t = np.clip(t, 0.0, 1.0)[..., None]
-    c = np.zeros(t.shape[:-1] + (3,))
-    for coeff in _VIRIDIS[::-1]:          # Horner
-        c = c * t + coeff
-    return np.clip(c, 0.0, 1.0)
-
-
-def _diverging(t):
-    """t in [0, 1]; 0.5 is white."""
-    t = np.clip(t, 0.0, 1.0)[..., None]
-    lo = _DIVERGING[0] + (_DIVERGING[1] - _DIVERGING[0]) * (t / 0.5)
-    hi = _DIVERGING[1] + (_DIVERGING[2] - _DIVERGING[1]) * ((t - 0.5) / 0.5)
-    return np.where(t < 0.5, lo, hi)
-
-
-def _categorical(ids):
-    """Distinct, stable colours per integer id (golden-ratio hue walk, HSV -> RGB)."""
-    k = ids.astype(np.int64)
-    h = np.mod(k * 0.6180339887498949, 1.0)
-    s = 0.55 + 0.35 * np.mod(k * 0.37, 1.0)
-    v = 0.65 + 0.3 * np.mod(k * 0.71, 1.0)
-    i = np.floor(h * 6.0).astype(np.int64) % 6
-    f = h * 6.0 - np.floor(h * 6.0)
-    p, q, r = v * (1 - s), v * (1 - s * f), v * (1 - s * (1 - f))
-    table = [(v, r, p), (q, v, p), (p, v, r), (p, q, v), (r, p, v), (v, p, q)]
-    out = np.zeros(ids.shape + (3,))
-    for j, (a, b, c) in enumerate(table):
-        m = i == j
-        out[m] = np.stack([a[m], b[m], c[m]], axis=-1)
-    return out
+#: matplotlib colour map per ``false_colour`` map name (tab20: qualitative, 20 colours).
+_CMAPS = {"viridis": "viridis", "diverging": "coolwarm", "categorical": "tab20"}
 
 
 def false_colour(values, vmin=None, vmax=None, cmap: str = "viridis", log: bool = False):
-    """Map a scalar image to a display-encoded (H, W, 3) uint8 RGB image for inspection PNGs.
+    """Map a scalar image to a display-encoded (H, W, 3) uint8 RGB image for inspection PNGs,
+    through matplotlib's colour maps.
 
     ``values``: (H, W) array (an (H, W, 3) array is reduced to its channel mean).
     ``cmap``: ``"viridis"`` maps [vmin, vmax] (default: the finite min / max) through viridis;
-    ``log=True`` maps log10 of the positive values instead. ``"diverging"`` maps signed values
-    through blue-white-red with white at 0 and the range symmetric, ±max(|vmin|, |vmax|)
-    (default ±max |value|). ``"categorical"`` gives each integer id its own stable colour
-    (negative ids, e.g. "none", are black). NaN / Inf pixels are magenta in every map.
+    ``log=True`` maps log10 of the positive values instead (non-positive ones get the bottom
+    colour). ``"diverging"`` maps signed values through matplotlib's ``coolwarm`` (blue - light
+    grey - red) with the middle at 0 and the range symmetric, ±max(|vmin|, |vmax|) (default
+    ±max |value|). ``"categorical"`` gives integer ids the colours of ``tab20`` (id mod 20, so
+    neighbouring ids differ; negative ids, e.g. "none", are black). NaN / Inf pixels are
+    magenta in every map.
     """
+    from matplotlib import colormaps, colors
+
     v = np.asarray(values, dtype=np.float64)
     if v.ndim == 3:
         v = v.mean(axis=2)
     if v.ndim != 2:
         raise ValueError(f"false_colour: expected (H, W) or (H, W, 3), got {np.shape(values)}")
-    bad = ~np.isfinite(v)
+    if cmap not in _CMAPS:
+        raise ValueError(f"false_colour: unknown cmap {cmap!r} (viridis, diverging, categorical)")
     if log and cmap != "viridis":
         raise ValueError("false_colour: log=True needs cmap='viridis'")
+    bad = ~np.isfinite(v)
+    table = colormaps[_CMAPS[cmap]].with_extremes(bad="magenta")
     if cmap == "categorical":
-        ids = np.where(bad, -1, np.round(np.where(bad, 0.0, v)))
-        rgb = _categorical(np.maximum(ids, 0))
-        rgb[ids < 0] = 0.0
-    elif cmap in ("viridis", "diverging"):
-        ok = ~bad
-        if log:
-            ok &= v > 0           # non-positive values get the bottom of the map
-            v = np.log10(np.where(ok, v, 1.0))
-            vmin = None if vmin is None else math.log10(vmin)
-            vmax = None if vmax is None else math.log10(vmax)
+        table = table.with_extremes(under="black")
+        ids = np.round(np.where(bad, 0.0, v)).astype(np.int64)
+        x = np.where(ids < 0, -1, ids % table.N)          # integers index the colour list
+    else:
+        ok = ~bad & (v > 0) if log else ~bad   # log: non-positive values get the bottom colour
         fv = v[ok]
         if cmap == "viridis":
-            lo = vmin if vmin is not None else (float(fv.min()) if fv.size else 0.0)
-            hi = vmax if vmax is not None else (float(fv.max()) if fv.size else 1.0)
-            t = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
-            rgb = _viridis(np.where(ok, t, 0.0))
+            lo = vmin if vmin is not None else (float(fv.min()) if fv.size else 1.0)
+            hi = vmax if vmax is not None else (float(fv.max()) if fv.size else lo)
+            norm, fill = (colors.LogNorm if log else colors.Normalize)(lo, hi), lo
         else:
             if vmin is None and vmax is None:
-                m = float(np.abs(fv).max()) if fv.size else 1.0
+                m = float(np.abs(fv).max()) if fv.size else 0.0
             else:
                 m = max(abs(vmin or 0.0), abs(vmax or 0.0))
-            t = 0.5 + 0.5 * v / m if m > 0 else np.full_like(v, 0.5)
-            rgb = _diverging(np.where(ok, t, 0.5))
-    else:
-        raise ValueError(f"false_colour: unknown cmap {cmap!r} (viridis, diverging, categorical)")
-    rgb[bad] = _NONFINITE_COLOUR
-    return np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+            norm, fill = colors.CenteredNorm(0.0, m if m > 0 else 1.0), 0.0
+        x = np.ma.getdata(norm(np.where(ok, v, fill)))
+    rgba = table(np.ma.masked_array(x, bad), bytes=True)
+    return np.ascontiguousarray(rgba[..., :3])
 
 
 # --------------------------------------------------------------------------------------------
