@@ -1,4 +1,4 @@
-"""The paper's experiments (vrlcl.convergence, `vrlcl reference --vrl`, `vrlcl bench
+"""The paper's experiments (vrlcl.experiments.convergence, `vrlcl reference --vrl`, `vrlcl bench
 convergence --reference`): a resumed reference is the same render as an uninterrupted one, the
 MSE against a noisy reference is unbiased, the speed-up arithmetic, and the CLI end to end."""
 import json
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import vrlcl
-from vrlcl import convergence as cv
+from vrlcl.experiments import convergence as cv
 from vrlcl.errors import VrlclError
 
 SCENE = str(Path(__file__).resolve().parents[1] / "scenes" / "cornell-fog.xml")
@@ -59,18 +59,23 @@ def test_mse_against_rejects_a_reference_of_another_size():
 def test_speedups_ratio_of_means_with_propagated_error():
     res = {"unclustered": {"c": [10.0, 12.0], "c_var": [], "wall": [], "wall_var": [],
                            "clusters_per_slice": [300, 300], "seconds": [5, 5], "pairs": [9, 9],
-                           "clustering_share": [0, 0]},
+                           "clustering_share": [0, 0], "prep_share": [0, 0],
+                           "stage_shares": [{"gather": 0.9}, {"gather": 0.8}]},
            "fixed:5": {"c": [2.0, 2.0], "c_var": [], "wall": [], "wall_var": [],
                        "clusters_per_slice": [60, 60], "seconds": [1, 1], "pairs": [2, 2],
-                       "clustering_share": [0.1, 0.2]},
+                       "clustering_share": [0.1, 0.2], "prep_share": [0.2, 0.3],
+                       "stage_shares": [{"gather": 0.5, "matrix": 0.1}, {"gather": 0.7}]},
            "fixed:20": {"c": [1.0, 1.0], "c_var": [], "wall": [], "wall_var": [],
                         "clusters_per_slice": [15, 15], "seconds": [1, 1], "pairs": [1, 1],
-                        "clustering_share": [0.1, 0.1]}}
+                        "clustering_share": [0.1, 0.1], "prep_share": [0.2, 0.2],
+                        "stage_shares": [{"gather": 0.5}, {"gather": 0.5}]}}
     rows = cv.speedups(res)
     m, e = rows["fixed:5"]["c"]
     assert m == pytest.approx(11.0 / 2.0)
     assert e == pytest.approx(5.5 * (np.std([10, 12], ddof=1) / np.sqrt(2) / 11))
     assert "c_var" not in rows["fixed:5"]           # no data, no column
+    assert rows["fixed:5"]["prep_share"] == pytest.approx(0.25)
+    assert rows["fixed:5"]["stage_shares"] == pytest.approx({"gather": 0.6, "matrix": 0.05})
     assert cv.best_fixed(rows)[0] == "fixed:20"
     table = cv.format_table(rows)
     assert "| fixed:20 | 11.00 ±" in table and "pairs × MSE" in table

@@ -146,7 +146,7 @@ def test_info_and_camera(ds, scene):
 def test_args_order_and_kernel_view(dctx, ds):
     """args() follows SCENE_ARGS: a ray down onto the floor hits the box quad (shape 0) through
     the null plane, and the device reads the emitter / medium tables we wrote."""
-    from vrlcl.bench_geometry import trace_closest, transmittance
+    from vrlcl.experiments.geometry import trace_closest, transmittance
     args = ds.args()
     from vrlcl.scene.device import DeviceScene
     assert len(args) == len(DeviceScene.ARG_ORDER) == 15
@@ -170,7 +170,7 @@ def test_args_order_and_kernel_view(dctx, ds):
 
 def test_empty_tables(dctx):
     """No triangles, no spheres, no media, no emitters: dummy buffers, nothing hits."""
-    from vrlcl.bench_geometry import trace_closest, trace_any, transmittance
+    from vrlcl.experiments.geometry import trace_closest, trace_any, transmittance
     from vrlcl.scene.device import DeviceScene
     sc = model.Scene([], model.Camera(np.eye(4), 45.0))
     ds = DeviceScene(dctx, sc)

@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DIST_OF = {"OpenEXR": "openexr", "pyopencl": "pyopencl"}    # import name -> distribution
+DIST_OF = {"OpenEXR": "openexr", "pyopencl": "pyopencl", "PIL": "pillow"}   # import -> dist
 ELSEWHERE = {
     "mitsuba": "imported only in the Python that has Mitsuba (the reference extra, or "
-               "VRLCL_MITSUBA_PYTHON), which reference.py runs as a subprocess",
+               "VRLCL_MITSUBA_PYTHON), which experiments/reference.py runs as a subprocess",
     "IPython": "imported only inside a running notebook kernel (progress display)",
 }
 

@@ -104,7 +104,9 @@ def three_methods():
             ("unclustered", "unclustered", {}), ("adaptive", "adaptive", {"alpha": 16, "slices": 16}),
             ("fixed", "fixed", {"beta": 10, "alpha": 16, "slices": 16}), ("auto", "adaptive", {}))):
         r = _renderer(method, seed=11 + seed, res=24, **kw)
-        r.run(passes=24, progress=False)
+        r.pass_means = []
+        r.run(passes=24, progress=False,
+              callback=lambda rr, st: rr.pass_means.append(rr.last_pass_images["vrl"].mean()))
         out[name] = r
     return out
 
@@ -119,10 +121,14 @@ def test_clustered_methods_converge_to_the_unclustered_image(three_methods, meth
     n = z.size
     z_crit = stats.norm.isf(0.01 / (2 * n))
     assert np.abs(z).max() < z_crit, f"max |Z| {np.abs(z).max():.2f} >= {z_crit:.2f}"
+    # the image means, with standard errors from the spread of the per-pass image means (the
+    # pixels of a pass share its VRLs, so their errors are correlated: per-pixel variances
+    # divided by the pixel count would understate it)
+    pa, pb = (np.array(three_methods[k].pass_means) for k in (method, "unclustered"))
     ma, mb = a.mean("vrl").mean(), b.mean("vrl").mean()
-    # standard error of an image mean from the per-pass image means' spread
-    se = np.sqrt(a.variance_of_mean("vrl").mean() / n * 3 + b.variance_of_mean("vrl").mean() / n * 3)
-    assert abs(ma - mb) < 4 * max(se, 1e-3 * mb), (ma, mb, se)
+    assert np.isclose(pa.mean(), ma, rtol=1e-5) and np.isclose(pb.mean(), mb, rtol=1e-5)
+    se = np.sqrt(pa.var(ddof=1) / pa.size + pb.var(ddof=1) / pb.size)
+    assert abs(ma - mb) < 4 * se, (ma, mb, se)
 
 
 def test_auto_alpha_and_slices_show_in_the_sidecar(three_methods):

@@ -1,14 +1,14 @@
 """Complete light transport against Mitsuba 3 (ALGORITHM.md Part A.2): E + D + V + R on the
 scenes of scenes/tests/ against the stored Mitsuba 3 ``volpath`` references of
 tests/data/reference/ (tests/data/make_references.py), plus the statistics and CLI plumbing of
-vrlcl/reference.py.
+vrlcl/experiments/reference.py and vrlcl/commands/{reference,compare}.py.
 
 The stages are driven directly (DeviceScene, EyePass, DirectLighting, Residual, LightTracer +
 Gather unclustered), as Renderer.render_pass does, so that every term is accumulated on its own.
 One test pass = one light-tracing pass (V, unclustered, every VRL for every pixel), EYE_SUB eye
 passes averaged for E and D (cheap, and E's glints need many samples), and R with R_SAMPLES paths
 per pixel. Per pixel the mean and the variance of the mean over the passes are compared with the
-reference by vrlcl.reference.compare:
+reference by vrlcl.experiments.reference.compare:
 
 * Z = (a − b) / sqrt(va + vb) for every 2×2 pixel block and channel, two-sided p-values with
   Welch–Satterthwaite degrees of freedom (Student t), Bonferroni-corrected at α = 0.01 over all
@@ -32,9 +32,11 @@ import pyopencl as cl
 import pytest
 
 import vrlcl
-from vrlcl import imageio, reference
+from vrlcl import imageio
+from vrlcl.commands import compare as compare_cmd, reference as reference_cmd
 from vrlcl.direct import DirectLighting
 from vrlcl.errors import VrlclError
+from vrlcl.experiments import reference
 from vrlcl.eyepass import EyePass
 from vrlcl.gather import Gather
 from vrlcl.lighttrace import LightTracer
@@ -306,7 +308,7 @@ def test_direct_single_scattering_matches_quadrature(dctx):
 
 
 # ------------------------------------------------------------------------------------------------
-# vrlcl.reference: statistics, EXR layout, CLI
+# vrlcl.experiments.reference: statistics, EXR layout; the reference and compare commands
 # ------------------------------------------------------------------------------------------------
 def _fake_render(rng, truth, sd, passes):
     x = truth[None] + sd[None] * rng.standard_normal((passes,) + truth.shape)
@@ -361,7 +363,8 @@ def test_compare_reads_exr_layout_and_cli(tmp_path, capsys):
 
     parser = P(prog="vrlcl")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=P)
-    reference.add_parsers(sub)
+    reference_cmd.add_parser(sub)
+    compare_cmd.add_parser(sub)
     a = parser.parse_args(["reference", "s.xml", "-o", "o.exr", "--spp", "64", "-D", "res=8"])
     assert a.spp == 64 and a.batches == reference.DEFAULT_BATCHES and a.defines == [("res", "8")]
     for bad in (["reference", "s.xml", "-o", "o.exr", "--spp", "0"], ["reference", "s.xml", "--spp", "4"],
@@ -369,13 +372,13 @@ def test_compare_reads_exr_layout_and_cli(tmp_path, capsys):
         with pytest.raises(VrlclError):
             parser.parse_args(bad)
     png = tmp_path / "d.png"
-    assert reference.run(parser.parse_args(["compare", paths[0], paths[1], "--png", str(png)])) == 0
+    assert compare_cmd.run(parser.parse_args(["compare", paths[0], paths[1], "--png", str(png)])) == 0
     assert png.is_file() and "AGREE" in capsys.readouterr().out
-    assert reference.run(parser.parse_args(["compare", paths[0], paths[2]])) == 1
+    assert compare_cmd.run(parser.parse_args(["compare", paths[0], paths[2]])) == 1
     with pytest.raises(VrlclError):
-        reference.run(parser.parse_args(["compare", paths[0], str(tmp_path / "none.exr")]))
+        compare_cmd.run(parser.parse_args(["compare", paths[0], str(tmp_path / "none.exr")]))
     with pytest.raises(VrlclError):
-        reference.run(parser.parse_args(["reference", "s.xml", "-o", "o.png", "--spp", "4"]))
+        reference_cmd.run(parser.parse_args(["reference", "s.xml", "-o", "o.png", "--spp", "4"]))
 
 
 def test_missing_mitsuba_is_a_clear_error(monkeypatch):

@@ -2,7 +2,7 @@
 (the walls of a closed room) by using the inner BVH: results must equal brute force."""
 import numpy as np
 
-from vrlcl.bench_geometry import transmittance
+from vrlcl.experiments.geometry import transmittance
 from vrlcl.scene import model
 from vrlcl.scene.device import DeviceScene
 from vrlcl.scene.shapes import CUBE_FACES, CUBE_VERTICES

@@ -24,7 +24,7 @@ ball, a spherical light), which the device tests in a short linear loop after tr
 (``kernels/geometry/intersect.h``). A scene with many spheres should tessellate them.
 
 Measured on this 2-core machine (PoCL): 20k triangles in 0.1 s, 1M in about 6-8 s (the
-higher figure under load from other processes); ``vrlcl.bench_geometry.benchmark_build``.
+higher figure under load from other processes); ``vrlcl.experiments.geometry.benchmark_build``.
 
 The winding of every triangle is kept (p0, e1 = p1 - p0, e2 = p2 - p0 in the original vertex
 order), so the geometric normal cross(e1, e2) is the one of the input mesh.

@@ -192,6 +192,9 @@ class Renderer:
 
     # --- slices, α (§6, §7, C.3) ------------------------------------------------------------------
     PILOT_PASS = 0xFFFFFFFE     # the pass index of the pilot (render passes count up from 0)
+    PILOT_PASSES = 2            # pilot passes that choose the slice count
+    PILOT_SPLITS = 1            # fit/held-out splits of a pilot's rows per candidate slicing
+    PILOT_TIE = 0.1             # predicted c this close to the lowest counts as a tie
 
     def _choose_slices(self):
         """Slices from the pixel-centre first hits (§6), once per render, and α. With
@@ -237,33 +240,46 @@ class Renderer:
                  ", ".join(f"{k} {v}" for k, v in info.items()))
 
     def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info):
-        """The slice count whose convergence constant, as the variance model predicts it from a
-        pilot pass, is lowest (C.3): candidate counts 1, 2, 4, …, one matrix of the pilot's own
-        light paths and eye rays on rows drawn uniformly (2·R_MIN per slice of the finest
-        candidate), each candidate clustered on as many rows as a render gives it and its
-        variance measured on the other rows (slicing.slicing_cost). The pilot is never rendered."""
+        """The slice count whose convergence constant, as the variance model predicts it from
+        pilot passes, is lowest (C.3): candidate counts 1, 2, 4, …; per pilot pass one matrix of
+        its own light paths and eye rays on rows drawn uniformly (2·R_MIN per slice of the
+        finest candidate); each candidate clustered on as many rows as a render gives it and its
+        variance measured on the other rows (slicing.slicing_cost). A pass' VRLs and a split's
+        held-out rows are heavy-tailed, so the prediction is the median over PILOT_PASSES ×
+        PILOT_SPLITS. The pilots are never rendered."""
         s = self.settings
         candidates = slicing.slicing_candidates(P)
         levels = slicing.build_slice_levels(pos, nrm, valid, diag, candidates)
-        k = self.PILOT_PASS
-        self.eye.trace(s.seed, k)
-        vrls = self.lights.trace(s.seed, k, self.num_paths)
-        if len(vrls) == 0:
-            return None
-        buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vrls)
-        rng = np.random.default_rng([s.seed, k, 0xC1])
-        fine = levels[candidates[-1]]
-        rows, _, _ = slicing.RowSampler(fine).pick(max(1.0, P / (candidates[-1] * 2 * slicing.R_MIN)), rng)
-        A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
+        sampler = slicing.RowSampler(levels[candidates[-1]])
+        trials = {S: [] for S in candidates}
+        rows = ()
+        for p in range(self.PILOT_PASSES):
+            k = self.PILOT_PASS - p
+            self.eye.trace(s.seed, k)
+            vrls = self.lights.trace(s.seed, k, self.num_paths)
+            if len(vrls) == 0:
+                continue
+            buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vrls)
+            rng = np.random.default_rng([s.seed, k, 0xC1])
+            rows, _, _ = sampler.pick(max(1.0, P / (candidates[-1] * 2 * slicing.R_MIN)), rng)
+            A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
+            for S in candidates:
+                trials[S] += [slicing.slicing_cost(
+                    A, xi2, rows, levels[S], len(vrls), rng, alpha=alpha, prep_cost=self.prep_cost,
+                    method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa)
+                    for _ in range(self.PILOT_SPLITS)]
         self.matrix.nonfinite = 0
-        costs = {}
-        for S in candidates:
-            costs[S] = slicing.slicing_cost(
-                A, xi2, rows, levels[S], len(vrls), rng, alpha=alpha, prep_cost=self.prep_cost,
-                method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa)
-        best = min(candidates, key=lambda S: costs[S][0])
-        info.update(pilot_rows=int(len(rows)), predicted_c={S: c for S, (c, _) in costs.items()},
-                    clusters_per_pixel=costs[best][1])
+        if not trials[candidates[0]]:
+            return None
+        costs = {S: tuple(np.median(np.array(t), axis=0)) for S, t in trials.items()}
+        # the coarsest slicing within PILOT_TIE of the lowest c: the predictions of neighbouring
+        # counts differ by less than their spread between pilot seeds (~10 %), and a coarser
+        # slicing has the cheaper matrix and rests on more rows
+        low = min(c for c, _ in costs.values())
+        best = min(S for S in candidates if costs[S][0] <= (1.0 + self.PILOT_TIE) * low)
+        info.update(pilot_rows=int(len(rows)), pilot_passes=self.PILOT_PASSES,
+                    predicted_c={S: float(c) for S, (c, _) in costs.items()},
+                    clusters_per_pixel=float(costs[best][1]))
         return int(levels[best].max()) + 1
 
     # --- one pass ---------------------------------------------------------------------------------

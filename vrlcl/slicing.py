@@ -148,7 +148,7 @@ def pick_representatives(slice_id, alpha, rng, num_slices=None):
 
 # --- automatic α and slice count (ALGORITHM.md C.3) ----------------------------------------------
 R_MIN = 8             # representative rows per slice: the cost estimate's variance falls like 1/R
-MAX_SLICES = 256      # the finest slicing the pilot considers (its rows: 2·R_MIN per slice)
+MAX_SLICES = 128      # the finest slicing the pilot considers (its rows: 2·R_MIN per slice)
 
 
 def slicing_candidates(pixels, r_min=R_MIN, max_slices=MAX_SLICES):
@@ -170,7 +170,7 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     not see, by the debiased form of (3): E[Â²] = A² + ξ² and E[(ΣÂ)²] = (ΣA)² + Σξ². So a
     coarse slicing is not credited with the many rows the pilot happens to have, nor a fine
     one with fitting its own rows. Returns (c, clusters per pixel)."""
-    from .clustering import cluster_pass, column_weights, trace_variance
+    from .clustering import FLOOR, cluster_pass
     S, N = int(slice_id.max()) + 1, int(num_vrls)
     sizes = np.bincount(slice_id[slice_id >= 0], minlength=S)
     n = (np.minimum(sizes, r_min) if alpha is None else
@@ -187,26 +187,54 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
                      prep_cost=prep_cost, rho=rho, kappa=kappa, **cluster_kw)
     A, xi2 = np.asarray(A, np.float64), np.asarray(xi2, np.float64)
     debiased = cluster_kw.get("debiased", False)
-    V = np.zeros(S)
-    for s in np.flatnonzero(m > 0).tolist():
-        f_rows = np.flatnonzero(fit & (rs == s))
-        e_rows = np.flatnonzero(~fit & (rs == s))
-        e_rows = e_rows if e_rows.size else f_rows
-        K = int(c.clusters_per_slice[s])
-        label = np.empty(N, np.int64)
-        b = c.bounds[s]
-        for t in range(K):
-            label[c.perm[s, b[t]:b[t + 1]]] = t
-        w = column_weights(A[f_rows], xi2[f_rows], debiased=debiased, kappa=kappa)
-        Ae, Xe = A[e_rows], xi2[e_rows]
-        lam = 1.0 / e_rows.size
-        g2 = lam * ((Ae * Ae).sum(0) + (kappa - 1.0) * Xe.sum(0))
-        Sc = np.zeros((e_rows.size, K))
-        np.add.at(Sc.T, label, Ae.T)
-        cost = (np.bincount(label, w, K) * np.bincount(label, g2 / w, K)
-                - lam * (Sc * Sc).sum(0) + lam * np.bincount(label, Xe.sum(0), K))
-        V[s] = trace_variance(Ae, Xe) + cost.sum()
-    K = c.clusters_per_slice[:S]
+    K = c.clusters_per_slice[:S].astype(np.int64)
+    Km = max(int(K.max(initial=0)), 1)
+    # the cluster of every (slice, VRL), from the clustering's ranges of its permutation
+    label = np.zeros((S, N), np.int64)
+    pos = np.arange(N)
+    for s_ in np.flatnonzero(K > 0).tolist():
+        label[s_, c.perm[s_]] = np.searchsorted(c.bounds[s_, 1:K[s_] + 1], pos, side="right")
+
+    def per_slice(mask, values, width=N):   # Σ over the rows in `mask` of each slice: (S, width)
+        out = np.zeros((S, width))
+        if mask.any():
+            r, v = rs[mask], values[mask]
+            o = np.argsort(r, kind="stable")
+            r, v = r[o], v[o]
+            first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
+            out[r[first]] = np.add.reduceat(v, first, axis=0)
+        return out
+
+    # column weights as the render draws them: from the fit rows, λ = 1/n_fit [§9]
+    lam_f = 1.0 / np.maximum(np.bincount(rs[fit], minlength=S), 1)[:, None]
+    a2f, xf = per_slice(fit, A * A) * lam_f, per_slice(fit, xi2) * lam_f
+    g = np.sqrt(np.maximum(a2f + ((kappa - 1.0) if debiased else kappa) * xf, 0.0))
+    gm = g.mean(axis=1, keepdims=True)
+    w = g + FLOOR * np.where(gm > 0, gm, 1.0)
+    # held-out rows (the fit rows where a slice has no other)
+    held = ~fit
+    held |= fit & (np.bincount(rs[held], minlength=S) == 0)[rs]
+    me = np.bincount(rs[held], minlength=S)
+    lam = 1.0 / np.maximum(me, 1)[:, None]
+    Ae, Xe, re = A[held], xi2[held], rs[held]
+    g2 = (per_slice(held, A * A) + (kappa - 1.0) * per_slice(held, xi2)) * lam
+    Xi = per_slice(held, xi2) * lam
+    # ‖S_C‖²_λ per cluster: S_iC = Σ_{l∈C} Â_il for every held-out row i of the slice
+    idx = (np.arange(re.size)[:, None] * Km + label[re]).ravel()
+    Sc = np.bincount(idx, Ae.ravel(), re.size * Km).reshape(re.size, Km)
+    Sc2 = np.zeros((A.shape[0], Km))
+    Sc2[held] = Sc * Sc
+    s2 = per_slice(held, Sc2, Km) * lam
+    flat = (np.arange(S)[:, None] * Km + label).ravel()
+
+    def per_cluster(v):
+        return np.bincount(flat, v.ravel(), S * Km).reshape(S, Km)
+    cost = per_cluster(w) * per_cluster(g2 / w) - s2 + per_cluster(Xi)
+    # V_trace (4) on the held-out rows
+    dev = Ae - Ae.mean(axis=1, keepdims=True)
+    row = (N / (N - 1.0) * (dev * dev).sum(axis=1) - Xe.sum(axis=1)) if N >= 2 else np.zeros(re.size)
+    v_trace = np.maximum(np.bincount(re, row, S) * lam[:, 0], 0.0)
+    V = np.where(me > 0, v_trace + cost.sum(axis=1), 0.0)
     work = float(np.sum(sizes * (N * rho * prep_cost + K)))
     mse = float(np.sum(sizes * V) / max(sizes.sum(), 1))
     return work * mse, float(np.sum(sizes * K) / max(sizes.sum(), 1))

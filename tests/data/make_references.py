@@ -10,8 +10,8 @@ Run it with vrlcl's Python and point it at a Python that has Mitsuba::
 
 NAME is a key of REFERENCES (default: all). Each reference is the mean of BATCHES independent
 Mitsuba renders (seeds differ) at the scene's default resolution (48 x 48, box pixel filter), with the variance of that mean in
-``variance.R/G/B`` and ``vrlcl.passes`` = BATCHES in the header (vrlcl.reference's layout, see
-:func:`vrlcl.reference.render_mitsuba`). ``references.json`` next to the EXRs records what was
+``variance.R/G/B`` and ``vrlcl.passes`` = BATCHES in the header (vrlcl.experiments.reference's
+layout, see :func:`vrlcl.experiments.reference.render_mitsuba`). ``references.json`` next to the EXRs records what was
 rendered: spp, batches, variant, seconds, Mitsuba version.
 """
 import json
@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from vrlcl.reference import render_mitsuba  # noqa: E402
+from vrlcl.experiments.reference import render_mitsuba  # noqa: E402
 
 OUT = ROOT / "tests" / "data" / "reference"
 SCENES = ROOT / "scenes" / "tests"

@@ -2,7 +2,7 @@
 per work-item (kernels/tests/geometry_test.cl), for ``vrlcl bench``.
 
     from vrlcl.cl import DeviceContext
-    from vrlcl.bench_geometry import benchmark_rays, icosphere_triangles
+    from vrlcl.experiments.geometry import benchmark_rays, icosphere_triangles
     print(benchmark_rays(DeviceContext(), icosphere_triangles(5), 1 << 20))
 
 Rays: origins uniform in the mesh's bounding box, directions uniform on the sphere (closest hit,
@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pyopencl as cl
 
-from .bvh import build_bvh
+from ..bvh import build_bvh
 
 
 def icosphere_triangles(subdivisions=5):
@@ -35,7 +35,7 @@ def bumpy_sphere_triangles(subdivisions=5, amplitude=0.35, frequency=6.0):
 
 def mesh_scene(triangles):
     """A model.Scene holding one diffuse mesh (for benchmarks and tests)."""
-    from .scene import model
+    from ..scene import model
     tri = np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
     verts = tri.reshape(-1, 3)
     faces = np.arange(len(verts)).reshape(-1, 3)
@@ -118,7 +118,7 @@ def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
     """Build the BVH over ``triangles`` and time closest-hit and shadow rays. Returns a dict:
     ``build_seconds``, ``closest_rays_per_s``, ``shadow_rays_per_s`` (best of ``repeats``
     launches, after a warm-up), ``hit_fraction``, ``occluded_fraction``, sizes."""
-    from .scene.device import DeviceScene
+    from ..scene.device import DeviceScene
     t0 = time.perf_counter()
     ds = DeviceScene(dctx, mesh_scene(triangles))
     build = ds.bvh.build_seconds
@@ -163,7 +163,7 @@ def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
 def traversal_stats(dctx, triangles, n_rays=1 << 16, seed=0):
     """Mean node and block (4-triangle) tests per ray, closest-hit and shadow, on the rays of
     :func:`benchmark_rays` (a build-quality measure that does not depend on machine load)."""
-    from .scene.device import DeviceScene
+    from ..scene.device import DeviceScene
     ds = DeviceScene(dctx, mesh_scene(triangles))
     k = dctx.program("tests/geometry_test.cl", options=("-DBVH_STATS",)).traversal_stats
     tri = ds.triangles
@@ -191,7 +191,7 @@ def benchmark_build(n_triangles=1_000_000, seed=0):
 
 
 if __name__ == "__main__":
-    from .cl import DeviceContext
+    from ..cl import DeviceContext
     d = DeviceContext()
     print(benchmark_rays(d, icosphere_triangles(5), 1 << 20))
     print(benchmark_build())

@@ -1,7 +1,7 @@
 """The paper's experiments (§5): converged VRL references, convergence constants measured
 against them, the fixed-β sweep of Fig. 2 and the equal-work renders of Fig. 1.
 
-    from vrlcl import convergence as cv
+    from vrlcl.experiments import convergence as cv
     ref = cv.vrl_reference(scene, "out/box.ref.exr", passes=400)   # resumable
     res = cv.convergence(scene, ["adaptive", "unclustered", "fixed:10"], reference=ref)
     rows = cv.speedups(res)                  # speed-up over unclustered, mean ± s.e. over seeds
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import VrlclError
+from ..errors import VrlclError
 
 log = logging.getLogger("vrlcl")
 
@@ -52,7 +52,7 @@ def parse_method(spec):
 
 def paper_alpha(scene_path):
     """The paper's α for its three scenes (by file name), else the renderer's default."""
-    from .integrator import Settings
+    from ..integrator import Settings
     return PAPER.get(Path(scene_path).stem, {}).get("alpha", Settings.alpha)
 
 
@@ -67,7 +67,7 @@ def vrl_reference(scene, path, passes=None, seconds=None, method="adaptive", see
     ``method`` defaults to adaptive: it is unbiased (the test suite checks it against the
     unclustered estimator and Mitsuba) and about 15× faster to converge; ``unclustered`` gives a
     reference independent of the clustering. Returns :func:`read_reference` of the result."""
-    from .integrator import Renderer, Settings, state_path_for
+    from ..integrator import Renderer, Settings, state_path_for
     path = Path(path)
     if path.suffix.lower() != ".exr":
         raise VrlclError(f"reference must be an .exr file, not '{path}'")
@@ -100,7 +100,7 @@ def vrl_reference(scene, path, passes=None, seconds=None, method="adaptive", see
 
 def read_reference(path):
     """A VRL reference EXR -> dict(mean (H, W, 3), var (variance of the mean), passes, path)."""
-    from . import imageio
+    from .. import imageio
     path = Path(path)
     if not path.is_file():
         raise VrlclError(f"{path}: no such reference (make one with `vrlcl reference SCENE --vrl -o "
@@ -137,17 +137,17 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
     (host clustering and representative sampling over the passes' wall seconds), ``prep_share``
     (that and the matrix), ``stage_shares`` (seconds per stage over the passes' wall; device
     stages from profiling events, which overlap the host's), ``slicing`` (the renderer's
-    slicing_info: α and slices chosen). ``seconds`` (the "wall" metrics) is the passes' wall time
-    plus the slicing pilot. ``callback(spec,
+    slicing_info: α and slices chosen). ``seconds`` (the "wall" metrics) is the passes' wall time,
+    ``setup`` the render's one-time slicing pilot. ``callback(spec,
     rep, renderer)`` runs after each render. ``warmup`` renders one uncounted pass first, so the
     first render's seconds do not include kernel compiles (only its seconds depend on it)."""
-    from .cl import DeviceContext
-    from .integrator import Renderer, Settings
+    from ..cl import DeviceContext
+    from ..integrator import Renderer, Settings
     parsed = [(spec, *parse_method(spec)) for spec in methods]
     dctx = device if isinstance(device, DeviceContext) else DeviceContext.shared(device)
     out = {}
     for spec, method, beta in parsed:
-        res = {k: [] for k in (*METRICS, "pairs", "seconds", "mse", "variance",
+        res = {k: [] for k in (*METRICS, "pairs", "seconds", "setup", "mse", "variance",
                                "clusters_per_slice", "clustering_share", "prep_share",
                                "stage_shares", "slicing")}
         for rep in range(repeats):
@@ -160,9 +160,10 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
             r.run(passes=passes, progress=progress)
             t = r.totals()
             work = t["n_prep"] + t["n_rend"]
-            # the render's wall seconds: its passes and the slicing pilot (kernel builds and
-            # numba compiles happen once per process and are left out)
-            secs = t["wall"] + r.setup_seconds.get("slices", 0.0)
+            # the render's wall seconds: its passes, host and device; the once-per-render setup
+            # (the slicing pilot, kernel builds) is reported apart as "setup"
+            secs = t["wall"]
+            res["setup"].append(r.setup_seconds.get("slices", 0.0))
             var1 = float(r.film.variance("vrl").mean())      # one pass' variance
             res["pairs"].append(work)
             res["seconds"].append(secs)
@@ -204,8 +205,8 @@ def speedups(results, baseline="unclustered"):
     for spec, r in results.items():
         row = {key: _ratio(base[key], r[key]) for key in METRICS if r[key] and base[key]}
         row["clusters_per_slice"] = float(np.mean(r["clusters_per_slice"]))
-        for key in ("seconds", "pairs", "clustering_share", "prep_share"):
-            row[key] = float(np.median(r[key]))
+        for key in ("seconds", "pairs", "clustering_share", "prep_share", "setup"):
+            row[key] = float(np.median(r[key])) if r.get(key) else 0.0
         stages = {k for d in r["stage_shares"] for k in d}
         row["stage_shares"] = {k: float(np.median([d.get(k, 0.0) for d in r["stage_shares"]]))
                                for k in sorted(stages)}
@@ -225,13 +226,14 @@ def format_table(rows, metric_names=None):
     names = metric_names or {"c": "pairs × MSE", "c_var": "pairs × var", "wall": "wall × MSE",
                              "wall_var": "wall × var"}
     head = "| method | " + " | ".join(f"speed-up {names[k]}" for k in keys) + \
-           " | clusters/slice | s/render | Mpairs/render | host share | prep share |"
-    lines = [head, "|" + "---|" * (len(keys) + 6)]
+           " | clusters/slice | s/render | Mpairs/render | host share | prep share | setup s |"
+    lines = [head, "|" + "---|" * (len(keys) + 7)]
     for spec, row in rows.items():
         cells = [f"{row[k][0]:.2f} ± {row[k][1]:.2f}" if k in row else "" for k in keys]
         lines.append(f"| {spec} | " + " | ".join(cells) + f" | {row['clusters_per_slice']:.1f} | "
                      f"{row['seconds']:.2f} | {row['pairs'] / 1e6:.2f} | "
-                     f"{100 * row['clustering_share']:.1f} % | {100 * row['prep_share']:.1f} % |")
+                     f"{100 * row['clustering_share']:.1f} % | {100 * row['prep_share']:.1f} % | "
+                     f"{row['setup']:.1f} |")
     return "\n".join(lines)
 
 
@@ -282,7 +284,7 @@ def render_to_work(scene, method, works, device=None, progress=None, seed=2000, 
     the paper's Fig. 1 columns ("the same total number of evaluated VRLs, including
     preprocessing"). A budget ends at the first pass that reaches it, so the work used can
     exceed it by up to one pass; the returned counts are exact."""
-    from .integrator import Renderer, Settings
+    from ..integrator import Renderer, Settings
     m, beta = parse_method(method)
     r = Renderer(scene, Settings(method=m, beta=beta, seed=seed, components=("vrl",), **settings),
                  device=device)

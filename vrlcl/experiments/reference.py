@@ -96,7 +96,7 @@ def _worker(job):
 def mitsuba_python():
     """The interpreter that runs Mitsuba (see the module docstring)."""
     import importlib.util
-    from .errors import VrlclError
+    from ..errors import VrlclError
     if importlib.util.find_spec("mitsuba") is not None:
         return sys.executable
     env = os.environ.get("VRLCL_MITSUBA_PYTHON")
@@ -136,8 +136,8 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
     ``passes`` batches; write the mean and its variance to ``out_exr``; return the render info
     (dict: variant, spp, batches, seconds, mitsuba, max_depth, rfilter, resolution)."""
     import tempfile
-    from .errors import VrlclError
-    from . import imageio
+    from ..errors import VrlclError
+    from .. import imageio
     spp, passes = int(spp), int(passes)
     if passes < 2:
         raise VrlclError("a reference needs at least 2 batches for its variance")
@@ -148,7 +148,7 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
         raise VrlclError(f"{xml}: no such scene file")
     defines = {k: str(v) for k, v in (defines or {}).items()}
     if max_depth is None:
-        from .scene import load_scene
+        from ..scene import load_scene
         max_depth = load_scene(xml, defines).max_depth
     py = mitsuba_python()
     with tempfile.TemporaryDirectory(prefix="vrlcl-ref-") as tmp:
@@ -187,7 +187,7 @@ def _header_passes(header):
 def _load(path_or_layers):
     """(mean, variance or None, passes or None, image-mean variance or None) from an EXR path or
     a dict of layers."""
-    from . import imageio
+    from .. import imageio
     if isinstance(path_or_layers, dict):
         d = path_or_layers
         mv = d.get("mean_var")
@@ -196,7 +196,7 @@ def _load(path_or_layers):
                 d.get("passes"), None if mv is None else np.asarray(mv, np.float64).reshape(3))
     layers, header = imageio.read_exr(path_or_layers, with_header=True)
     if "beauty" not in layers:
-        from .errors import VrlclError
+        from ..errors import VrlclError
         raise VrlclError(f"{path_or_layers}: no R, G, B beauty channels")
     var = layers.get("variance")
     return (layers["beauty"].astype(np.float64), None if var is None else var.astype(np.float64),
@@ -243,7 +243,7 @@ def compare(a_exr, b_exr, png=None, alpha=0.01, crop=None, block=1):
     difference of the means over ``mean_se``), ``frac_z_gt_3``,
     ``max_abs_z``, ``tests``, ``min_p``, ``bonferroni_p`` (= min(1, min_p · tests)), ``alpha``,
     ``agree`` (bonferroni_p ≥ alpha), ``dof`` ("t" or "normal"), ``block``."""
-    from .errors import VrlclError
+    from ..errors import VrlclError
     a, va, na, mva = _load(a_exr)
     b, vb, nb, mvb = _load(b_exr)
     if a.shape != b.shape:
@@ -297,7 +297,7 @@ def compare(a_exr, b_exr, png=None, alpha=0.01, crop=None, block=1):
            "tests": tests, "min_p": min_p, "bonferroni_p": bonf, "alpha": float(alpha),
            "agree": bool(bonf >= alpha), "dof": kind, "block": int(block)}
     if png is not None:
-        from . import imageio
+        from .. import imageio
         zz = np.where(finite, z, np.sign(np.nan_to_num(a - b)) * 5.0).mean(axis=2)
         imageio.write_png(png, imageio.false_colour(zz, vmin=-5.0, vmax=5.0, cmap="diverging"))
         out["png"] = str(png)
@@ -318,124 +318,9 @@ def format_report(r):
     return "\n".join(lines)
 
 
-# ------------------------------------------------------------------------------------------------
-# CLI
-# ------------------------------------------------------------------------------------------------
-def _positive_int(text):
-    from .cli import _positive
-    return _positive(int)(text)
-
-
-def _alpha(text):
-    import argparse
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: '{text}'")
-    if not 0.0 < v < 1.0:
-        raise argparse.ArgumentTypeError(f"--alpha must lie in (0, 1), not '{text}'")
-    return v
-
-
-def add_parsers(sub):
-    from .cli import _define as _cli_define, _size as _cli_size
-    """Add the ``reference`` and ``compare`` sub-commands to an argparse sub-parser set."""
-    r = sub.add_parser("reference", help="render a reference (mean + variance EXR): with Mitsuba 3 "
-                       "(--spp), or vrlcl's converged VRL layer (--vrl, progressive and resumable)")
-    r.add_argument("scene", help="Mitsuba 3 XML scene file")
-    r.add_argument("-o", "--output", required=True, help="output EXR")
-    r.add_argument("--spp", type=_positive_int, help="Mitsuba: samples per pixel in total")
-    r.add_argument("--vrl", action="store_true",
-                   help="vrlcl's vrl layer for `bench convergence --reference`; running it again "
-                        "continues the saved render (OUT.state.npz) up to --passes")
-    r.add_argument("--passes", type=_positive_int, help="--vrl: total passes to reach (default 400)")
-    r.add_argument("--time", type=float, metavar="SECONDS", help="--vrl: render this much longer")
-    r.add_argument("--method", default="adaptive", choices=["adaptive", "unclustered"],
-                   help="--vrl: estimator of the reference (default adaptive)")
-    r.add_argument("--alpha", dest="pixel_alpha", type=float,
-                   help="--vrl: pixel undersampling (default: the paper's for its scenes, else 64)")
-    r.add_argument("--size", type=_cli_size, metavar="WxH", help="--vrl: film override")
-    r.add_argument("--device", help="--vrl: OpenCL device")
-    r.add_argument("-q", "--quiet", action="store_true", help="--vrl: no progress display")
-    r.add_argument("--batches", type=_positive_int, default=DEFAULT_BATCHES,
-                   help=f"independent batches for the variance (default {DEFAULT_BATCHES})")
-    r.add_argument("-D", dest="defines", action="append", type=_cli_define, default=[],
-                   metavar="NAME=VALUE", help="override a <default> of the scene")
-    r.add_argument("--variant", help="Mitsuba variant (default llvm_ad_rgb, else scalar_rgb)")
-    r.add_argument("--seed", type=int, default=0)
-    c = sub.add_parser("compare", help="compare two EXRs (means, per-pixel Z test)")
-    c.add_argument("a", help="first EXR (beauty + variance)")
-    c.add_argument("b", help="second EXR")
-    c.add_argument("--png", help="write a false-colour map of the per-pixel Z")
-    c.add_argument("--alpha", type=_alpha, default=0.01, help="significance level (default 0.01)")
-    c.add_argument("--block", type=_positive_int, default=1,
-                   help="test BxB pixel blocks instead of pixels (default 1)")
-    c.add_argument("--json", action="store_true", help="print the result as JSON")
-    return r, c
-
-
-def _vrl_reference(args):
-    from . import convergence as cv
-    from .errors import VrlclError
-    from .scene import load_scene
-    if args.spp is not None:
-        raise VrlclError("reference: --spp is for Mitsuba references; --vrl takes --passes or --time")
-    defines = dict(args.defines)
-    scene = load_scene(args.scene, defines)
-    if args.size:
-        scene.camera.width, scene.camera.height = args.size
-    alpha = args.pixel_alpha or cv.paper_alpha(args.scene)
-    passes = args.passes if (args.passes or args.time) else 400
-    try:
-        ref = cv.vrl_reference(scene, args.output, passes=args.passes if args.time else passes,
-                               seconds=args.time, method=args.method, alpha=alpha,
-                               device=args.device, progress=False if args.quiet else None,
-                               scene_info={"path": args.scene, "defines": defines})
-    except KeyboardInterrupt:
-        print(f"vrlcl: interrupted; the passes so far are in {args.output} (run again to continue)",
-              file=sys.stderr)
-        return 130
-    rel = np.sqrt(np.mean(ref["var"])) / max(float(np.sqrt(np.mean(ref["mean"] ** 2))), 1e-30)
-    err = (f"relative RMS standard error {100 * rel:.2f} %" if ref["passes"] > 1 else
-           "one pass: no standard error yet")
-    print(f"vrlcl: VRL reference with {ref['passes']} passes -> {args.output} ({err})", file=sys.stderr)
-    return 0
-
-
-def run(args):
-    """Run a ``reference`` or ``compare`` command; returns the exit status (compare: 0 when the
-    images agree, 1 when they differ)."""
-    from .errors import VrlclError
-    if args.command == "reference" and args.vrl:
-        return _vrl_reference(args)
-    if args.command == "reference":
-        out = Path(args.output)
-        if out.suffix.lower() != ".exr":
-            raise VrlclError(f"output must be an .exr file, not '{out}'")
-        if args.spp is None:
-            raise VrlclError("reference: give --spp N for a Mitsuba 3 reference, or --vrl for "
-                             "vrlcl's converged VRL layer")
-        info = render_mitsuba(args.scene, out, args.spp, variant=args.variant,
-                              defines=dict(args.defines), passes=args.batches, seed=args.seed)
-        print(f"vrlcl: {info['spp']} spp ({info['batches']} batches, {info['variant']}, "
-              f"{info['seconds']:.1f} s, rfilter {info['rfilter']}) -> {out}", file=sys.stderr)
-        if info["rfilter"].lower().find("box") < 0:
-            print("vrlcl: warning: Mitsuba used a non-box pixel filter; per-pixel comparisons with "
-                  "vrlcl need <rfilter type=\"box\"/> in the film", file=sys.stderr)
-        return 0
-    if args.command == "compare":
-        for p in (args.a, args.b):
-            if not os.path.isfile(p):
-                raise VrlclError(f"{p}: no such file")
-        r = compare(args.a, args.b, png=args.png, alpha=args.alpha, block=args.block)
-        print(json.dumps(r, indent=2) if args.json else format_report(r))
-        return 0 if r["agree"] else 1
-    raise VrlclError(f"unknown command '{args.command}'")
-
-
 if __name__ == "__main__" and len(sys.argv) == 3 and sys.argv[1] == "--mitsuba-worker":
-    # run as a script, Python put this file's folder (vrlcl/) first on sys.path: drop it, so
-    # that none of vrlcl's module names can shadow what Mitsuba imports
+    # run as a script, Python put this file's folder (vrlcl/experiments/) first on sys.path:
+    # drop it, so that none of vrlcl's module names can shadow what Mitsuba imports
     _here = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _here]
     _worker(json.loads(sys.argv[2]))

@@ -1,0 +1,64 @@
+"""Argument types and the parser class shared by the sub-commands: ``WIDTHxHEIGHT`` sizes,
+``-D name=value`` defines, positive numbers, ``auto`` or a positive number, and a significance
+level in (0, 1). A bad value raises ``argparse.ArgumentTypeError``, which :class:`Parser` turns,
+like every other usage error, into a :class:`~vrlcl.errors.VrlclError` (one line, exit status 2).
+A leaf module: it imports nothing from vrlcl but :mod:`vrlcl.errors`.
+"""
+import argparse
+
+from ..errors import VrlclError
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise VrlclError(message)
+
+
+def size(text):
+    try:
+        w, h = text.lower().split("x")
+        w, h = int(w), int(h)
+        if w < 1 or h < 1:
+            raise ValueError
+        return w, h
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size wants WIDTHxHEIGHT, e.g. 256x256, not '{text}'")
+
+
+def define(text):
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"-D wants name=value, not '{text}'")
+    k, v = text.split("=", 1)
+    return k.strip(), v
+
+
+def positive(kind):
+    def conv(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: '{text}'")
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive: '{text}'")
+        return v
+    return conv
+
+
+def auto_or(kind):
+    """'auto' or a positive number."""
+    conv_positive = positive(kind)
+
+    def conv(text):
+        return "auto" if text.strip().lower() == "auto" else conv_positive(text)
+    return conv
+
+
+def significance(text):
+    """A significance level (``compare --alpha``): a number in (0, 1)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: '{text}'")
+    if not 0.0 < v < 1.0:
+        raise argparse.ArgumentTypeError(f"--alpha must lie in (0, 1), not '{text}'")
+    return v

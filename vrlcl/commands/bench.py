@@ -1,0 +1,189 @@
+"""``vrlcl bench``: performance measured side by side in one run, medians over repeats.
+
+    vrlcl bench convergence SCENE [-D k=v] [--size WxH] [--passes P] [--repeats R]
+                            [--methods adaptive,unclustered,fixed:8,...] [--betas 5,10,20]
+                            [--reference REF.exr] [--out DIR]
+        the paper's convergence constant c = pair evaluations × MSE against a converged VRL
+        reference, per method, and its wall-clock analogue, each method run in the same process
+        on the same device, repeated over seeds; speed-ups over unclustered with error bars, a
+        Markdown table, JSON and the Fig. 2 plot (see vrlcl.experiments.convergence).
+    vrlcl bench pairs SCENE [...]    VRL pair evaluations per second (with visibility)
+    vrlcl bench rays                 BVH closest-hit and shadow-ray rates, BVH build time
+    vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
+
+Without a reference, c falls back to the per-pixel variance of one pass: passes use independent
+random numbers, so for an unbiased estimator the sample variance over P passes estimates the MSE
+of one pass (the tests check separately that all methods converge to the same image). The
+measurements are in :mod:`vrlcl.experiments` (``convergence``, ``pairs``, ``geometry``,
+``transport``); this module parses the arguments and prints the results.
+"""
+import json
+import sys
+from pathlib import Path
+
+from ..errors import VrlclError
+from ..experiments import convergence as cv, pairs, transport
+from .args import auto_or, positive, size
+
+NAME = "bench"
+
+
+def add_parser(sub):
+    b = sub.add_parser(NAME, help="benchmarks (ratios measured side by side in one run)")
+    bs = b.add_subparsers(dest="bench", required=True, parser_class=type(b))
+    c = bs.add_parser("convergence", help="convergence constant per method, speed-ups")
+    c.add_argument("scene")
+    c.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    c.add_argument("--size", type=size, metavar="WxH", help="film override")
+    c.add_argument("--passes", type=int, default=8, help="passes per repeat (default 8)")
+    c.add_argument("--repeats", type=int, default=3, help="seeds per method (default 3)")
+    c.add_argument("--vrls", type=int, default=300)
+    c.add_argument("--alpha", default="auto",
+                   help="pixel undersampling: a number, auto (default, the renderer's rule) or "
+                        "paper (the paper's for its scenes: 100 box, 50 glass and brain; else 64)")
+    c.add_argument("--slices", type=auto_or(int), default="auto")
+    c.add_argument("--gather-k", type=positive(int), default=1,
+                   help="samples per pair and part in the gather (default 1, the renderer's)")
+    c.add_argument("--methods", default="adaptive,unclustered",
+                   help="comma list of adaptive, unclustered, fixed:BETA")
+    c.add_argument("--betas", help="comma list of fixed betas to sweep (Fig. 2), e.g. 5,10,20,50")
+    c.add_argument("--reference", metavar="REF.exr",
+                   help="converged VRL reference (`vrlcl reference SCENE --vrl`): c = pairs x MSE")
+    c.add_argument("--out", metavar="DIR", help="write table.md, results.json and speedups.png here")
+    c.add_argument("--device")
+    p = bs.add_parser("pairs", help="VRL pair evaluations per second, with visibility, on SCENE "
+                      "and on a 20k-triangle fog scene beside Mitsuba 3's Embree ray rates")
+    p.add_argument("scene", nargs="?")
+    p.add_argument("--no-mitsuba", action="store_true", help="skip the Mitsuba 3 comparison")
+    p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--size", type=size, metavar="WxH", help="film override")
+    p.add_argument("--passes", type=int, default=3)
+    p.add_argument("--device")
+    t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
+                      "and equal-time efficiency against Mitsuba 3 volpath")
+    t.add_argument("scenes", nargs="*", help="names in scenes/tests (default: all with references)")
+    t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
+    t.add_argument("--json")
+    t.add_argument("--device")
+    r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh and the 1M build time")
+    r.add_argument("--rays", type=int, default=1 << 20)
+    r.add_argument("--build-triangles", type=int, default=1_000_000)
+    r.add_argument("--device")
+
+
+def _load(args):
+    from ..scene import load_scene
+    defines = dict(d.split("=", 1) for d in args.defines)
+    scene = load_scene(args.scene, defines)
+    if args.size:
+        scene.camera.width, scene.camera.height = args.size
+    return scene
+
+
+def _cmd_convergence(args):
+    scene = _load(args)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    methods += [f"fixed:{b.strip()}" for b in (args.betas or "").split(",") if b.strip()]
+    for m in methods:
+        cv.parse_method(m)
+    methods = list(dict.fromkeys(methods + ["unclustered"]))
+    alpha = (cv.paper_alpha(args.scene) if args.alpha == "paper" else
+             auto_or(float)(args.alpha) if isinstance(args.alpha, str) else args.alpha)
+    ref = cv.read_reference(args.reference) if args.reference else None
+    res = cv.convergence(scene, methods, passes=args.passes, repeats=args.repeats, reference=ref,
+                         device=args.device, progress=False,
+                         vrls=args.vrls, alpha=alpha, slices=args.slices, gather_k=args.gather_k)
+    rows = cv.speedups(res)
+    w, h = scene.camera.width, scene.camera.height
+    chosen = res["adaptive"]["slicing"][0] if res.get("adaptive", {}).get("slicing") else {}
+    shown = (f"alpha = {alpha}" + (f" ({chosen['chosen_alpha']:.0f})" if alpha == "auto" and chosen else "")
+             + f", slices = {args.slices}" + (f" ({chosen['chosen_slices']})" if args.slices == "auto" and chosen else "")
+             + f", gather K = {args.gather_k}")
+    head = (f"{args.scene} {w}x{h}, N = {args.vrls} VRLs, {shown}; "
+            f"{args.passes} passes x {args.repeats} seeds per method"
+            + (f"; reference {args.reference} ({ref['passes']} passes)" if ref else
+               "; no reference: c from the per-pass variance only"))
+    table = cv.format_table(rows)
+    paper = cv.PAPER.get(Path(args.scene).stem)
+    lines = [f"# {head}", table]
+    if paper:
+        lines.append(f"paper (adaptive over unclustered): {paper['speedup'][0]} ± {paper['speedup'][1]}; "
+                     f"against the best fixed beta: {paper['best_fixed']}")
+    best = cv.best_fixed(rows, "c" if ref else "c_var")
+    if best and "adaptive" in rows:
+        key = "c" if ref else "c_var"
+        lines.append(f"adaptive / best fixed ({best[0]}) in {key}: "
+                     f"{rows['adaptive'][key][0] / best[1][0]:.3f}")
+    print("\n".join(lines))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "table.md").write_text("\n\n".join(lines) + "\n")
+        with open(out / "results.json", "w") as f:
+            json.dump({"scene": args.scene, "size": [w, h], "vrls": args.vrls, "alpha": alpha,
+                       "slices": args.slices, "passes": args.passes, "repeats": args.repeats,
+                       "reference": args.reference, "raw": res, "speedups": rows}, f, indent=1)
+        try:
+            import matplotlib
+            matplotlib.use("Agg")
+            ax = cv.plot_speedups(rows, metric="c" if ref else "c_var", title=Path(args.scene).stem,
+                                  paper=paper["speedup"] if paper else None)
+            ax.figure.savefig(out / "speedups.png", dpi=120, bbox_inches="tight")
+        except (ImportError, VrlclError):
+            print("vrlcl: note: no plot written (needs matplotlib: pip install 'vrlcl[notebooks]')",
+                  file=sys.stderr)
+        print(f"vrlcl: wrote {out / 'table.md'}, {out / 'results.json'}", file=sys.stderr)
+    return 0
+
+
+def _cmd_pairs(args):
+    import tempfile
+    from ..scene import load_scene
+    rows = []
+    if args.scene:
+        rows.append((args.scene, *pairs.pair_rate(_load(args), args.passes, args.device), None))
+    with tempfile.TemporaryDirectory() as tmp:
+        xml, ntri = pairs.mesh_fog_scene(tmp)
+        rate, dev = pairs.pair_rate(load_scene(xml), args.passes, args.device)
+        mi = pairs.mitsuba_ray_rates(xml.parent / "mesh.ply") if not args.no_mitsuba else None
+        rows.append((f"mesh-fog ({ntri} triangles)", rate, dev, mi))
+    for name, rate, dev, mi in rows:
+        line = f"{name}: {rate / 1e6:.3f} M VRL pair evaluations/s (K = 2+2, with visibility) on {dev}"
+        if mi:
+            line += (f"; Mitsuba 3 Embree on the same mesh: {mi['shadow_rays_per_s'] / 1e6:.2f} M shadow "
+                     f"rays/s, {mi['closest_rays_per_s'] / 1e6:.2f} M closest-hit rays/s; "
+                     f"ratio pairs/shadow rays = {rate / mi['shadow_rays_per_s']:.2f}")
+        print(line)
+    return 0
+
+
+def _cmd_rays(args):
+    from ..cl import DeviceContext
+    from ..experiments import geometry as bg
+    dctx = DeviceContext(args.device)
+    tris = bg.bumpy_sphere_triangles()
+    res = bg.benchmark_rays(dctx, tris, n_rays=args.rays)
+    print(json.dumps(res, indent=1, default=float))
+    print(json.dumps(bg.benchmark_build(args.build_triangles), indent=1, default=float))
+    return 0
+
+
+def _cmd_transport(args):
+    names = args.scenes or transport.reference_scene_names()
+    res = transport.transport(names, seconds=args.seconds, device=args.device)
+    print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "
+          f"{'Mitsuba MSE':>11} {'s':>6} {'efficiency':>10}")
+    for name, r in res.items():
+        d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
+        mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['efficiency_vs_mitsuba']:10.2f}"
+              if "mitsuba_mse" in r else f"{'(no Mitsuba)':>29}")
+        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(res, f, indent=1)
+    return 0
+
+
+def run(args):
+    return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
+            "transport": _cmd_transport}[args.bench](args)

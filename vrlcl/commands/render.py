@@ -1,0 +1,96 @@
+"""``vrlcl render SCENE.xml``: render a Mitsuba 3 scene to an EXR (every layer and its variance),
+a PNG preview and a JSON sidecar, for a number of passes or a time; Ctrl-C writes what was
+rendered and saves the render state, which ``--resume`` continues. A thin layer over
+:class:`vrlcl.integrator.Renderer`.
+"""
+import sys
+from pathlib import Path
+
+from ..errors import VrlclError
+from . import EXIT_INTERRUPTED
+from .args import auto_or, define, positive, size
+
+NAME = "render"
+
+
+def add_parser(sub):
+    r = sub.add_parser(NAME, help="render a Mitsuba 3 XML scene to EXR + PNG + JSON sidecar")
+    r.add_argument("scene", help="Mitsuba 3 XML scene file")
+    r.add_argument("-o", "--output", help="output EXR (default: SCENE name in the current folder)")
+    r.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE", help="override a <default> of the scene (as in Mitsuba)")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--passes", type=positive(int), help="number of passes (default 16)")
+    g.add_argument("--time", type=positive(float), metavar="SECONDS", help="render for this long")
+    r.add_argument("--size", type=size, metavar="WxH", help="override the film resolution")
+    r.add_argument("--method", default="adaptive", choices=["adaptive", "fixed", "unclustered"])
+    r.add_argument("--beta", type=positive(float), help="VRL undersampling for --method fixed")
+    r.add_argument("--vrls", type=positive(int), default=300, help="VRLs per pass (default 300)")
+    r.add_argument("--slices", type=auto_or(int), default="auto",
+                   help="pixel slices, or auto (default: from the resolution and a pilot pass)")
+    r.add_argument("--alpha", type=auto_or(float), default="auto",
+                   help="pixel undersampling of the sample matrix, or auto (default: from the "
+                        "resolution, the VRLs and a pilot pass)")
+    r.add_argument("--gather-k", type=positive(int), default=1,
+                   help="samples per pixel-VRL pair and part in the gather (default 1; the "
+                        "matrix uses 2)")
+    r.add_argument("--components", default="direct,vrl,residual",
+                   help="terms to render, comma-separated (default direct,vrl,residual; "
+                        "e.g. vrl for the convergence experiments)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--device", help="OpenCL device: index or name substring (see `vrlcl devices`)")
+    r.add_argument("--resume", action="store_true", help="continue an interrupted render of OUT")
+    r.add_argument("--aux", action="store_true",
+                   help="also write inspection layers (slices, clusters, V_trace/V_clust/V_int)")
+    r.add_argument("--exposure", type=float, default=0.0, metavar="STOPS",
+                   help="brightness of the PNG preview in stops (default 0; the EXR is unscaled)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+
+def run(args):
+    from .. import integrator, scene as scene_mod
+    defines = dict(args.defines)
+    scene = scene_mod.load_scene(args.scene, defines)
+    if args.size:
+        scene.camera.width, scene.camera.height = args.size
+    out = Path(args.output) if args.output else Path(Path(args.scene).stem + ".exr")
+    if out.suffix.lower() != ".exr":
+        raise VrlclError(f"output must be an .exr file, not '{out}'")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
+                                   alpha=args.alpha, beta=args.beta, seed=args.seed,
+                                   gather_k=args.gather_k,
+                                   components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
+    state_path = integrator.state_path_for(out)
+    if args.resume:
+        if not state_path.is_file():
+            raise VrlclError(f"{state_path}: no saved render state to resume")
+        renderer = integrator.Renderer.resume(state_path, scene, device=args.device)
+    else:
+        renderer = integrator.Renderer(scene, settings, device=args.device,
+                                       scene_info={"path": args.scene, "defines": defines})
+    passes = args.passes if (args.passes or args.time) else 16
+    if args.resume and args.passes:
+        passes = max(0, args.passes - renderer.film.passes)
+    interrupted = False
+    try:
+        renderer.run(passes=passes if not args.time else None, seconds=args.time,
+                     progress=False if args.quiet else None)
+    except KeyboardInterrupt:
+        interrupted = True
+    written = renderer.save(out, aux=args.aux, exposure=args.exposure)
+    if interrupted or renderer.film.passes:
+        renderer.save_state(state_path)
+    msg = f"vrlcl: {renderer.film.passes} passes -> " + ", ".join(str(w) for w in written)
+    if interrupted:
+        msg += " (interrupted; continue with --resume)"
+    print(msg, file=sys.stderr)
+    nf = renderer.film.stats().get("nonfinite_total", 0) + renderer.nonfinite_paths
+    if nf:
+        print(f"vrlcl: warning: {nf} NaN/Inf samples were counted and left out (see the sidecar)",
+              file=sys.stderr)
+    if renderer.eye.dropped_segments:
+        print(f"vrlcl: warning: {renderer.eye.dropped_segments} eye segments beyond the "
+              f"{renderer.settings.max_segments} kept per pixel were left out of the vrl and direct "
+              "terms (long delta chains through media)", file=sys.stderr)
+    return EXIT_INTERRUPTED if interrupted else 0

@@ -1,0 +1,69 @@
+"""The renderer against Mitsuba 3 on the test scenes (``vrlcl bench transport``): for every scene
+in scenes/tests with a stored Mitsuba reference in tests/data/reference, :func:`transport`
+renders it with vrlcl for a fixed time and reports the difference of the image means from the
+reference and, where Mitsuba is installed, the equal-time efficiency 1/(MSE × seconds) of vrlcl
+against Mitsuba 3 ``volpath`` rendered in the same run; :func:`reference_scene_names` lists the
+scenes that have a reference. It needs the source checkout (scenes/ and tests/data/).
+"""
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VrlclError
+
+ROOT = Path(__file__).resolve().parents[2]            # the checkout: vrlcl/experiments/ -> .
+SCENE_DIR = ROOT / "scenes" / "tests"
+REFERENCE_DIR = ROOT / "tests" / "data" / "reference"
+
+
+def reference_scene_names():
+    """The test scenes (names in scenes/tests) that have a stored Mitsuba reference, sorted."""
+    return sorted(p.stem for p in REFERENCE_DIR.glob("*.exr")
+                  if (SCENE_DIR / f"{p.stem}.xml").is_file())
+
+
+def _mse(img, ref, ref_var):
+    """MSE of ``img`` against a reference mean, less the reference's own variance of the mean
+    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference)."""
+    return float(np.mean((img - ref) ** 2) - np.mean(ref_var))
+
+
+def transport(names, seconds=20.0, device=None):
+    """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
+    difference from the reference per channel, and the equal-time efficiency 1/(MSE × seconds)
+    of vrlcl (adaptive, every layer) against Mitsuba 3 volpath, both rendered now in one run."""
+    import tempfile
+    from .. import imageio
+    from ..integrator import Renderer, Settings
+    from ..scene import load_scene
+    from . import reference
+    out = {}
+    for name in names:
+        xml = SCENE_DIR / f"{name}.xml"
+        ref = imageio.read_exr(REFERENCE_DIR / f"{name}.exr")
+        r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77), device=device)
+        r.render_pass()                              # warm-up: first-launch compiles
+        r.film = type(r.film)(r.width, r.height, layers=r.layers)
+        r.history.clear()
+        r.run(seconds=seconds, progress=False)
+        t_v = sum(r.totals()["seconds"].values())
+        img = r.film.beauty()
+        row = {"vrlcl_seconds": t_v, "vrlcl_passes": r.film.passes,
+               "vrlcl_mse": _mse(img, ref["beauty"], ref["variance"]),
+               "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
+        try:
+            py_ok = reference.mitsuba_python()
+        except VrlclError:
+            py_ok = None
+        if py_ok:
+            with tempfile.TemporaryDirectory() as tmp:
+                probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2, seed=901)
+                spp = max(2, int(64 * seconds / max(probe["seconds"], 1e-3)) // 2 * 2)
+                info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2, seed=902)
+                m = imageio.read_exr(Path(tmp) / "m.exr")
+            row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
+                        "mitsuba_mse": _mse(m["beauty"], ref["beauty"], ref["variance"])})
+            row["efficiency_vs_mitsuba"] = ((row["mitsuba_mse"] * row["mitsuba_seconds"])
+                                            / (row["vrlcl_mse"] * row["vrlcl_seconds"]))
+        out[name] = row
+    return out
