@@ -94,19 +94,22 @@ def test_cost_identity_at_optimal_weights():
 # §8: the variance model against simulation, and the estimator's expectation
 # ---------------------------------------------------------------------------------------------
 
-def test_predicted_variance_matches_simulated_estimator():
+@pytest.mark.parametrize("kappa", [1.0, 2.0])
+def test_predicted_variance_matches_simulated_estimator(kappa):
     """V_clust + V_int predicted from the true A, ξ² equals the λ-mean over rows of the variance
-    of Y_i = Σ_C (W_C/w_r)(A_ir + ε), r ∝ w, ε ~ N(0, ξ²_ir)."""
+    of Y_i = Σ_C (W_C/w_r)(A_ir + ε), r ∝ w, ε ~ N(0, κξ²_ir): κ = K_matrix / K_gather is a
+    gather with fewer samples than the matrix (C.4)."""
     rng = np.random.default_rng(4)
     A, xi2 = structured_matrix(rng, rows=5, groups=3, per_group=8, rel_noise=0.5)
-    local = LocalMatrix(A, xi2)                      # true values: the plug-in model is exact
+    local = LocalMatrix(A, xi2, kappa=kappa)         # true values: the plug-in model is exact
     # an arbitrary clustering that mixes the families (so that U matters) plus a singleton
     perm = np.random.default_rng(5).permutation(A.shape[1])
     clusters = [perm[:1], perm[1:6], perm[6:14], perm[14:]]
-    U = sum(cluster_cost(A, xi2, local.w, m)[0] for m in clusters)
-    I = sum(cluster_cost(A, xi2, local.w, m)[1] for m in clusters)
+    U = sum(cluster_cost(A, xi2, local.w, m, kappa=kappa)[0] for m in clusters)
+    I = sum(cluster_cost(A, xi2, local.w, m, kappa=kappa)[1] for m in clusters)
     predicted = U + I
     assert U > 0.1 * predicted and I > 0.1 * predicted          # both parts matter here
+    assert np.isclose(predicted, sum(local.cost(m)[0] for m in clusters), rtol=1e-12)
 
     M = 200_000
     Y = np.zeros((M, A.shape[0]))
@@ -114,7 +117,7 @@ def test_predicted_variance_matches_simulated_estimator():
         p, weight = representative_table(local.w, members)
         pick = rng.choice(len(members), size=M, p=p)
         rep = members[pick]
-        noise = rng.standard_normal((M, A.shape[0])) * np.sqrt(xi2[:, rep].T)
+        noise = rng.standard_normal((M, A.shape[0])) * np.sqrt(kappa * xi2[:, rep].T)
         Y += weight[pick][:, None] * (A[:, rep].T + noise)
     d = ((Y - A.sum(axis=1)) ** 2).mean(axis=1)     # Σ_i λ_i (Y_i − μ_i)², λ = 1/rows, μ exact
     se = d.std(ddof=1) / np.sqrt(M)
@@ -512,30 +515,6 @@ def test_a_slice_clustering_depends_only_on_its_own_rows_and_the_seed():
         assert np.array_equal(a.entries(s)[0], b.entries(s)[0])
     c = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(7), need_fallback=False)
     assert np.array_equal(a.vrl, c.vrl) and np.array_equal(a.weight, c.weight)   # reproducible
-
-
-def test_kappa_predicts_the_variance_of_a_gather_with_fewer_samples():
-    """With κ = K_matrix / K_gather the gather's F̂ has variance κ ξ²: the model's U + I with
-    kappa equals the simulated variance of the clustered estimator with that noise."""
-    rng = np.random.default_rng(44)
-    A, xi2 = structured_matrix(rng, rows=5, groups=3, per_group=8, rel_noise=0.5)
-    kappa = 2.0
-    local = LocalMatrix(A, xi2, kappa=kappa)
-    perm = np.random.default_rng(5).permutation(A.shape[1])
-    clusters = [perm[:1], perm[1:6], perm[6:14], perm[14:]]
-    predicted = sum(sum(cluster_cost(A, xi2, local.w, m, kappa=kappa)) for m in clusters)
-    assert np.isclose(predicted, sum(local.cost(m)[0] for m in clusters), rtol=1e-12)
-    M = 200_000
-    Y = np.zeros((M, A.shape[0]))
-    for members in clusters:
-        p, weight = representative_table(local.w, members)
-        pick = rng.choice(len(members), size=M, p=p)
-        rep = members[pick]
-        noise = rng.standard_normal((M, A.shape[0])) * np.sqrt(kappa * xi2[:, rep].T)
-        Y += weight[pick][:, None] * (A[:, rep].T + noise)
-    d = ((Y - A.sum(axis=1)) ** 2).mean(axis=1)
-    se = d.std(ddof=1) / np.sqrt(M)
-    assert abs(d.mean() - predicted) < Z5 * se, (d.mean(), predicted, se)
 
 
 def test_benchmark_helper_runs():

@@ -547,8 +547,8 @@ class VSPair:
         h["tr"], h["tg"], h["tb"] = HIT_THR
         return vr, h
 
-    def quad(self, panels):
-        """∫ g/‖xs−y‖² dv = (1/D_s) ∫ g dβ (equi-angular substitution)."""
+    def _integrand(self, panels):
+        """g(β) at Gauss–Legendre nodes in β (the equi-angular variable) and their weights."""
         g = self.g
         (stl, ssl, gl), (stc, _, _) = m_par(MEDIA[self.mv]), m_par(MEDIA[self.mc])
         b, wb = gauss_panels(g.b0, g.b0 + g.db, panels)
@@ -560,22 +560,18 @@ class VSPair:
         cosx = np.abs(wxy @ self.n) * ((wxy @ self.n) * (self.wo @ self.n) > 0)
         f = (PHI * HIT_THR * ssl * self.fs.astype(np.float64) * short_factor(stl, v)
              * np.exp(-dist[:, None] * stc) * (hg(gl, -(wxy @ g.dl)) * cosx)[:, None])
-        return wb @ f / g.D
+        return f, wb
+
+    def quad(self, panels):
+        """∫ g/‖xs−y‖² dv = (1/D_s) ∫ g dβ (equi-angular substitution)."""
+        f, wb = self._integrand(panels)
+        return wb @ f / self.g.D
 
     def lum_moments(self, panels):
         """E[Y] and E[Y²] of one sample's luminance Y = lum(F): the sampler is uniform in β,
         each sample is F = g·Δβ/D_s, so E[Y^k] = ∫ Y^k dβ / Δβ."""
         g = self.g
-        (stl, ssl, gl), (stc, _, _) = m_par(MEDIA[self.mv]), m_par(MEDIA[self.mc])
-        b, wb = gauss_panels(g.b0, g.b0 + g.db, panels)
-        v = g.tx + g.D * np.tan(b)
-        y = g.s + v[:, None] * g.dl
-        dxy = y - g.xs
-        dist = np.linalg.norm(dxy, axis=1)
-        wxy = dxy / dist[:, None]
-        cosx = np.abs(wxy @ self.n) * ((wxy @ self.n) * (self.wo @ self.n) > 0)
-        f = (PHI * HIT_THR * ssl * self.fs.astype(np.float64) * short_factor(stl, v)
-             * np.exp(-dist[:, None] * stc) * (hg(gl, -(wxy @ g.dl)) * cosx)[:, None])
+        f, wb = self._integrand(panels)
         Y = f @ LUM * (g.db / g.D)
         return wb @ Y / g.db, wb @ Y ** 2 / g.db
 

@@ -132,6 +132,15 @@ class _Clock:
         return self.seconds
 
 
+def _compile_clustering():
+    """Compile the host clustering before its first use, saying so where numba's cache does not
+    hold it yet (a plain pip install; ./vrl compiles it when it installs)."""
+    from . import clustering
+    if not clustering.compiled():
+        log.warning("compiling the host clustering with numba (first use only, about a minute)")
+        log.warning("compiled in %.0f s", clustering.warm_up())
+
+
 class _Black:
     """The result of a layer with nothing to render (a pass without VRLs)."""
 
@@ -184,6 +193,8 @@ class Renderer:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
         self._vrl_buf = None
+        if vrl and settings.method != "unclustered":
+            _compile_clustering()
         self.kappa = max(settings.k_vv, settings.k_vs) / settings.gather_k   # C.4: gather ξ² / matrix ξ²
         self.prep_cost = (settings.k_vv + settings.k_vs) / (2.0 * settings.gather_k)  # matrix pair / gather pair
         t0 = time.perf_counter()

@@ -16,6 +16,17 @@ from .synthetic import benchmark_cluster_pass, synthetic_pass
 
 
 
+def compiled():
+    """Whether numba's cache holds the compiled refinement (else the first use compiles it)."""
+    from pathlib import Path
+    from . import refine
+    try:                                # numba's cache folder for this module (its own API)
+        folder = Path(refine.refine_slices._cache._cache_path)
+    except (AttributeError, TypeError):
+        return False
+    return any(folder.glob("refine.refine_slices-*.nbi"))
+
+
 def warm_up():
     """Compile (or load from numba's cache) the compiled parts of the host pipeline: the
     refinement and the row sampler. The first compile takes ~30 s on 2 cores; ``./vrl`` runs

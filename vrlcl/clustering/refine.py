@@ -14,7 +14,7 @@ after any prefix of the split sequence, the best one found by the stopping rule,
 without snapshots: the clusters alive at step t are the nodes with born ≤ t < died.
 """
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -98,6 +98,27 @@ def _pick(w, perm, lo, hi, u, skip):
 
 
 @njit(cache=True)
+def _sums(B, w, q, x, e, perm, lo, hi):
+    """The sums of (3) over the cluster perm[lo:hi]: S (the row vector Σ B_l), W, Q, X, E and
+    ‖S‖²_λ."""
+    r = B.shape[1]
+    S = np.zeros(r)
+    W = Q = X = E = 0.0
+    for t in range(lo, hi):
+        v = perm[t]
+        for d in range(r):
+            S[d] += B[v, d]
+        W += w[v]
+        Q += q[v]
+        X += x[v]
+        E += e[v]
+    s2 = 0.0
+    for d in range(r):
+        s2 += S[d] * S[d]
+    return S, W, Q, X, E, s2
+
+
+@njit(cache=True)
 def _split(B, w, q, x, e, inv, Xi, perm, lo, hi, state, proj):
     """Split the cluster perm[lo:hi] (≥ 2 members) [§10]: two distinct anchors ∝ w (the second
     ∝ w among the rest, as if w of the first were 0), δ = B_b − B_a
@@ -105,9 +126,7 @@ def _split(B, w, q, x, e, inv, Xi, perm, lo, hi, state, proj):
     projections of the normalised columns, and cut at the first arg-min of (7). Re-sorts the
     range; returns (k, head (U+I, I), tail (U+I, I))."""
     n, r = hi - lo, B.shape[1]
-    Wn = 0.0
-    for t in range(lo, hi):
-        Wn += w[perm[t]]
+    Sn, Wn, Qn, Xn, En, s2n = _sums(B, w, q, x, e, perm, lo, hi)
     a1 = _pick(w, perm, lo, hi, _uniform(state) * Wn, -1)
     a2 = _pick(w, perm, lo, hi, _uniform(state) * (Wn - w[a1]), a1)
     delta = B[a2] - B[a1]
@@ -136,19 +155,7 @@ def _split(B, w, q, x, e, inv, Xi, perm, lo, hi, state, proj):
     members = perm[lo:hi].copy()
     for t in range(n):
         perm[lo + t] = members[order[t]]
-    # totals, then the prefix sums of (7) in sorted order
-    Sn = np.zeros(r)
-    Qn = Xn = En = 0.0
-    for t in range(lo, hi):
-        v = perm[t]
-        for d in range(r):
-            Sn[d] += B[v, d]
-        Qn += q[v]
-        Xn += x[v]
-        En += e[v]
-    s2n = 0.0
-    for d in range(r):
-        s2n += Sn[d] * Sn[d]
+    # the prefix sums of (7) in sorted order
     Sk = np.zeros(r)
     W = Q = X = E = s2 = xk = 0.0
     best, kb = np.inf, 1
@@ -190,20 +197,7 @@ def _initial_cost(B, w, q, x, e, Xi, perm, lo, hi):
     """(U+I, I) of the cluster perm[lo:hi] by (3); a singleton exactly."""
     if hi - lo == 1:
         return Xi[perm[lo]], Xi[perm[lo]]
-    r = B.shape[1]
-    S = np.zeros(r)
-    W = Q = X = E = 0.0
-    for t in range(lo, hi):
-        v = perm[t]
-        for d in range(r):
-            S[d] += B[v, d]
-        W += w[v]
-        Q += q[v]
-        X += x[v]
-        E += e[v]
-    s2 = 0.0
-    for d in range(r):
-        s2 += S[d] * S[d]
+    _, W, Q, X, E, s2 = _sums(B, w, q, x, e, perm, lo, hi)
     return W * Q - s2 + E, W * X
 
 
@@ -342,31 +336,38 @@ def draw_representatives(w, perm, bounds, K, state, vrl, weight):
         vrl[t], weight[t] = pick, W / w[pick]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode, target,
                   patience, todo, seed, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight):
     """Refine and draw every slice s with todo[s] (its rows order[starts[s]:starts[s+1]],
-    λ = 1/n_s, base Nρ_s). A slice whose rows saw nothing (V_unc = 0) is left with K[s] = 0
-    for the caller (cluster_pass gives it one cluster). Per-slice outputs are rows of the
-    arrays passed in; w_out gets each slice's column weights."""
+    λ = 1/n_s, base Nρ_s), the slices in parallel on the host's cores (each writes only its
+    own rows of the outputs and draws from its own stream, so the result does not depend on
+    the threads). A slice whose rows saw nothing (V_unc = 0) is left with K[s] = 0 for the
+    caller (cluster_pass gives it one cluster). w_out gets each slice's column weights."""
     S, N = rho.size, A.shape[1]
+    for s in prange(S):
+        if todo[s]:
+            _refine_slice(A, xi2, order[starts[s]:starts[s + 1]], rho[s], zero, kappa, debiased,
+                          floor, mode, target, patience, seed, s, perm[s], bounds[s], K, U, I, c,
+                          v_trace, v_unc, w_out[s], vrl[s], weight[s])
+
+
+@njit(cache=True)
+def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target, patience, seed,
+                  s, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight):
+    N = A.shape[1]
+    lam = np.full(rows.size, 1.0 / rows.size)
+    B, w, q, x, e, inv, Xi, vt = local_table(A, xi2, rows, lam, kappa, debiased, floor)
+    w_out[:] = w
+    vu = vt + Xi.sum()
+    v_trace[s], v_unc[s] = vt, vu
+    if vu == 0.0:
+        K[s] = 0
+        return
+    state = _stream(seed, s)
     trace = np.empty(N + 2)
     cost_out, I_out = np.empty(N + 1), np.empty(N + 1)
-    for s in range(S):
-        if not todo[s]:
-            continue
-        rows = order[starts[s]:starts[s + 1]]
-        n = rows.size
-        lam = np.full(n, 1.0 / n)
-        B, w, q, x, e, inv, Xi, vt = local_table(A, xi2, rows, lam, kappa, debiased, floor)
-        w_out[s] = w
-        vu = vt + Xi.sum()
-        v_trace[s], v_unc[s] = vt, vu
-        if vu == 0.0:
-            K[s] = 0
-            continue
-        state = _stream(seed, s)
-        k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho[s], vt, mode, target,
-                                   True, patience, state, perm[s], bounds[s], cost_out, I_out, trace)
-        K[s], U[s], I[s], c[s] = k, u, i, cb
-        draw_representatives(w, perm[s], bounds[s], k, state, vrl[s], weight[s])
+    k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho, vt, mode, target,
+                               True, patience, state, perm, bounds, cost_out, I_out, trace)
+    K[s], U[s], I[s], c[s] = k, u, i, cb
+    draw_representatives(w, perm, bounds, k, state, vrl, weight)

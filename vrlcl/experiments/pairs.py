@@ -55,9 +55,10 @@ def mesh_fog_scene(folder, res=96):
 
 def pair_rate(scene, passes=3, device=None):
     """Median VRL pair evaluations per second of the unclustered gather (K = 2+2 samples per
-    pair, every sample with its shadow ray), after a warm-up pass."""
+    pair, every sample with its shadow ray, as in the matrix and the earlier figures; the render
+    default gathers with 1+1), after a warm-up pass."""
     from ..integrator import Renderer, Settings
-    r = Renderer(scene, Settings(method="unclustered", components=("vrl",)), device=device)
+    r = Renderer(scene, Settings(method="unclustered", components=("vrl",), gather_k=2), device=device)
     r.render_pass()
     rates = [st.n_rend / st.seconds["gather"] for st in (r.render_pass() for _ in range(passes))]
     return float(np.median(rates)), r.dctx.description
