@@ -665,7 +665,7 @@ def test_xi2_unbiased_variance(dev):
     A, xi2 = out[:, 2], out[:, 3]
     assert np.all(np.isfinite(out))
     # Â of the whole pair = the vv part + the vs part, each on the same random numbers
-    assert np.allclose(A, out[:, 0] + out[:, 1], rtol=1e-5, atol=0)
+    assert np.allclose(A, out[:, 0] + out[:, 1], rtol=1e-6)
     # the mean of Â against the quadratures of the vv part and of the vs part (luminance); the
     # vs part joins this VRL (VV_GEOMS["generic"]'s) to the surface point of VS_PAIRS["generic_iso"]
     vv, vs = VV_PAIRS["generic_iso"], VS_PAIRS["generic_iso"]

@@ -28,7 +28,7 @@ class DirectLighting(PixelStage):
     def render(self, seed, pass_index, emission=True, samples=None):
         """The E + D image of the pass whose eye chains are in ``eye`` (D only with
         ``emission=False``) and the number of NaN/Inf light samples left out."""
-        return self.enqueue(seed, pass_index, emission, samples).result()
+        return self.wait(self.enqueue(seed, pass_index, emission, samples))
 
     def enqueue(self, seed, pass_index, emission=True, samples=None):
         """render() without waiting: a stage.Pending. The eye pass' emission is read now, before

@@ -3,15 +3,8 @@ its slice (a clustering's representatives, or every VRL with weight 1 when unclu
 import numpy as np
 import pyopencl as cl
 
+from .cl.device import read_only_buffer
 from .stage import PixelStage
-
-
-def read_only_buffer(ctx, a, dtype):
-    """A device copy of ``a`` (at least one element: OpenCL has no empty buffers)."""
-    a = np.ascontiguousarray(a, dtype)
-    if a.size == 0:
-        a = np.zeros(1, dtype)
-    return cl.Buffer(ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=a)
 
 
 class Gather(PixelStage):
@@ -34,4 +27,4 @@ class Gather(PixelStage):
 
     def render(self, *args):
         """enqueue() and wait: (image, NaN/Inf pair count)."""
-        return self.enqueue(*args).result()
+        return self.wait(self.enqueue(*args))

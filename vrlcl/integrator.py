@@ -18,16 +18,16 @@ from dataclasses import dataclass, field, asdict
 from pathlib import Path
 
 import numpy as np
-import pyopencl as cl
 
 from . import imageio, slicing
 from .cl import DeviceContext
+from .cl.device import read_only_buffer
 from .clustering import cluster_pass
 from .direct import DirectLighting
 from .errors import VrlclError
 from .eyepass import EyePass
 from .film import Film
-from .gather import Gather, read_only_buffer
+from .gather import Gather
 from .lighttrace import LightTracer
 from .matrix import SampleMatrix
 from .progress import Progress
@@ -50,7 +50,7 @@ class Settings:
     k_vv: int = 2               # samples per (pixel, VRL) pair, medium→medium part (§4.3)
     k_vs: int = 2               # samples per pair, medium→surface part
     gather_k: int = 1           # samples per pair and part in the gather (C.4; ξ² rescaled by
-                                # k_vv/gather_k where the clustering reads it)
+                                # κ = max(k_vv, k_vs)/gather_k where the clustering reads it)
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
@@ -142,13 +142,14 @@ def _compile_clustering():
 
 
 class _Black:
-    """The result of a layer with nothing to render (a pass without VRLs)."""
+    """A layer with nothing to render (a pass without VRLs), shaped like a stage.Pending."""
+    nonfinite = work = 0
 
     def __init__(self, h, w):
         self.img = np.zeros((h, w, 3), np.float32)
 
     def result(self):
-        return self.img, 0
+        return self.img
 
 
 class Renderer:
@@ -270,7 +271,7 @@ class Renderer:
             vrls = self.lights.trace(s.seed, k, self.num_paths)
             if len(vrls) == 0:
                 continue
-            buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=vrls)
+            buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
             rng = np.random.default_rng([s.seed, k, 0xC1])
             rows, _, _ = sampler.pick(max(1.0, P / (candidates[-1] * 2 * slicing.R_MIN)), rng)
             A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
@@ -319,7 +320,7 @@ class Renderer:
             pending["vrl"] = self._vrl_gather(seed, k, clock, st, *vrl)
         images, nonfinite = {}, {}
         for name in self.layers:
-            images[name], nonfinite[name] = pending[name].result()
+            images[name], nonfinite[name] = pending[name].result(), pending[name].nonfinite
         if "vrl" in pending and st.vrls:
             st.n_rend = pending["vrl"].work
         with clock.host("film"):
@@ -338,8 +339,7 @@ class Renderer:
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
             N = len(vrls)
             if N:
-                self._vrl_buf = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
-                                          hostbuf=vrls)
+                self._vrl_buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
         st.vrls = N
         if N == 0 or s.method == "unclustered":
             return N, None, None
@@ -379,7 +379,7 @@ class Renderer:
             offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
             # pairs counted on the device: pixels without an eye segment in a medium or a
             # surface end cost nothing in the matrix or the gather (the sky around the box)
-            st.n_prep = N * pm.work_rows
+            st.n_prep = N * pm.work       # rows whose pixel has work, counted on the device
             st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
             st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
             self.last_clustering = c

@@ -2,29 +2,8 @@
 import numpy as np
 import pyopencl as cl
 
-from .cl.device import launch
-from .gather import read_only_buffer
-
-
-class PendingMatrix:
-    """An enqueued matrix: ``result()`` waits and returns (A, xi2), float32 (R, N); ``work_rows``
-    the rows whose pixel has gather work (N_prep = N × work_rows); ``event`` the kernel's."""
-
-    def __init__(self, owner, event, copies, A, xi2, counts):
-        self.owner, self.event, self._copies = owner, event, copies
-        self.A, self.xi2, self._counts, self._done = A, xi2, counts, False
-
-    def result(self):
-        if not self._done:
-            cl.wait_for_events(self._copies)
-            self.owner.nonfinite += int(self._counts[0])
-            self._done = True
-        return self.A, self.xi2
-
-    @property
-    def work_rows(self):
-        self.result()
-        return int(self._counts[1])
+from .cl.device import launch, read_only_buffer
+from .stage import Pending
 
 
 class SampleMatrix:
@@ -35,14 +14,16 @@ class SampleMatrix:
         self.nonfinite = 0
 
     def enqueue(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
-        """Launch the matrix of the pixels ``rows`` against the pass' VRLs; a PendingMatrix."""
+        """Launch the matrix of the pixels ``rows`` against the pass' VRLs: a stage.Pending whose
+        result() is (A, xi2), float32 (R, N), and whose ``work`` is the rows whose pixel has
+        gather work (N_prep = N × work)."""
         ctx, q = self.dctx.ctx, self.dctx.queue
         R, N = len(rows), int(num_vrls)
         A = np.zeros((R, N), np.float32)
         xi2 = np.zeros((R, N), np.float32)
         counts = np.zeros(2, np.int32)
         if R == 0 or N == 0:
-            return PendingMatrix(self, None, [], A, xi2, counts)
+            return Pending(self, None, [], (A, xi2), counts)
         a_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, A.nbytes)
         x_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, xi2.nbytes)
         cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
@@ -53,7 +34,7 @@ class SampleMatrix:
         copies = [cl.enqueue_copy(q, A, a_buf, is_blocking=False),
                   cl.enqueue_copy(q, xi2, x_buf, is_blocking=False),
                   cl.enqueue_copy(q, counts, self._counts, is_blocking=False)]
-        return PendingMatrix(self, ev, copies, A, xi2, counts)
+        return Pending(self, ev, copies, (A, xi2), counts)
 
     def evaluate(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
         """(A, xi2), float32 (R, N), for the pixels ``rows`` against the pass' VRLs."""

@@ -25,7 +25,7 @@ class Residual(PixelStage):
 
     def render(self, seed, pass_index, samples=None):
         """The R image of pass ``pass_index`` and the number of NaN/Inf paths left out."""
-        return self.enqueue(seed, pass_index, samples).result()
+        return self.wait(self.enqueue(seed, pass_index, samples))
 
     def enqueue(self, seed, pass_index, samples=None):
         """render() without waiting: a stage.Pending."""

@@ -22,6 +22,8 @@ import heapq
 import numpy as np
 from numba import njit
 
+from .hostrng import next_u64
+
 __all__ = ["build_slices", "build_slice_levels", "slice_features", "RowSampler",
            "pick_representatives", "slicing_candidates", "slicing_cost"]
 
@@ -97,16 +99,13 @@ def _sample_rows(pixels, starts, counts, seed):
     without replacement (a partial Fisher–Yates shuffle of a copy), ascending within a slice."""
     out = np.empty(counts.sum(), np.int32)
     pool = pixels.copy()
-    state = np.uint64(seed)
+    state = np.empty(1, np.uint64)
+    state[0] = np.uint64(seed)
     o = 0
     for s in range(counts.size):
         a, n = starts[s], starts[s + 1] - starts[s]
         for t in range(counts[s]):
-            state += np.uint64(0x9E3779B97F4A7C15)          # splitmix64
-            z = (state ^ (state >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-            z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-            z ^= z >> np.uint64(31)
-            j = t + int((z >> np.uint64(11)) % np.uint64(n - t))
+            j = t + int((next_u64(state) >> np.uint64(11)) % np.uint64(n - t))
             pool[a + t], pool[a + j] = pool[a + j], pool[a + t]
         out[o:o + counts[s]] = np.sort(pool[a:a + counts[s]])
         o += counts[s]
@@ -170,7 +169,8 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     not see, by the debiased form of (3): E[Â²] = A² + ξ² and E[(ΣÂ)²] = (ΣA)² + Σξ². So a
     coarse slicing is not credited with the many rows the pilot happens to have, nor a fine
     one with fitting its own rows. Returns (c, clusters per pixel)."""
-    from .clustering import FLOOR, cluster_pass
+    from .clustering import cluster_pass
+    from .clustering.model import weights_from_g2
     S, N = int(slice_id.max()) + 1, int(num_vrls)
     sizes = np.bincount(slice_id[slice_id >= 0], minlength=S)
     n = (np.minimum(sizes, r_min) if alpha is None else
@@ -208,9 +208,7 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     # column weights as the render draws them: from the fit rows, λ = 1/n_fit [§9]
     lam_f = 1.0 / np.maximum(np.bincount(rs[fit], minlength=S), 1)[:, None]
     a2f, xf = per_slice(fit, A * A) * lam_f, per_slice(fit, xi2) * lam_f
-    g = np.sqrt(np.maximum(a2f + ((kappa - 1.0) if debiased else kappa) * xf, 0.0))
-    gm = g.mean(axis=1, keepdims=True)
-    w = g + FLOOR * np.where(gm > 0, gm, 1.0)
+    w = weights_from_g2(a2f + ((kappa - 1.0) if debiased else kappa) * xf)
     # held-out rows (the fit rows where a slice has no other)
     held = ~fit
     held |= fit & (np.bincount(rs[held], minlength=S) == 0)[rs]

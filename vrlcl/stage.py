@@ -3,7 +3,7 @@ that takes the scene, its own arguments, an RGB output buffer of one float3 per 
 counters, counts[0] the NaN/Inf samples it left out, counts[1] what the kernel counts of its
 work (the gather: pair evaluations).
 
-:meth:`PixelStage.enqueue` returns at once with a :class:`Pending` result, so that the host can
+:meth:`PixelStage._launch` (each stage's ``enqueue``) returns at once with a :class:`Pending` result, so that the host can
 work (cluster) while the device renders; :meth:`Pending.result` waits for it."""
 import numpy as np
 import pyopencl as cl
@@ -12,22 +12,29 @@ from .cl.device import launch
 
 
 class Pending:
-    """A launched pixel stage: ``result()`` waits and returns (image (H, W, 3) float32, NaN/Inf
-    count); ``event`` is the kernel's (for profiling) and ``work`` counts[1] once done."""
+    """A launched stage: ``result()`` waits for its copies and returns its value (a pixel
+    stage's (H, W, 3) float32 image; the matrix's (A, xi2)), after ``finish(value)`` if given;
+    ``nonfinite`` and ``work`` are the kernel's counts[0] and counts[1] (waiting too);
+    ``event`` is the kernel's (for profiling). The owner's lifetime NaN/Inf count grows once."""
 
-    def __init__(self, stage, event, copies, img, counts, finish=None):
-        self.stage, self.event, self._copies = stage, event, copies
-        self._img, self._counts, self._finish = img, counts, finish
+    def __init__(self, owner, event, copies, value, counts, finish=None):
+        self.owner, self.event, self._copies = owner, event, copies
+        self._value, self._counts, self._finish = value, counts, finish
         self._done = False
 
     def result(self):
         if not self._done:
             cl.wait_for_events(self._copies)
-            self.stage.nonfinite += int(self._counts[0])
+            self.owner.nonfinite += int(self._counts[0])
             if self._finish is not None:
-                self._img = self._finish(self._img)
+                self._value = self._finish(self._value)
             self._done = True
-        return self._img, int(self._counts[0])
+        return self._value
+
+    @property
+    def nonfinite(self):
+        self.result()
+        return int(self._counts[0])
 
     @property
     def work(self):
@@ -55,6 +62,7 @@ class PixelStage:
                   cl.enqueue_copy(q, counts, self._counts, is_blocking=False)]
         return Pending(self, ev, copies, img, counts, finish)
 
-    def _run(self, *args, finish=None):
-        """_launch and wait: the (H, W, 3) float32 image and this launch's NaN/Inf count."""
-        return self._launch(*args, finish=finish).result()
+    @staticmethod
+    def wait(pending):
+        """(image (H, W, 3) float32, NaN/Inf count) of a launched pixel stage."""
+        return pending.result(), pending.nonfinite

@@ -7,6 +7,7 @@ case-insensitive substring of "platform name / device name".
 import os
 import warnings
 
+import numpy as np
 import pyopencl as cl
 
 from ..errors import VrlclError
@@ -114,3 +115,12 @@ def launch(queue, kernel, n, *args):
     n = max(1, int(n))
     g = -(-n // LOCAL_SIZE) * LOCAL_SIZE
     return kernel(queue, (g,), (LOCAL_SIZE,), *args)
+
+
+def read_only_buffer(ctx, a, dtype):
+    """A read-only device copy of ``a`` as ``dtype`` (at least one element: OpenCL has no empty
+    buffers)."""
+    a = np.ascontiguousarray(a, dtype)
+    if a.size == 0:
+        a = np.zeros(1, dtype)
+    return cl.Buffer(ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=a)

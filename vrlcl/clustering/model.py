@@ -57,17 +57,21 @@ def _g2(A, xi2, lam, debiased, kappa=1.0):
     return a2 + (kappa - 1.0 if debiased else kappa) * Xi, Xi
 
 
-def _weights_from_g2(g2, floor=FLOOR):
+def weights_from_g2(g2, floor=FLOOR):
+    """w_l = sqrt(g_l²) + floor·mean_l sqrt(g_l²) [§9], along the last axis (one local matrix
+    per row of a 2-D g2); the floor is `floor` itself where every g is 0."""
     g = np.sqrt(np.maximum(g2, 0.0))
-    mean = g.mean() if g.size else 0.0
-    return g + floor * (mean if mean > 0 else 1.0)
+    if g.shape[-1] == 0:
+        return g
+    mean = g.mean(axis=-1, keepdims=True)
+    return g + floor * np.where(mean > 0, mean, 1.0)
 
 
 def column_weights(A, xi2, lam=None, debiased=False, floor=FLOOR, kappa=1.0):
     """w_l = sqrt(g_l²) + floor·mean_l sqrt(g_l²)  (floor 0.01 if all are zero) [§9]."""
     A = np.asarray(A, dtype=np.float64)
     g2, _ = _g2(A, np.asarray(xi2, dtype=np.float64), _lam(lam, A.shape[0]), debiased, kappa)
-    return _weights_from_g2(g2, floor)
+    return weights_from_g2(g2, floor)
 
 
 def trace_variance(A, xi2, lam=None, clamp=True):
@@ -108,7 +112,7 @@ class LocalMatrix:
         self.n_rows, self.N = r, N = A.shape
         lam = _lam(lam, r)
         g2, Xi = _g2(A, xi2, lam, debiased, kappa)
-        self.w = w = _weights_from_g2(g2, floor)
+        self.w = w = weights_from_g2(g2, floor)
         self.B = np.ascontiguousarray((A * np.sqrt(lam)[:, None]).T)
         a2 = lam @ (A * A)
         self.q, self.x = g2 / w, kappa * Xi / w

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import refine as rf
+from ..hostrng import stream
 from .model import FLOOR
 
 FALLBACK_UNDERSAMPLING = 5    # fallback clustering target N/5 [§11, ALVRL fallBackUndersampling]
@@ -37,7 +38,7 @@ def _refine_local(local, zero_mask, rho, rng, mode, target, early_exit, patience
     K, _, _, _, K0, nt = rf.refine(
         local.B, local.w, local.q, local.x, local.e, local.inv, local.Xi,
         np.asarray(zero_mask, bool), float(N * rho), float(local.v_trace), mode, int(target),
-        bool(early_exit), int(patience), rf._stream(_seed(rng), 0), perm, bounds, cost, I, trace)
+        bool(early_exit), int(patience), stream(_seed(rng), 0), perm, bounds, cost, I, trace)
     return Refinement(clusters=[perm[a:b].astype(np.int32) for a, b in zip(bounds[:K], bounds[1:K + 1])],
                       U=cost[:K] - I[:K], I=I[:K].copy(),
                       c_trace=trace[:nt].tolist() if mode == rf.ADAPTIVE else [], K0=int(K0))
@@ -194,7 +195,7 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
                 fb_w = np.full(N, 1.0)
             else:
                 fb_w = w_all[S] if todo[S] else _fallback_weights(A, xi2, kappa, debiased, floor)
-            state = rf._stream(_seed(rng), E)
+            state = stream(_seed(rng), E)
             one = np.array([0, N], np.int64)
             for s in dark.tolist():
                 perm[s] = np.arange(N)
@@ -205,7 +206,7 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
         if fallback and R == 0:
             # no rows at all: one uniform cluster (weight N), still unbiased
             perm[S], bounds[S, :2], K[S] = np.arange(N), (0, N), 1
-            rf.draw_representatives(np.ones(N), perm[S], bounds[S], 1, rf._stream(_seed(rng), E + 1),
+            rf.draw_representatives(np.ones(N), perm[S], bounds[S], 1, stream(_seed(rng), E + 1),
                                     vrl[S], weight[S])
         for s in np.flatnonzero(empty).tolist():     # copy the fallback's list and draw
             used_fb[s] = True

@@ -16,32 +16,9 @@ without snapshots: the clusters alive at step t are the nodes with born ≤ t < 
 import numpy as np
 from numba import njit, prange
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
+from ..hostrng import stream, uniform
 
 ADAPTIVE, FIXED = 0, 1
-
-
-@njit(cache=True)
-def _mix(z):
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
-
-
-@njit(cache=True)
-def _uniform(state):
-    """U[0, 1) from a splitmix64 stream (state: a one-element uint64 array)."""
-    state[0] += _GOLDEN
-    return float(_mix(state[0]) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-
-
-@njit(cache=True)
-def _stream(seed, index):
-    st = np.empty(1, np.uint64)
-    st[0] = _mix(np.uint64(seed) ^ _mix(np.uint64(index) * _GOLDEN + np.uint64(1)))
-    return st
 
 
 @njit(cache=True)
@@ -127,8 +104,8 @@ def _split(B, w, q, x, e, inv, Xi, perm, lo, hi, state, proj):
     range; returns (k, head (U+I, I), tail (U+I, I))."""
     n, r = hi - lo, B.shape[1]
     Sn, Wn, Qn, Xn, En, s2n = _sums(B, w, q, x, e, perm, lo, hi)
-    a1 = _pick(w, perm, lo, hi, _uniform(state) * Wn, -1)
-    a2 = _pick(w, perm, lo, hi, _uniform(state) * (Wn - w[a1]), a1)
+    a1 = _pick(w, perm, lo, hi, uniform(state) * Wn, -1)
+    a2 = _pick(w, perm, lo, hi, uniform(state) * (Wn - w[a1]), a1)
     delta = B[a2] - B[a1]
     ok = inv[a1] > 0 and inv[a2] > 0
     if ok:
@@ -139,8 +116,8 @@ def _split(B, w, q, x, e, inv, Xi, perm, lo, hi, state, proj):
                 break
     while not ok:                                    # Box–Muller normals; never all zero
         for d in range(r):
-            u1 = 1.0 - _uniform(state)
-            delta[d] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * _uniform(state))
+            u1 = 1.0 - uniform(state)
+            delta[d] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * uniform(state))
             if delta[d] != 0.0:
                 ok = True
         if r == 0:
@@ -326,7 +303,7 @@ def draw_representatives(w, perm, bounds, K, state, vrl, weight):
         W = 0.0
         for j in range(a, b):
             W += w[perm[j]]
-        u = _uniform(state) * W
+        u = uniform(state) * W
         acc, pick = 0.0, perm[b - 1]
         for j in range(a, b):
             acc += w[perm[j]]
@@ -344,7 +321,7 @@ def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode
     own rows of the outputs and draws from its own stream, so the result does not depend on
     the threads). A slice whose rows saw nothing (V_unc = 0) is left with K[s] = 0 for the
     caller (cluster_pass gives it one cluster). w_out gets each slice's column weights."""
-    S, N = rho.size, A.shape[1]
+    S = rho.size
     for s in prange(S):
         if todo[s]:
             _refine_slice(A, xi2, order[starts[s]:starts[s + 1]], rho[s], zero, kappa, debiased,
@@ -364,7 +341,7 @@ def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target,
     if vu == 0.0:
         K[s] = 0
         return
-    state = _stream(seed, s)
+    state = stream(seed, s)
     trace = np.empty(N + 2)
     cost_out, I_out = np.empty(N + 1), np.empty(N + 1)
     k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho, vt, mode, target,
