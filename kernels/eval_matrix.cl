@@ -4,7 +4,9 @@
  * whose pixel is rows[i] (a 1-D range: PoCL schedules it far better than a 2-D one); the row uses that pixel's eye chain of this pass. Outputs (row-major, R × N float32):
  * A[i*N + l] = Â_il (luminance, W/(m² sr)) and XI2[i*N + l] = ξ̂²_il. Non-finite entries are
  * written as 0 and counted in counts[0]; counts[1] += 1 per row whose pixel has an eye segment in a
- * medium or a surface end (the rows that cost pair evaluations). RNG stream (seed, pass | pixel, STREAM_MATRIX, l). */
+ * medium or a surface end (the rows that cost pair evaluations); counts[2] += the shadow rays
+ * cast (every connection traced: no roulette, so ξ̂² is the estimator's own).
+ * RNG stream (seed, pass | pixel, STREAM_MATRIX, l). */
 #include "vrl/pair.h"
 
 #define STREAM_MATRIX 3u
@@ -23,7 +25,10 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
     EyeHit eh = hits[pix];
     if (l == 0 && (eh.nseg > 0 || eh.shape >= 0)) atomic_inc(counts + 1);
     Rng rng = rng_init(seed, pass, (uint)pix, STREAM_MATRIX, (uint)l);
-    PairEstimate pe = pair_estimate(&s, vrls[l], segs + (size_t)pix * max_seg, &eh, kvv, kvs, &rng);
+    VisBudget vb = vis_budget(0.0f);
+    PairEstimate pe = pair_estimate(&s, vrls[l], segs + (size_t)pix * max_seg, &eh, kvv, kvs, 1.0f,
+                                    &vb, &rng);
+    if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     if (!(isfinite(pe.mean) && isfinite(pe.xi2))) {
         atomic_inc(counts);
         pe.mean = 0.0f;

@@ -5,7 +5,9 @@
  * clustering, or (unclustered) every VRL with weight 1. Output: rgb[3*pixel + c], the VRL term
  * L_j = Σ weight · F̂(j, rep) (W/(m² sr)), with fresh K_vv + K_vs samples per pair (§4.3).
  * Non-finite pair estimates are left out and counted in counts[0]; counts[1] += the pairs
- * evaluated (list entries of pixels with an eye segment in a medium or a surface end).
+ * evaluated (list entries of pixels with an eye segment in a medium or a surface end);
+ * counts[2] += the shadow rays cast. rr_tau: the visibility roulette's threshold (vrl/pair.h
+ * VisBudget; 0 = every connection traced), one budget per pixel over its list.
  * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl). */
 #include "vrl/pair.h"
 
@@ -15,7 +17,7 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                      __global const EyeHit* hits, int max_seg, int num_pixels,
                      __global const int* pixel_list, __global const int* offsets,
                      __global const int* list_vrl, __global const float* list_weight,
-                     uint seed, uint pass, int kvv, int kvs, __global float* rgb,
+                     uint seed, uint pass, int kvv, int kvs, float rr_tau, __global float* rgb,
                      __global int* counts)
 {
     int pix = get_global_id(0);
@@ -28,14 +30,17 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
         int a = offsets[list], b = offsets[list + 1];
         if (b > a) atomic_add(counts + 1, b - a);
         __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
+        VisBudget vb = vis_budget(rr_tau);
         for (int e = a; e < b; ++e) {
             int l = list_vrl[e];
+            float w = list_weight[e];
             Rng rng = rng_init(seed, pass, (uint)pix, STREAM_GATHER, (uint)l);
-            PairEstimate pe = pair_estimate(&s, vrls[l], mysegs, &eh, kvv, kvs, &rng);
-            float3 c = pe.rgb * list_weight[e];
+            PairEstimate pe = pair_estimate(&s, vrls[l], mysegs, &eh, kvv, kvs, w, &vb, &rng);
+            float3 c = pe.rgb * w;
             if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
             else atomic_inc(counts);
         }
+        if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     }
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;

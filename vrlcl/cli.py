@@ -2,7 +2,7 @@
 
     vrlcl render SCENE.xml [-o OUT.exr] [-D k=v] [--passes N | --time S] [--size WxH] [--vrls N]
                  [--method adaptive|fixed|unclustered] [--beta B] [--slices auto|S] [--alpha auto|A]
-                 [--gather-k K]
+                 [--gather-k K] [--visibility-rr TAU]
                  [--seed S] [--device D] [--resume] [--aux] [--exposure STOPS] [--quiet]
     vrlcl devices
     vrlcl reference SCENE.xml -o REF.exr --spp N     (Mitsuba 3 reference, needs vrlcl[reference])

@@ -12,10 +12,11 @@ class Gather(PixelStage):
         super().__init__(dctx, dscene, eye, "gather.cl", "gather")
 
     def enqueue(self, vrl_buf, pixel_list, offsets, list_vrl, list_weight, seed, pass_index,
-                kvv, kvs):
+                kvv, kvs, rr_tau=0.0):
         """Launch the VRL image of one pass: a stage.Pending whose result() is (image (H, W, 3)
-        float32, NaN/Inf pair count) and whose ``work`` is the pairs evaluated. ``pixel_list``
-        (the list of each pixel) may be a device buffer, uploaded once per render."""
+        float32, NaN/Inf pair count), whose ``work`` is the pairs evaluated and whose ``rays``
+        the shadow rays cast. ``pixel_list`` (the list of each pixel) may be a device buffer,
+        uploaded once per render. ``rr_tau``: the visibility roulette's threshold (vrl/pair.h)."""
         ctx, eye = self.dctx.ctx, self.eye
         if not isinstance(pixel_list, cl.Buffer):
             pixel_list = read_only_buffer(ctx, pixel_list, np.int32)
@@ -23,7 +24,8 @@ class Gather(PixelStage):
                             np.int32(eye.num_pixels), pixel_list, read_only_buffer(ctx, offsets, np.int32),
                             read_only_buffer(ctx, list_vrl, np.int32),
                             read_only_buffer(ctx, list_weight, np.float32), np.uint32(seed),
-                            np.uint32(pass_index), np.int32(kvv), np.int32(kvs))
+                            np.uint32(pass_index), np.int32(kvv), np.int32(kvs),
+                            np.float32(rr_tau))
 
     def render(self, *args):
         """enqueue() and wait: (image, NaN/Inf pair count)."""

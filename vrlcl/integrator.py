@@ -51,6 +51,8 @@ class Settings:
     k_vs: int = 2               # samples per pair, medium→surface part
     gather_k: int = 1           # samples per pair and part in the gather (C.4; ξ² rescaled by
                                 # κ = max(k_vv, k_vs)/gather_k where the clustering reads it)
+    visibility_rr: float = 1.0  # gather: roulette on the shadow ray of a connection below this
+                                # × the pixel's mean unoccluded contribution (vrl/pair.h; 0 = off)
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
@@ -65,6 +67,8 @@ class Settings:
             if getattr(self, name) < (2 if name in ("k_vv", "k_vs") else 1):
                 raise VrlclError(f"--{name.replace('_', '-')} must be at least "
                                  f"{2 if name in ('k_vv', 'k_vs') else 1}")
+        if not (self.visibility_rr >= 0 and np.isfinite(self.visibility_rr)):
+            raise VrlclError("--visibility-rr must be a finite number >= 0")
         for name, low, kind in (("slices", 1, int), ("alpha", 1, float)):
             v = getattr(self, name)
             if v != "auto":
@@ -88,6 +92,8 @@ class PassStats:
     vrls: int = 0
     n_prep: int = 0
     n_rend: int = 0
+    rays_prep: int = 0          # shadow rays cast by the sample matrix
+    rays_rend: int = 0          # ... and by the gather
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
     wall: float = 0.0           # the whole pass, host and device, seconds
@@ -322,7 +328,7 @@ class Renderer:
         for name in self.layers:
             images[name], nonfinite[name] = pending[name].result(), pending[name].nonfinite
         if "vrl" in pending and st.vrls:
-            st.n_rend = pending["vrl"].work
+            st.n_rend, st.rays_rend = pending["vrl"].work, pending["vrl"].rays
         with clock.host("film"):
             self.film.add_pass(images, nonfinite=nonfinite)
         self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
@@ -380,11 +386,12 @@ class Renderer:
             # pairs counted on the device: pixels without an eye segment in a medium or a
             # surface end cost nothing in the matrix or the gather (the sky around the box)
             st.n_prep = N * pm.work       # rows whose pixel has work, counted on the device
+            st.rays_prep = pm.rays
             st.mean_clusters = float(np.mean(c.clusters_per_slice[:S])) if S else 0.0
             st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
             self.last_clustering = c
         p = self.gather.enqueue(self._vrl_buf, self._pixel_list, offsets, list_vrl, list_weight,
-                                seed, k, s.gather_k, s.gather_k)
+                                seed, k, s.gather_k, s.gather_k, s.visibility_rr)
         clock.device("gather", p.event)
         return p
 
@@ -429,6 +436,8 @@ class Renderer:
         return {"passes": self.film.passes,
                 "n_prep": int(prior.get("n_prep", 0) + sum(h.n_prep for h in self.history)),
                 "n_rend": int(prior.get("n_rend", 0) + sum(h.n_rend for h in self.history)),
+                "rays_prep": int(prior.get("rays_prep", 0) + sum(h.rays_prep for h in self.history)),
+                "rays_rend": int(prior.get("rays_rend", 0) + sum(h.rays_rend for h in self.history)),
                 "vrls": int(prior.get("vrls", 0) + sum(h.vrls for h in self.history)),
                 "wall": float(prior.get("wall", 0.0) + sum(h.wall for h in self.history)),
                 "seconds": secs}
@@ -445,6 +454,10 @@ class Renderer:
             "vrls_total": t["vrls"],
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
                                  "total": t["n_prep"] + t["n_rend"]},
+            "shadow_rays": {"preprocessing": t["rays_prep"], "rendering": t["rays_rend"],
+                            "per_pair_preprocessing": t["rays_prep"] / max(t["n_prep"], 1),
+                            "per_pair_rendering": t["rays_rend"] / max(t["n_rend"], 1),
+                            "clear_media": list(self.dscene.clear_media)},
             "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"]},
             "slicing": self.slicing_info,
             "eye_segments_dropped": self.eye.dropped_segments,
@@ -452,6 +465,7 @@ class Renderer:
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
                           "gather_pairs": self.gather.nonfinite if self.gather else 0},
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
+                          "rays_prep": h.rays_prep, "rays_rend": h.rays_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
                           "seconds": h.seconds, "wall": h.wall} for h in self.history],
         }

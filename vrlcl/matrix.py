@@ -10,23 +10,23 @@ class SampleMatrix:
     def __init__(self, dctx, dscene, eye):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
         self.kernel = dctx.program("eval_matrix.cl").kernel("eval_matrix")
-        self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 8)
+        self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 12)
         self.nonfinite = 0
 
     def enqueue(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
         """Launch the matrix of the pixels ``rows`` against the pass' VRLs: a stage.Pending whose
         result() is (A, xi2), float32 (R, N), and whose ``work`` is the rows whose pixel has
-        gather work (N_prep = N × work)."""
+        gather work (N_prep = N × work), and whose ``rays`` are the shadow rays it cast."""
         ctx, q = self.dctx.ctx, self.dctx.queue
         R, N = len(rows), int(num_vrls)
         A = np.zeros((R, N), np.float32)
         xi2 = np.zeros((R, N), np.float32)
-        counts = np.zeros(2, np.int32)
+        counts = np.zeros(3, np.int32)
         if R == 0 or N == 0:
             return Pending(self, None, [], (A, xi2), counts)
         a_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, A.nbytes)
         x_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, xi2.nbytes)
-        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
+        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 12)
         ev = launch(q, self.kernel, N * R, *self.dscene.args(), vrl_buf, np.int32(N),
                     self.eye.segments, self.eye.hits, np.int32(self.eye.max_segments),
                     read_only_buffer(ctx, rows, np.int32), np.int32(R), np.uint32(seed),

@@ -15,6 +15,13 @@
  * surface found first; only a segment that meets a null surface is walked with closest-hit
  * queries, one per crossing (at most VIS_MAX_CROSSINGS, beyond which it counts as blocked).
  *
+ * Shortcuts that cast no ray (each exact, not an approximation):
+ *  - both ends strictly inside the hull box (SceneInfo hl, hh) and no inner geometry;
+ *  - (vis_clear_medium) both ends in one medium of SceneInfo.clear_media: the inside of one convex
+ *    shape that holds no other geometry (vrlcl/scene/convex.py), so the segment stays in it.
+ * shadow_transmittance_counted adds the traversal queries it makes to *rays (the sidecar's
+ * shadow rays per pair).
+ *
  * Helpers are prefixed vis_ (kernels/vrl/media.h owns the medium_* names).
  */
 #pragma once
@@ -51,7 +58,21 @@ ALWAYS_INLINE int vis_inside_hull(const SceneInfo* i, float3 p)
     return p.x > i->hlx && p.x < i->hhx && p.y > i->hly && p.y < i->hhy && p.z > i->hlz && p.z < i->hhz;
 }
 
-ALWAYS_INLINE float3 shadow_transmittance(const Scene* s_all, float3 from, float3 to, int medium)
+/* Both ends lie in medium a == b, one of SceneInfo.clear_media (bit a): no surface between them. */
+ALWAYS_INLINE int vis_clear_medium(const Scene* s, int a, int b)
+{
+    return a == b && a >= 0 && a < 32 && ((s->info.clear_media >> (uint)a) & 1u);
+}
+
+/* exp(-sigma_t d) of a connection of length d inside one medium (NO_MEDIUM: 1). */
+ALWAYS_INLINE float3 vis_free_transmittance(const Scene* s, int medium, float d)
+{
+    if (medium < 0) return (float3)(1.0f);
+    return vis_exp_neg(vm_scale(vis_sigma_t(s, medium), d));
+}
+
+ALWAYS_INLINE float3 shadow_transmittance_counted(const Scene* s_all, float3 from, float3 to,
+                                                  int medium, int* rays)
 {
     /* Both ends inside the (convex) hull box: the segment cannot meet the triangles on the box's
      * faces (a closed room's walls), so it is traced against the inner BVH, which lacks them;
@@ -71,6 +92,7 @@ ALWAYS_INLINE float3 shadow_transmittance(const Scene* s_all, float3 from, float
     }
     const float tmax = 1.0f - VIS_END_EPS;
     float3 d = vm_sub(to, from);
+    *rays += 1;
     int first = scene_any_shape(s, from, d, 0.0f, tmax);
     if (first < 0) {                                   /* clear: one medium, one ray */
         if (medium < 0) return (float3)(1.0f);
@@ -84,6 +106,7 @@ ALWAYS_INLINE float3 shadow_transmittance(const Scene* s_all, float3 from, float
     for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
         float3 dd = to - o;
         Hit h;
+        *rays += 1;
         if (!scene_intersect_range(s, o, dd, 0.0f, tmax, &h))
             return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
         __global const Shape* sh = s->shapes + h.shape;
@@ -97,4 +120,10 @@ ALWAYS_INLINE float3 shadow_transmittance(const Scene* s_all, float3 from, float
             return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
     }
     return (float3)(0.0f);
+}
+
+ALWAYS_INLINE float3 shadow_transmittance(const Scene* s, float3 from, float3 to, int medium)
+{
+    int rays = 0;
+    return shadow_transmittance_counted(s, from, to, medium, &rays);
 }

@@ -106,9 +106,10 @@ __kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const Ey
     eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
     Rng r = rng_init(seed, 0, gid, 5, 0);
     Rng r_parts = r;
-    PairEstimate vv = pair_estimate(&s, vr, segs, &eh_vv, K, K, &r_parts);
-    PairEstimate vs = pair_estimate(&s, vr, segs, &eh_vs, K, K, &r_parts);
-    PairEstimate pe = pair_estimate(&s, vr, segs, &eh, K, K, &r);
+    VisBudget b = vis_budget(0.0f);    /* every connection traced, as in the matrix */
+    PairEstimate vv = pair_estimate(&s, vr, segs, &eh_vv, K, K, 1.0f, &b, &r_parts);
+    PairEstimate vs = pair_estimate(&s, vr, segs, &eh_vs, K, K, 1.0f, &b, &r_parts);
+    PairEstimate pe = pair_estimate(&s, vr, segs, &eh, K, K, 1.0f, &b, &r);
     out[4 * gid] = vv.mean;
     out[4 * gid + 1] = vs.mean;
     out[4 * gid + 2] = pe.mean;

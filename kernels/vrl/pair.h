@@ -9,7 +9,8 @@
  * (§5, Mitsuba's luminance weights); the RGB estimate is the same mean in RGB.
  * Connections: shadow_transmittance from the VRL point (in the VRL's medium) to the eye point;
  * from x_s (offset to y's side, in the medium on that side) to y. A sample whose unoccluded
- * factor is 0 casts no shadow ray. Units: radiance W/(m² sr). */
+ * factor is 0 casts no shadow ray, nor does a connection inside a clear medium
+ * (geometry/visibility.h); the others may be rouletted (VisBudget). Units: radiance W/(m² sr). */
 #pragma once
 #include "common/scene.h"
 #include "common/rng.h"
@@ -23,8 +24,54 @@ typedef struct {
     float xi2;      /* ξ̂²: unbiased variance of the mean, on luminance (§5) */
 } PairEstimate;
 
+/* Russian roulette on a connection's visibility (issue 10). A connection whose unoccluded
+ * contribution to the pixel, c = weight · luminance(f) / K, lies below tau × the mean c of the
+ * pixel's connections so far (sum / n) casts its shadow ray with probability
+ * q = c n / (tau · sum) and weighs the result by 1/q; otherwise it contributes 0. The decision
+ * uses only unoccluded values and a fresh uniform, so E[V·1{ξ<q}/q] = V given everything else:
+ * unbiased. It adds at most tau · (sum/n) · c of variance per connection, a share of about tau/n
+ * of the pixel's squared estimate. tau = 0 (the sample matrix) traces every connection. `rays`
+ * counts the traversal queries made. */
+typedef struct {
+    float tau;      /* roulette threshold relative to the running mean (0: off) */
+    float weight;   /* the pair's weight in the pixel (W_C / w_rep), times 1/K */
+    float sum;      /* Σ c of the pixel's connections so far */
+    float n;        /* their number */
+    int rays;       /* shadow-ray traversal queries cast */
+} VisBudget;
+
+ALWAYS_INLINE VisBudget vis_budget(float tau)
+{
+    VisBudget b;
+    b.tau = tau;
+    b.weight = 1.0f;
+    b.sum = 0.0f;
+    b.n = 0.0f;
+    b.rays = 0;
+    return b;
+}
+
+/* T_conn·V of a connection from `from` (in medium mf) to `to` (in medium mt) of unoccluded
+ * contribution f and length dist, under the budget's roulette. */
+ALWAYS_INLINE float3 pair_visibility(const Scene* s, float3 from, float3 to, int mf, int mt,
+                                     float dist, float3 f, VisBudget* b, Rng* rng)
+{
+    float c = b->weight * luminance(f);
+    float mean_tau = b->tau * b->sum;           /* tau · mean · n */
+    b->sum += c;
+    b->n += 1.0f;
+    if (vis_clear_medium(s, mf, mt)) return vis_free_transmittance(s, mf, dist);
+    float inv_q = 1.0f;
+    if (c > 0.0f && c * (b->n - 1.0f) < mean_tau) {
+        float q = c * (b->n - 1.0f) / mean_tau;
+        if (rng_next(rng) >= q) return (float3)(0.0f);
+        inv_q = 1.0f / q;
+    }
+    return shadow_transmittance_counted(s, from, to, mf, &b->rays) * inv_q;
+}
+
 ALWAYS_INLINE float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global const EyeSegment* segs,
-                             int nseg, float h_min, Rng* rng)
+                             int nseg, float h_min, VisBudget* b, Rng* rng)
 {
     float3 sum = (float3)(0.0f);
     for (int k = 0; k < nseg; ++k) {
@@ -35,12 +82,13 @@ ALWAYS_INLINE float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global
         float xi1 = rng_next(rng), xi2 = rng_next(rng);
         float3 f = vrl_vv_unoccluded_factor(vrl, mv, seg, me, h_min, xi1, xi2, &x, &y, &dist);
         if (f.x > 0.0f || f.y > 0.0f || f.z > 0.0f)
-            sum += f * shadow_transmittance(s, y, x, vrl.medium);
+            sum += f * pair_visibility(s, y, x, vrl.medium, seg.medium, dist, f, b, rng);
     }
     return sum;
 }
 
-ALWAYS_INLINE float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* eh, float h_min, Rng* rng)
+ALWAYS_INLINE float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* eh, float h_min,
+                                    VisBudget* b, Rng* rng)
 {
     float3 y;
     float dist;
@@ -55,12 +103,15 @@ ALWAYS_INLINE float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const Ey
     float3 fs = diffuse_eval(&s->bsdfs[sh->bsdf], n, wi, wo);
     if (!(fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f)) return (float3)(0.0f);
     int medium = medium_after(sh, n, wi, eh->medium);
-    return f * fs * shadow_transmittance(s, offset_ray(xs, n, wi), y, medium);
+    f *= fs;
+    return f * pair_visibility(s, offset_ray(xs, n, wi), y, medium, vrl.medium, dist, f, b, rng);
 }
 
-/* Â, ξ̂² and the RGB estimate of pair (pixel's chain, vrl) from K_vv + K_vs fresh samples. */
+/* Â, ξ̂² and the RGB estimate of pair (pixel's chain, vrl) from K_vv + K_vs fresh samples; weight
+ * is the pair's weight in the pixel's sum (for the budget's roulette). */
 ALWAYS_INLINE PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const EyeSegment* segs,
-                                  const EyeHit* eh, int kvv, int kvs, Rng* rng)
+                                  const EyeHit* eh, int kvv, int kvs, float weight, VisBudget* b,
+                                  Rng* rng)
 {
     PairEstimate pe;
     Medium mv = s->media[vrl.medium];
@@ -68,10 +119,11 @@ ALWAYS_INLINE PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const
     float3 rgb = (float3)(0.0f);
     float xi2 = 0.0f;
     if (eh->nseg > 0) {
+        b->weight = weight / (float)kvv;
         PairStats st = pair_stats_init();
         float3 acc = (float3)(0.0f);
         for (int k = 0; k < kvv; ++k) {
-            float3 f = pair_vv_sample(s, vrl, mv, segs, eh->nseg, h_min, rng);
+            float3 f = pair_vv_sample(s, vrl, mv, segs, eh->nseg, h_min, b, rng);
             acc += f;
             pair_stats_add(&st, luminance(f));
         }
@@ -79,10 +131,11 @@ ALWAYS_INLINE PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const
         xi2 += pair_stats_xi2(st);
     }
     if (eh->shape >= 0) {
+        b->weight = weight / (float)kvs;
         PairStats st = pair_stats_init();
         float3 acc = (float3)(0.0f);
         for (int k = 0; k < kvs; ++k) {
-            float3 f = pair_vs_sample(s, vrl, mv, eh, h_min, rng);
+            float3 f = pair_vs_sample(s, vrl, mv, eh, h_min, b, rng);
             acc += f;
             pair_stats_add(&st, luminance(f));
         }

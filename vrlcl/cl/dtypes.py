@@ -74,10 +74,12 @@ EMIT_TRI = struct("EmitTri", _xyz("p0") + _xyz("e1") + _xyz("e2") + _xyz("n") + 
 # medium. The hull box (hl, hh: the scene's AABB shrunk by a margin) bounds the region where a
 # connection with both ends inside the box cannot touch the triangles lying on the AABB's faces
 # (the walls of a closed room): such connections use the smaller "inner" BVH without them.
+# clear_media: bit m set where medium m < 32 fills the inside of one convex shape that holds no
+# other geometry, so two points in it see each other (vrlcl/scene/convex.py).
 SCENE_INFO = struct("SceneInfo", [("num_tris", I), ("num_spheres", I), ("num_nodes", I),
                                   ("num_emitters", I), ("num_emit_tris", I), ("max_depth", I),
                                   ("rr_depth", I), ("inner_num_tris", I)] + _xyz("bc") + [("br", F)]
-                    + _xyz("hl") + [("_pad1", F)] + _xyz("hh") + [("_pad2", F)])
+                    + _xyz("hl") + [("clear_media", U)] + _xyz("hh") + [("_pad2", F)])
 
 # --- light tracing --------------------------------------------------------------------------------
 # A Virtual Ray Light (§2): segment start s, unit direction d, length, medium, RGB power Φ

@@ -34,6 +34,10 @@ def add_parser(sub):
     r.add_argument("--gather-k", type=positive(int), default=1,
                    help="samples per pixel-VRL pair and part in the gather (default 1; the "
                         "matrix uses 2)")
+    r.add_argument("--visibility-rr", type=float, default=1.0, metavar="TAU",
+                   help="gather: Russian roulette on the shadow ray of a connection whose "
+                        "unoccluded contribution is below TAU x the pixel's mean (default 1; "
+                        "0 traces every one; unbiased either way)")
     r.add_argument("--components", default="direct,vrl,residual",
                    help="terms to render, comma-separated (default direct,vrl,residual; "
                         "e.g. vrl for the convergence experiments)")
@@ -59,7 +63,7 @@ def run(args):
     out.parent.mkdir(parents=True, exist_ok=True)
     settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
                                    alpha=args.alpha, beta=args.beta, seed=args.seed,
-                                   gather_k=args.gather_k,
+                                   gather_k=args.gather_k, visibility_rr=args.visibility_rr,
                                    components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
     state_path = integrator.state_path_for(out)
     if args.resume:

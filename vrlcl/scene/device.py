@@ -27,6 +27,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..bvh import build_bvh
+from .convex import clear_media
 from ..cl import dtypes
 from ..errors import VrlclError
 
@@ -267,6 +268,8 @@ class DeviceScene:
         info["inner_num_tris"] = self.inner_bvh.num_slots
         info["hlx"], info["hly"], info["hlz"] = self.hull_lo
         info["hhx"], info["hhy"], info["hhz"] = self.hull_hi
+        self.clear_media = [i for i in clear_media(self.scene, self.scene.media) if i < 32]
+        info["clear_media"] = sum(1 << i for i in self.clear_media)
         return info
 
     def _camera(self):
