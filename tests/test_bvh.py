@@ -112,6 +112,20 @@ def test_build_structure(n):
     assert seen == (b.stats.get("leaves", 0) if n else 0)
 
 
+@pytest.mark.parametrize("sample, sah", [(B.SAMPLE, 41.5436595660244), (None, 41.54211511694348)])
+def test_build_deterministic_and_sah(sample, sah):
+    """The same input gives the same tree, with every triangle once, and its SAH cost is no higher
+    than that of the numpy builder the numba one replaced (pinned: that builder's exact cost;
+    binning every element, sample=None, or large nodes from a strided sample)."""
+    B.warm_up()
+    tri = soup(20000, np.random.default_rng(11), 0.05)
+    a, b = B.build_bvh(tri, sample=sample), B.build_bvh(tri.copy(), sample=sample)
+    for f in ("nodes", "tris", "tri_index"):
+        assert getattr(a, f).tobytes() == getattr(b, f).tobytes()
+    assert np.array_equal(np.sort(a.tri_index[a.tri_index >= 0]), np.arange(len(tri)))
+    assert a.stats["sah"] <= sah * (1 + 1e-9)
+
+
 def test_build_50k_smoke():
     """A larger build (50k triangles) keeps every triangle exactly once and fits the device stack.
     Build time is measured by vrlcl.experiments.geometry, not tested here."""

@@ -1,18 +1,18 @@
-"""Bounding volume hierarchy: a binned-SAH binary tree built level by level with vectorised numpy,
-collapsed into an 8-wide BVH whose node tests are float8 SIMD on the device, with triangles in
-blocks of 4 (float4 SIMD). The device layout is documented in ``kernels/geometry/bvh.h``; this
-module is the only writer of it.
+"""Bounding volume hierarchy: a binned-SAH binary tree built level by level (compiled with
+numba), collapsed into an 8-wide BVH whose node tests are float8 SIMD on the device, with
+triangles in blocks of 4 (float4 SIMD). The device layout is documented in
+``kernels/geometry/bvh.h``; this module is the only writer of it.
 
 Build (``build_bvh``)
-    1. Binary tree, one level at a time: every open node of the level is binned at once (up to
-       ``NBINS`` bins per axis on the centroid bounds, fewer on levels of small nodes; bin boxes by
-       ``np.minimum.at``; nodes over ``SAMPLE`` elements binned from a strided sample), the SAH
-       cost of every split plane of every node is a prefix scan over the bins, and the elements
-       are partitioned in place with cumulative sums (no sort, no per-primitive Python loop).
-       Leaf costs count *blocks of 4* (``ceil(n/4)``), so the SAH prefers leaves that fill their
-       blocks. A node becomes a leaf when ``n <= 4``, or when ``n <= LEAF_MAX`` and its leaf cost
-       is no higher than the best split; nodes whose centroids coincide are split at the object
-       median.
+    1. Binary tree, one level at a time (``_build_levels``): every node of the level is binned
+       (up to ``NBINS`` bins per axis on the centroid bounds, fewer on levels of small nodes;
+       nodes over ``SAMPLE`` elements binned from a strided sample), the SAH cost of every split
+       plane is a sweep over the bins, and the elements are partitioned stably into the next
+       level's array. Leaf costs count *blocks of 4* (``ceil(n/4)``), so the SAH prefers leaves
+       that fill their blocks. A node becomes a leaf when ``n <= 4``, or when ``n <= LEAF_MAX``
+       and its leaf cost is no higher than the best split; nodes whose centroids coincide are
+       split at the object median. (The float32 arithmetic is that of the numpy builder this
+       replaced, so the trees are the same bit for bit.)
     2. Collapse to 8-wide, one wide level at a time: starting from the two children of a binary
        node, the inner child of largest surface area is replaced by its two children until there
        are 8 children or only leaves.
@@ -23,8 +23,9 @@ Spheres are *not* in the BVH: scenes hold a handful of analytic spheres (a mirro
 ball, a spherical light), which the device tests in a short linear loop after traversal
 (``kernels/geometry/intersect.h``). A scene with many spheres should tessellate them.
 
-Measured on this 2-core machine (PoCL): 20k triangles in 0.1 s, 1M in about 6-8 s (the
-higher figure under load from other processes); ``vrlcl.experiments.geometry.benchmark_build``.
+Measured on this 2-core machine: 20k triangles in 0.03-0.07 s, 1M in about 2 s (more under load
+from other processes); ``vrlcl.experiments.geometry.benchmark_build``. The numba code compiles
+once (about 5 s, cached on disk afterwards): ``warm_up``.
 
 The winding of every triangle is kept (p0, e1 = p1 - p0, e2 = p2 - p0 in the original vertex
 order), so the geometric normal cross(e1, e2) is the one of the input mesh.
@@ -34,6 +35,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 log = logging.getLogger("vrlcl.bvh")
 
@@ -68,154 +70,178 @@ class Bvh:
 
 
 def _area(lo, hi):
+    """Surface areas of boxes (lo, hi) (..., 3); empty boxes give 0."""
     d = np.maximum(hi - lo, 0.0)
     return 2.0 * (d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0])
 
 
-def _area3(lo, hi):
-    """Surface area from per-component arrays (lists of 3), float32; empty boxes give 0."""
-    dx = np.maximum(hi[0] - lo[0], 0.0)
-    dy = np.maximum(hi[1] - lo[1], 0.0)
-    dz = np.maximum(hi[2] - lo[2], 0.0)
-    return 2.0 * (dx * dy + dy * dz + dz * dx)
-
-
 def _blocks(n):
+    """Blocks of 4 that n triangles fill."""
     return (n + (BLOCK - 1)) // BLOCK
 
 
-def _build_binary(lo, hi, nbins=NBINS, leaf_max=LEAF_MAX, ct=COST_TRAVERSAL, sample=None, bin_div=2):
-    """Binary binned-SAH tree over boxes (lo, hi) (N, 3) float32.
+@njit(cache=True)
+def _build_levels(eb, eid, nxt_b, nxt_id, go_right, ranges, out_lo, out_hi, kids, leaves, order,
+                  nbins, leaf_max, ct, sample, bin_div):
+    """Fill the binary tree's arrays (see ``_build_binary``), one level at a time: bin every node
+    of the level, pick its SAH split plane or make it a leaf, and partition its elements stably
+    into the next level. eb (N, 6) float32 boxes (lo xyz, hi xyz) and eid (N,) primitive ids are
+    the level's elements grouped by node, nodes in id order; nxt_b, nxt_id the next level's;
+    go_right (N,) scratch; ranges (2, N, 2) (start, count) per node of this and the next level.
+    Returns (nodes, levels)."""
+    bins = np.empty((3, nbins, 6), np.float32)   # per (binned axis, bin): box lo xyz, hi xyz
+    cnt = np.empty((3, nbins), np.int64)
+    r_area = np.empty(nbins, np.float32)         # per plane: area and count of the right side
+    r_cnt = np.empty(nbins, np.int64)
+    run = np.empty(6, np.float32)                # running box of a sweep over the bins
+    cmin, scale = np.empty(3, np.float32), np.empty(3, np.float32)
+    ranges[0, 0, 0], ranges[0, 0, 1] = 0, len(eid)
+    base, n_act, n_out, levels = 0, 1, 0, 0
+    while n_act > 0:
+        cur, nxt = ranges[levels % 2], ranges[(levels + 1) % 2]
+        levels += 1
+        m = 0
+        for k in range(n_act):
+            m += cur[k, 1]
+        nb = min(nbins, max(4, m // (bin_div * n_act)))     # fewer bins on levels of small nodes
+        child_base = base + n_act
+        n_child, pos = 0, 0
+        for k in range(n_act):
+            node, s, n = base + k, cur[k, 0], cur[k, 1]
+            # node box and bounds of the (doubled) centroids lo + hi, in registers
+            lx = ly = lz = cx0 = cy0 = cz0 = np.float32(np.inf)
+            hx = hy = hz = cx1 = cy1 = cz1 = np.float32(-np.inf)
+            for i in range(s, s + n):
+                lx, ly, lz = min(lx, eb[i, 0]), min(ly, eb[i, 1]), min(lz, eb[i, 2])
+                hx, hy, hz = max(hx, eb[i, 3]), max(hy, eb[i, 4]), max(hz, eb[i, 5])
+                x, y, z = eb[i, 0] + eb[i, 3], eb[i, 1] + eb[i, 4], eb[i, 2] + eb[i, 5]
+                cx0, cy0, cz0 = min(cx0, x), min(cy0, y), min(cz0, z)
+                cx1, cy1, cz1 = max(cx1, x), max(cy1, y), max(cz1, z)
+            out_lo[node, 0], out_lo[node, 1], out_lo[node, 2] = lx, ly, lz
+            out_hi[node, 0], out_hi[node, 1], out_hi[node, 2] = hx, hy, hz
+            dx, dy, dz = (max(np.float64(hx) - lx, 0.0), max(np.float64(hy) - ly, 0.0),
+                          max(np.float64(hz) - lz, 0.0))
+            node_area = 2.0 * (dx * dy + dy * dz + dz * dx)
+            cmin[0], cmin[1], cmin[2] = cx0, cy0, cz0
+            scale[0], scale[1], scale[2] = (_bin_scale(nb, cx0, cx1), _bin_scale(nb, cy0, cy1),
+                                            _bin_scale(nb, cz0, cz1))
+
+            # SAH over centroid bins; nodes over `sample` elements binned from a strided sample
+            best_cost, best_axis, best_split = np.inf, 0, 0
+            if n > BLOCK:
+                stride = max(1, n // sample) if sample > 0 else 1
+                for a in range(3):
+                    for j in range(nb):
+                        cnt[a, j] = 0
+                        for c in range(3):
+                            bins[a, j, c], bins[a, j, 3 + c] = np.inf, -np.inf
+                for i in range(s, s + n, stride):
+                    for a in range(3):
+                        j = min(max(int((eb[i, a] + eb[i, 3 + a] - cmin[a]) * scale[a]), 0), nb - 1)
+                        cnt[a, j] += stride
+                        for c in range(3):
+                            bins[a, j, c] = min(bins[a, j, c], eb[i, c])
+                            bins[a, j, 3 + c] = max(bins[a, j, 3 + c], eb[i, 3 + c])
+                for a in range(3):
+                    # sweep right to left for the right sides, then left to right over the planes
+                    # (plane j: bins ..j left, j + 1.. right); first minimum: lowest axis, plane
+                    nr = 0
+                    for j in range(nb - 1, 0, -1):
+                        nr += cnt[a, j]
+                        r_area[j - 1], r_cnt[j - 1] = _grow(run, bins[a, j], j == nb - 1), nr
+                    nl = 0
+                    for j in range(nb - 1):
+                        nl += cnt[a, j]
+                        a_l = _grow(run, bins[a, j], j == 0)
+                        if nl > 0 and r_cnt[j] > 0:
+                            cost = (np.float64(a_l) * ((nl + BLOCK - 1) // BLOCK)
+                                    + np.float64(r_area[j]) * ((r_cnt[j] + BLOCK - 1) // BLOCK))
+                            if cost < best_cost:
+                                best_cost, best_axis, best_split = cost, a, j
+
+            # leaf (costs count blocks of 4), or split (at the object median if no plane separates)
+            has_split = best_cost < np.inf
+            leaf_cost = node_area * ((n + BLOCK - 1) // BLOCK)
+            if n <= BLOCK or (n <= leaf_max and (not has_split
+                                                 or leaf_cost <= ct * node_area + best_cost)):
+                leaves[node, 0], leaves[node, 1] = n_out, n
+                kids[node, 0], kids[node, 1] = -1, -1
+                for i in range(s, s + n):
+                    order[n_out] = eid[i]
+                    n_out += 1
+                continue
+            n_left = 0
+            a, c_a, s_a = best_axis, cmin[best_axis], scale[best_axis]
+            for i in range(s, s + n):
+                if has_split:
+                    r = int((eb[i, a] + eb[i, 3 + a] - c_a) * s_a) > best_split
+                else:
+                    r = i - s >= n // 2
+                go_right[i] = r
+                n_left += not r
+            # stable partition into the next level: the left child's elements, then the right's
+            pl, pr = pos, pos + n_left
+            for i in range(s, s + n):
+                if go_right[i]:
+                    t, pr = pr, pr + 1
+                else:
+                    t, pl = pl, pl + 1
+                for c in range(6):
+                    nxt_b[t, c] = eb[i, c]
+                nxt_id[t] = eid[i]
+            kids[node, 0], kids[node, 1] = child_base + n_child, child_base + n_child + 1
+            leaves[node, 0], leaves[node, 1] = -1, 0
+            nxt[n_child, 0], nxt[n_child, 1] = pos, n_left
+            nxt[n_child + 1, 0], nxt[n_child + 1, 1] = pos + n_left, n - n_left
+            n_child += 2
+            pos += n
+        eb, nxt_b = nxt_b, eb
+        eid, nxt_id = nxt_id, eid
+        base, n_act = child_base, n_child
+    return base, levels
+
+
+@njit(cache=True)
+def _bin_scale(nb, c0, c1):
+    """Bins per unit of centroid extent [c0, c1] for ``nb`` bins (0 where the extent is 0)."""
+    ext = np.float64(c1 - c0)
+    return np.float32(nb * (1.0 - 1e-6) / ext) if ext > 0 else np.float32(0)
+
+
+@njit(cache=True)
+def _grow(run, box, reset):
+    """Grow the running box ``run`` (6,) by ``box`` (after resetting it to ``box`` if ``reset``);
+    returns its surface area, in float32 arithmetic (as numpy on float32; empty: 0)."""
+    for c in range(3):
+        run[c] = box[c] if reset else min(run[c], box[c])
+        run[3 + c] = box[3 + c] if reset else max(run[3 + c], box[3 + c])
+    dx = max(run[3] - run[0], np.float32(0))
+    dy = max(run[4] - run[1], np.float32(0))
+    dz = max(run[5] - run[2], np.float32(0))
+    return np.float32(2) * (dx * dy + dy * dz + dz * dx)
+
+
+def _build_binary(tri, nbins=NBINS, leaf_max=LEAF_MAX, ct=COST_TRAVERSAL, sample=None, bin_div=2):
+    """Binary binned-SAH tree over the boxes of triangles ``tri`` (N, 3, 3) float32 (built by
+    ``_build_levels``).
 
     Returns a dict of per-node arrays (node ids in creation order, root 0): ``lo``, ``hi`` (n, 3),
     ``left``, ``right`` (-1 for leaves), ``leaf_start``, ``leaf_count`` (into ``order``), and
     ``order`` (primitive ids, leaves contiguous in creation order)."""
-    n_prim = len(lo)
-    # active elements, grouped by node (contiguous, nodes in id order within the level);
-    # per element: primitive id and box (rows lo x, y, z, hi x, y, z); centroid*2 = lo + hi
-    idx = np.arange(n_prim, dtype=np.int32)
-    box = np.ascontiguousarray(np.concatenate([lo.T, hi.T]).astype(np.float32))
-    node_of = np.zeros(n_prim, dtype=np.int32)
-    starts = np.zeros(1, dtype=np.int64)
-    counts = np.array([n_prim], dtype=np.int64)
-    base = 0
-    rec = {k: [] for k in ("lo", "hi", "left", "right", "leaf_start", "leaf_count")}
-    order, n_out = [], 0
-    nlev = 0
-    while len(counts):
-        nlev += 1
-        n_act = len(counts)
-        m = len(idx)
-        cen = box[0:3] + box[3:6]
-        nbox = np.concatenate([np.minimum.reduceat(box[0:3], starts, axis=1),
-                               np.maximum.reduceat(box[3:6], starts, axis=1)])   # (6, n_act)
-        cmin = np.minimum.reduceat(cen, starts, axis=1)
-        cmax = np.maximum.reduceat(cen, starts, axis=1)
-        ext = (cmax - cmin).astype(np.float64)
-        node_area = _area3(nbox[0:3].astype(np.float64), nbox[3:6].astype(np.float64))
-
-        # bin every element on every axis (centroid bins). Bins per axis: NBINS, fewer when the
-        # level's nodes are small (the per-bin work then stays proportional to the elements).
-        # Large nodes are binned from a strided sample of about `sample` elements (counts
-        # weighted by the stride); the partition below still bins every element.
-        nb = int(min(nbins, max(4, m // (bin_div * n_act))))
-        scale = np.where(ext > 0, nb * (1.0 - 1e-6) / np.where(ext > 0, ext, 1.0), 0.0).astype(np.float32)
-        ncol = 3 * n_act                                   # bin table columns: (axis, node)
-        nk = nb * ncol
-        rank = np.arange(m) - starts[node_of]
-        stride = np.maximum(1, counts // sample) if sample else np.ones_like(counts)
-        if stride.max() > 1:
-            sel_s = np.flatnonzero(rank % stride[node_of] == 0)
-            s_node, s_cen, s_box = node_of[sel_s], cen[:, sel_s], box[:, sel_s]
-            s_w = stride[s_node].astype(np.float64)
-        else:
-            s_node, s_cen, s_box, s_w = node_of, cen, box, None
-        blo = np.full((3, nk), np.inf, dtype=np.float32)
-        bhi = np.full((3, nk), -np.inf, dtype=np.float32)
-        cnt = np.zeros(nk, dtype=np.float64)
-        for a in range(3):
-            b = ((s_cen[a] - cmin[a][s_node]) * scale[a][s_node]).astype(np.int32)
-            np.clip(b, 0, nb - 1, out=b)
-            key = b * ncol + (s_node + a * n_act)
-            cnt += np.bincount(key, weights=s_w, minlength=nk)
-            for c in range(3):
-                np.minimum.at(blo[c], key, s_box[c])
-                np.maximum.at(bhi[c], key, s_box[3 + c])
-        cnt = cnt.reshape(nb, ncol)
-        blo = blo.reshape(3, nb, ncol)
-        bhi = bhi.reshape(3, nb, ncol)
-        cl = np.cumsum(cnt, axis=0)
-        nL = cl[:-1]
-        nR = cl[-1:] - nL
-        aL = _area3(np.minimum.accumulate(blo, axis=1)[:, :-1], np.maximum.accumulate(bhi, axis=1)[:, :-1])
-        aR = _area3(np.minimum.accumulate(blo[:, ::-1], axis=1)[:, ::-1][:, 1:],
-                    np.maximum.accumulate(bhi[:, ::-1], axis=1)[:, ::-1][:, 1:])
-        cost = aL * _blocks(nL) + aR * _blocks(nR)
-        cost[(nL == 0) | (nR == 0)] = np.inf                # (nb-1, 3 * n_act)
-        flat = cost.reshape(nb - 1, 3, n_act).transpose(2, 1, 0).reshape(n_act, 3 * (nb - 1))
-        best = np.argmin(flat, axis=1)
-        best_cost = flat[np.arange(n_act), best]
-        best_axis = best // (nb - 1)
-        best_split = best % (nb - 1)
-
-        leaf_cost = node_area * _blocks(counts)
-        split_cost = ct * node_area + best_cost
-        has_split = np.isfinite(best_cost)
-        is_leaf = (counts <= BLOCK) | ((counts <= leaf_max) & ((leaf_cost <= split_cost) | ~has_split))
-        median = ~is_leaf & ~has_split
-
-        # partition elements of split nodes: right = bin on the best axis above the split bin
-        # (object median where every centroid falls in one bin); stable within each side
-        e_axis = best_axis[node_of]
-        ar = np.arange(m)
-        b = ((cen[e_axis, ar] - cmin[e_axis, node_of]) * scale[e_axis, node_of]).astype(np.int32)
-        go_right = b > best_split[node_of]                  # (b is clipped to nb - 1 in effect)
-        if median.any():
-            med = median[node_of]
-            go_right = np.where(med, rank >= (counts // 2)[node_of], go_right)
-        n_right = np.bincount(node_of, weights=go_right, minlength=n_act).astype(np.int64)
-        n_left = counts - n_right
-        cr = np.cumsum(go_right) - go_right                 # rights before this element (global)
-        rank_r = cr - cr[starts][node_of]
-        pos = starts[node_of] + np.where(go_right, n_left[node_of] + rank_r, rank - rank_r)
-
-        split = ~is_leaf
-        n_split = int(split.sum())
-        child_base = base + n_act
-        j = np.cumsum(split) - 1
-        left = np.where(split, child_base + 2 * j, -1)
-        right = np.where(split, child_base + 2 * j + 1, -1)
-
-        # leaves: emit their elements in node order
-        leaf_elem = is_leaf[node_of]
-        lstart = np.full(n_act, -1, dtype=np.int64)
-        if is_leaf.any():
-            lc = counts * is_leaf
-            lstart[is_leaf] = n_out + (np.cumsum(lc) - lc)[is_leaf]
-            order.append(idx[leaf_elem])        # grouped by node already
-            n_out += int(lc.sum())
-        rec["lo"].append(nbox[0:3].T); rec["hi"].append(nbox[3:6].T)
-        rec["left"].append(left); rec["right"].append(right)
-        rec["leaf_start"].append(lstart)
-        rec["leaf_count"].append(np.where(is_leaf, counts, 0))
-
-        # next level: the partitioned order without the leaves' elements
-        if n_split == 0:
-            break
-        inv = np.empty(m, dtype=np.int64)
-        inv[pos] = np.arange(m)
-        sel = inv[~leaf_elem[inv]]
-        idx = idx[sel]
-        box = box[:, sel]
-        cc = np.stack([n_left[split], n_right[split]], axis=1).ravel()
-        counts = cc
-        starts = np.cumsum(cc) - cc
-        node_of = np.repeat(np.arange(len(cc), dtype=np.int32), cc)
-        base = child_base
-    out = {k: np.concatenate(v) for k, v in rec.items()}
-    out["order"] = np.concatenate(order) if order else np.zeros(0, dtype=np.int64)
-    out["levels"] = nlev
-    return out
+    n = len(tri)
+    box = np.empty((n, 6), np.float32)                         # (tri.min(axis=1) is slower)
+    np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2], out=box[:, :3])
+    np.maximum(np.maximum(tri[:, 0], tri[:, 1]), tri[:, 2], out=box[:, 3:])
+    out_lo, out_hi = np.empty((2 * n, 3), np.float32), np.empty((2 * n, 3), np.float32)
+    kids = np.empty((2 * n, 2), np.int64)                      # 2n - 1 nodes at most
+    leaves = np.empty((2 * n, 2), np.int64)                    # (leaf_start, leaf_count)
+    order = np.empty(n, np.int32)
+    m, levels = _build_levels(box, np.arange(n, dtype=np.int32), np.empty_like(box),
+                              np.empty(n, np.int32), np.empty(n, np.bool_),
+                              np.empty((2, n, 2), np.int64), out_lo, out_hi, kids, leaves, order,
+                              int(nbins), int(leaf_max), float(ct), int(sample or 0), int(bin_div))
+    return {"lo": out_lo[:m], "hi": out_hi[:m], "left": kids[:m, 0], "right": kids[:m, 1],
+            "leaf_start": leaves[:m, 0], "leaf_count": leaves[:m, 1], "order": order, "levels": levels}
 
 
 def _collapse(bt):
@@ -283,9 +309,7 @@ def build_bvh(triangles, spheres=None, nbins=NBINS, leaf_max=LEAF_MAX, cost_trav
         return Bvh(nodes.ravel(), np.zeros(BLOCK_FLOATS, np.float32), np.zeros(0, np.int32),
                    sph.ravel().copy(), np.arange(len(sph), dtype=np.int32), 1, 0, 1,
                    time.perf_counter() - t0, stats)
-    lo = tri.min(axis=1)
-    hi = tri.max(axis=1)
-    bt = _build_binary(lo, hi, nbins=nbins, leaf_max=leaf_max, ct=cost_traversal, sample=sample)
+    bt = _build_binary(tri, nbins=nbins, leaf_max=leaf_max, ct=cost_traversal, sample=sample)
     t1 = time.perf_counter()
     slots, child, max_stack = _collapse(bt)
     if max_stack + WIDTH > STACK_SIZE:
@@ -312,22 +336,19 @@ def build_bvh(triangles, spheres=None, nbins=NBINS, leaf_max=LEAF_MAX, cost_trav
     tri_index[dst] = bt["order"][src]
 
     # triangle blocks: [p0x p0y p0z e1x e1y e1z e2x e2y e2z] x 4 lanes
-    valid = tri_index >= 0
-    v = np.zeros((num_blocks * BLOCK, 3, 3), dtype=np.float32)
-    v[valid] = tri[tri_index[valid]]
-    p0 = v[:, 0]
-    e1 = np.where(valid[:, None], v[:, 1] - v[:, 0], 0.0).astype(np.float32)
-    e2 = np.where(valid[:, None], v[:, 2] - v[:, 0], 0.0).astype(np.float32)
-    comp = np.concatenate([p0, e1, e2], axis=1)          # (slots, 9)
-    tris_out = np.ascontiguousarray(comp.reshape(num_blocks, BLOCK, 9).transpose(0, 2, 1)).ravel()
+    v = tri[np.maximum(tri_index, 0)]
+    v[tri_index < 0] = 0.0
+    blk = np.ascontiguousarray(v.reshape(num_blocks, BLOCK, 3, 3).transpose(0, 2, 3, 1))
+    blk[:, 1:] -= blk[:, :1]                             # (block, p0 / e1 / e2, xyz, lane)
+    tris_out = blk.ravel()
 
     # wide nodes
     w = len(slots)
     nodes = np.zeros((w, NODE_FLOATS), dtype=np.float32)
     occ = slots >= 0
     sl = np.maximum(slots, 0)
-    blo = np.where(occ[..., None], bt["lo"][sl], EMPTY_LO).astype(np.float32)
-    bhi = np.where(occ[..., None], bt["hi"][sl], EMPTY_HI).astype(np.float32)
+    blo, bhi = bt["lo"][sl], bt["hi"][sl]
+    blo[~occ], bhi[~occ] = EMPTY_LO, EMPTY_HI
     for a in range(3):
         nodes[:, 16 * a:16 * a + 8] = blo[..., a]
         nodes[:, 16 * a + 8:16 * a + 16] = bhi[..., a]
@@ -344,11 +365,18 @@ def build_bvh(triangles, spheres=None, nbins=NBINS, leaf_max=LEAF_MAX, cost_trav
                time.perf_counter() - t0, stats)
 
 
+def warm_up():
+    """Compile (or load from numba's cache) the builder's numba code on a tiny input; returns the
+    seconds it took (about 5 s to compile on 2 cores, well under 1 s from the cache)."""
+    t0 = time.perf_counter()
+    build_bvh(np.random.default_rng(0).random((50, 3, 3)))
+    return time.perf_counter() - t0
+
+
 def sah_cost(nodes, blo, bhi, is_leaf_slot, nblk, child, occ):
     """SAH cost of the wide tree relative to its root box: expected wide-node tests plus block
     tests per ray (a diagnostic for comparing builds)."""
-    lo = np.where(occ[..., None], blo, np.inf).min(axis=(0, 1))
-    hi = np.where(occ[..., None], bhi, -np.inf).max(axis=(0, 1))
+    lo, hi = blo[0][occ[0]].min(axis=0), bhi[0][occ[0]].max(axis=0)     # the root's children
     root = _area(lo, hi)
     if root <= 0:
         return 0.0

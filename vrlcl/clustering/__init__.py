@@ -29,8 +29,9 @@ def compiled():
 
 def warm_up():
     """Compile (or load from numba's cache) the compiled parts of the host pipeline: the
-    refinement, the row sampler and the scene's convexity test. The first compile takes ~30 s on 2 cores; ``./vrl`` runs
-    this once right after installing, so that no render waits for it."""
+    refinement, the row sampler, the BVH builder and the scene's convexity test. The first
+    compile takes about a minute on 2 cores; ``./vrl`` runs this once right after installing,
+    so that no render waits for it."""
     import time
     import numpy as np
     from ..slicing import RowSampler
@@ -40,8 +41,10 @@ def warm_up():
         cluster_pass(A, xi2, rows_slice, sizes, 16, method=method, beta=4.0,
                      rng=np.random.default_rng(0))
     RowSampler(np.repeat(np.arange(3), 100)).pick(10.0, np.random.default_rng(0))
+    from ..bvh import warm_up as bvh_warm_up
     from ..scene.convex import _all_separated
     _all_separated(np.zeros((1, 3, 3)), np.eye(3)[:1], np.zeros(1), 0.0)
+    bvh_warm_up()
     return time.perf_counter() - t0
 
 
