@@ -51,7 +51,7 @@ class Settings:
     k_vs: int = 2               # samples per pair, medium→surface part
     gather_k: int = 1           # samples per pair and part in the gather (C.4; ξ² rescaled by
                                 # κ = max(k_vv, k_vs)/gather_k where the clustering reads it)
-    visibility_rr: float = 1.0  # gather: roulette on the shadow ray of a connection below this
+    visibility_rr: float = 0.5  # gather: roulette on the shadow ray of a connection below this
                                 # × the pixel's mean unoccluded contribution (vrl/pair.h; 0 = off)
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form

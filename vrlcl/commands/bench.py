@@ -7,15 +7,20 @@
         reference, per method, and its wall-clock analogue, each method run in the same process
         on the same device, repeated over seeds; speed-ups over unclustered with error bars, a
         Markdown table, JSON and the Fig. 2 plot (see vrlcl.experiments.convergence).
-    vrlcl bench pairs SCENE [...]    VRL pair evaluations per second (with visibility)
-    vrlcl bench rays                 BVH closest-hit and shadow-ray rates, BVH build time
+    vrlcl bench pairs SCENE [...]    VRL pair evaluations per second (with visibility) on SCENE and
+                                     on a 20k-triangle fog scene, each over Embree's shadow-ray rate
+                                     (Mitsuba 3 llvm_ad_rgb) on its largest mesh: the headline ratio
+    vrlcl bench rays                 BVH closest-hit and shadow-ray rates beside Embree's on the
+                                     same incoherent rays, BVH build time
     vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
 
 Without a reference, c falls back to the per-pixel variance of one pass: passes use independent
 random numbers, so for an unbiased estimator the sample variance over P passes estimates the MSE
 of one pass (the tests check separately that all methods converge to the same image). The
 measurements are in :mod:`vrlcl.experiments` (``convergence``, ``pairs``, ``geometry``,
-``transport``); this module parses the arguments and prints the results.
+``transport``); this module parses the arguments and prints the results. The Mitsuba 3 comparisons
+run in ``$VRLCL_MITSUBA_PYTHON`` (see :mod:`vrlcl.experiments.pairs`); without Mitsuba they are
+skipped with a one-line note.
 """
 import json
 import sys
@@ -54,10 +59,14 @@ def add_parser(sub):
     p = bs.add_parser("pairs", help="VRL pair evaluations per second, with visibility, on SCENE "
                       "and on a 20k-triangle fog scene beside Mitsuba 3's Embree ray rates")
     p.add_argument("scene", nargs="?")
-    p.add_argument("--no-mitsuba", action="store_true", help="skip the Mitsuba 3 comparison")
     p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
     p.add_argument("--size", type=size, metavar="WxH", help="film override")
     p.add_argument("--passes", type=int, default=3)
+    p.add_argument("--rays", type=positive(int), default=1 << 21,
+                   help="shadow rays Embree traces on the mesh (default 2^21)")
+    p.add_argument("--visibility-rr", type=float, default=None, metavar="TAU",
+                   help="the gather's visibility roulette (default: the renderer's; 0 = off)")
+    _mitsuba_args(p)
     p.add_argument("--device")
     t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
                       "and equal-time efficiency against Mitsuba 3 volpath")
@@ -65,10 +74,16 @@ def add_parser(sub):
     t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
     t.add_argument("--json")
     t.add_argument("--device")
-    r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh and the 1M build time")
-    r.add_argument("--rays", type=int, default=1 << 20)
+    r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh beside Mitsuba 3's Embree "
+                      "on the same rays, and the 1M build time")
+    r.add_argument("--rays", type=positive(int), default=1 << 20)
     r.add_argument("--build-triangles", type=int, default=1_000_000)
+    _mitsuba_args(r)
     r.add_argument("--device")
+
+
+def _mitsuba_args(p):
+    p.add_argument("--no-mitsuba", action="store_true", help="skip the Mitsuba 3 comparison")
 
 
 def _load(args):
@@ -136,34 +151,97 @@ def _cmd_convergence(args):
     return 0
 
 
+def _mitsuba(args, ply, closest, shadow):
+    """Mitsuba's Embree rates on these rays, or None with a one-line note where there is no
+    Mitsuba or its llvm variant cannot run."""
+    if args.no_mitsuba:
+        return None
+    try:
+        return pairs.mitsuba_ray_rates(ply, closest, shadow)
+    except VrlclError as e:
+        print(f"vrlcl: note: no Mitsuba 3 comparison: {e}", file=sys.stderr)
+        return None
+
+
+def _median_rate(n, seconds):
+    import numpy as np
+    return n / float(np.median(seconds))
+
+
+def _main_mesh(scene):
+    """(T, 3, 3) world-space triangles of the scene's largest mesh (the brain, the bumpy sphere):
+    Embree's mesh for the comparison, traced between random points of its own bounding box."""
+    import numpy as np
+    meshes = [s for s in scene.shapes if s.kind == "mesh" and s.num_triangles]
+    if not meshes:
+        return np.zeros((0, 3, 3))
+    s = max(meshes, key=lambda s: s.num_triangles)
+    return np.asarray(s.vertices, float)[np.asarray(s.faces, np.int64)]
+
+
 def _cmd_pairs(args):
+    """Per scene (SCENE if given, then the mesh-fog scene): our unclustered pair rate, and
+    Embree's shadow-ray rate on the same triangles in the same run; the ratio is the headline."""
     import tempfile
+    from ..experiments import geometry as bg
     from ..scene import load_scene
-    rows = []
-    if args.scene:
-        rows.append((args.scene, *pairs.pair_rate(_load(args), args.passes, args.device), None))
     with tempfile.TemporaryDirectory() as tmp:
         xml, ntri = pairs.mesh_fog_scene(tmp)
-        rate, dev = pairs.pair_rate(load_scene(xml), args.passes, args.device)
-        mi = pairs.mitsuba_ray_rates(xml.parent / "mesh.ply") if not args.no_mitsuba else None
-        rows.append((f"mesh-fog ({ntri} triangles)", rate, dev, mi))
-    for name, rate, dev, mi in rows:
-        line = f"{name}: {rate / 1e6:.3f} M VRL pair evaluations/s (K = 2+2, with visibility) on {dev}"
-        if mi:
-            line += (f"; Mitsuba 3 Embree on the same mesh: {mi['shadow_rays_per_s'] / 1e6:.2f} M shadow "
-                     f"rays/s, {mi['closest_rays_per_s'] / 1e6:.2f} M closest-hit rays/s; "
-                     f"ratio pairs/shadow rays = {rate / mi['shadow_rays_per_s']:.2f}")
-        print(line)
+        scenes = ([(args.scene, _load(args))] if args.scene else []) + \
+                 [(f"mesh-fog ({ntri} triangles)", load_scene(xml))]
+        for i, (name, scene) in enumerate(scenes):
+            r = pairs.pair_rate(scene, args.passes, args.device, args.visibility_rr)
+            per = r["shadow_rays_per_pair"]
+            print(f"{name}: {r['pairs_per_s'] / 1e6:.3f} M VRL pair evaluations/s (K = 2+2, with "
+                  f"visibility, roulette tau {r['visibility_rr']:g}; median of {args.passes} passes) "
+                  f"on {r['device']}; {per:.2f} shadow rays per pair", flush=True)
+            tris = _main_mesh(scene)
+            if args.no_mitsuba or len(tris) == 0:
+                continue
+            ply = Path(tmp) / f"scene{i}.ply"
+            pairs.write_ply(tris, ply)
+            closest, shadow = bg.mesh_rays(tris, args.rays)
+            mi = _mitsuba(args, ply, closest, shadow)
+            if mi is None:
+                continue
+            sh = mi["shadow_rays_per_s"]
+            print(f"  Embree ({pairs.describe_mitsuba(mi)}) on the scene's largest mesh ({len(tris)} "
+                  f"triangles), {mi['rays']} incoherent shadow segments between uniform points of its "
+                  f"bounding box (occluded {mi['occluded_fraction']:.3f}): {sh / 1e6:.3f} M shadow rays/s; closest hit "
+                  f"{mi['closest_rays_per_s'] / 1e6:.3f} M rays/s")
+            print(f"  headline: vrlcl pairs/s / Embree shadow rays/s = {r['pairs_per_s'] / sh:.3f}; "
+                  f"vrlcl gather shadow rays/s / Embree shadow rays/s = {r['pairs_per_s'] * per / sh:.3f}"
+                  f" ({mi['variant']})", flush=True)
     return 0
 
 
 def _cmd_rays(args):
+    import tempfile
     from ..cl import DeviceContext
     from ..experiments import geometry as bg
     dctx = DeviceContext(args.device)
     tris = bg.bumpy_sphere_triangles()
-    res = bg.benchmark_rays(dctx, tris, n_rays=args.rays)
+    closest, shadow = bg.mesh_rays(tris, args.rays)
+    res = bg.benchmark_rays(dctx, tris, rays=(closest, shadow))
     print(json.dumps(res, indent=1, default=float))
+    with tempfile.TemporaryDirectory() as tmp:
+        ply = Path(tmp) / "mesh.ply"
+        if not args.no_mitsuba:
+            pairs.write_ply(tris, ply)
+        mi = _mitsuba(args, ply, closest, shadow)
+    if mi:
+        n = res["rays"]
+        ours = {"closest": _median_rate(n, res["seconds"]["closest"]),
+                "shadow": _median_rate(n, res["seconds"]["shadow"])}
+        print(f"the same {n} rays, medians of 3 launches; Embree: {pairs.describe_mitsuba(mi)}")
+        print(f"{'':>24} {'vrlcl M rays/s':>15} {'Embree M rays/s':>16} {'vrlcl/Embree':>13} "
+              f"{'hit fraction vrlcl / Embree':>28}")
+        table = [("closest hit", ours["closest"], mi["closest_rays_per_s"], "hit_fraction"),
+                 ("closest hit, Mitsuba SI", ours["closest"], mi["closest_si_rays_per_s"], None),
+                 ("shadow", ours["shadow"], mi["shadow_rays_per_s"], "occluded_fraction")]
+        for label, a, b, frac in table:
+            fr = "" if frac is None else f"{res[frac]:.4f} / {mi[frac]:.4f}"
+            print(f"{label:>24} {a / 1e6:15.3f} {b / 1e6:16.3f} {a / b:13.3f} {fr:>28}")
     print(json.dumps(bg.benchmark_build(args.build_triangles), indent=1, default=float))
     return 0
 

@@ -34,9 +34,9 @@ def add_parser(sub):
     r.add_argument("--gather-k", type=positive(int), default=1,
                    help="samples per pixel-VRL pair and part in the gather (default 1; the "
                         "matrix uses 2)")
-    r.add_argument("--visibility-rr", type=float, default=1.0, metavar="TAU",
+    r.add_argument("--visibility-rr", type=float, default=0.5, metavar="TAU",
                    help="gather: Russian roulette on the shadow ray of a connection whose "
-                        "unoccluded contribution is below TAU x the pixel's mean (default 1; "
+                        "unoccluded contribution is below TAU x the pixel's mean (default 0.5; "
                         "0 traces every one; unbiased either way)")
     r.add_argument("--components", default="direct,vrl,residual",
                    help="terms to render, comma-separated (default direct,vrl,residual; "

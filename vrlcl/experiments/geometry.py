@@ -114,10 +114,19 @@ def transmittance(dctx, ds, p_from, p_to, medium):
     return out[:, :3]
 
 
-def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
-    """Build the BVH over ``triangles`` and time closest-hit and shadow rays. Returns a dict:
-    ``build_seconds``, ``closest_rays_per_s``, ``shadow_rays_per_s`` (best of ``repeats``
-    launches, after a warm-up), ``hit_fraction``, ``occluded_fraction``, sizes."""
+def mesh_rays(triangles, n_rays=1 << 20, seed=0):
+    """:func:`random_rays` over the bounding box of ``triangles`` (as float32, as the device
+    holds them): the rays of :func:`benchmark_rays`, to hand the same ones to another tracer."""
+    v = np.asarray(triangles, np.float32).reshape(-1, 3)
+    return random_rays(v.min(0), v.max(0), n_rays, seed)
+
+
+def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3, rays=None):
+    """Build the BVH over ``triangles`` and time closest-hit and shadow rays: ``rays`` =
+    (closest, shadow) arrays ((n, 8), :func:`random_rays` layout), else :func:`random_rays` over
+    the mesh's bounding box. Returns a dict: ``build_seconds``, ``closest_rays_per_s``,
+    ``shadow_rays_per_s`` (best of ``repeats`` launches, after a warm-up; ``seconds`` holds
+    each launch's time), ``hit_fraction``, ``occluded_fraction``, sizes."""
     from ..scene.device import DeviceScene
     t0 = time.perf_counter()
     ds = DeviceScene(dctx, mesh_scene(triangles))
@@ -126,7 +135,12 @@ def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
     k_closest, k_any = prg.closest_hits, prg.any_hits
     tri = ds.triangles
     lo, hi = tri.reshape(-1, 3).min(0), tri.reshape(-1, 3).max(0)
-    rays, shadow = random_rays(lo, hi, n_rays, seed)
+    if rays is None:
+        rays, shadow = random_rays(lo, hi, n_rays, seed)
+    else:
+        rays, shadow = (np.ascontiguousarray(a, np.float32) for a in rays)
+        n_rays = len(rays)
+        assert len(shadow) == n_rays, "as many shadow rays as closest-hit rays"
     mf = cl.mem_flags
     ctx, q = dctx.ctx, dctx.queue
     rb = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rays)
@@ -141,14 +155,15 @@ def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
 
     def timed(fn):
         fn(); q.finish()
-        best = np.inf
+        ts = []
         for _ in range(repeats):
             t = time.perf_counter(); fn(); q.finish()
-            best = min(best, time.perf_counter() - t)
-        return best
+            ts.append(time.perf_counter() - t)
+        return ts
 
-    tc = timed(lambda: k_closest(q, (n_rays,), None, *args, rb, n, ot, osh, op, on))
-    ta = timed(lambda: k_any(q, (n_rays,), None, *args, sb, n, oa))
+    tsc = timed(lambda: k_closest(q, (n_rays,), None, *args, rb, n, ot, osh, op, on))
+    tsa = timed(lambda: k_any(q, (n_rays,), None, *args, sb, n, oa))
+    tc, ta = min(tsc), min(tsa)
     t_out = np.empty(n_rays, np.float32); cl.enqueue_copy(q, t_out, ot)
     a_out = np.empty(n_rays, np.int32); cl.enqueue_copy(q, a_out, oa)
     return {
@@ -157,6 +172,7 @@ def benchmark_rays(dctx, triangles, n_rays=1 << 20, seed=0, repeats=3):
         "nodes": ds.bvh.num_nodes, "blocks": ds.bvh.num_blocks, "sah": ds.bvh.stats.get("sah"),
         "closest_rays_per_s": n_rays / tc, "shadow_rays_per_s": n_rays / ta,
         "hit_fraction": float((t_out >= 0).mean()), "occluded_fraction": float(a_out.mean()),
+        "seconds": {"closest": tsc, "shadow": tsa},
     }
 
 

@@ -1,10 +1,26 @@
 """VRL pair evaluations per second (``vrlcl bench pairs``): :func:`pair_rate` times the
 unclustered gather of a scene, :func:`mesh_fog_scene` writes the geometry-heavy scene it is also
 run on (a fog-filled box around a 20k-triangle bumpy sphere), and :func:`mitsuba_ray_rates`
-measures Mitsuba 3's Embree closest-hit and shadow ray rates on the same mesh in a subprocess, so
-that a pair rate can be read beside the ray rate of a production ray tracer.
+measures Mitsuba 3's Embree closest-hit and shadow ray rates on the same mesh and the same rays
+in a subprocess, so that a pair rate (and vrlcl's own ray rates, ``vrlcl bench rays``) can be
+read beside the ray rate of a production ray tracer measured in the same run.
+
+Mitsuba runs in the Python named by ``$VRLCL_MITSUBA_PYTHON`` (else this one, if it has
+Mitsuba). The rays are vrlcl's (:func:`vrlcl.experiments.geometry.random_rays`), handed over as
+``.npy`` files. In the ``llvm_ad_rgb`` variant they are traced as one wavefront each
+(``scene.ray_intersect_preliminary``, i.e. Embree's closest hit; ``scene.ray_intersect``, the
+same plus Mitsuba's SurfaceInteraction; ``scene.ray_test`` for the shadow segments, maxt = 1),
+timed around ``dr.eval`` + ``dr.sync_thread`` after a warm-up launch that holds the JIT compile,
+median of the repeats. The llvm variant needs an LLVM that can compile Dr.Jit's code: LLVM 15
+aborts (``LLVM ERROR: Cannot select: ... fminimum``), 14 is refused as too old; Debian's
+``libllvm19`` works, and :func:`mitsuba_env` points ``DRJIT_LIBLLVM_PATH`` at it when unset.
+Where llvm cannot run, the comparison says why in one line and is skipped (``scalar_rgb`` has no
+wavefront API, so it could only be timed through renders, which is not a ray rate).
 """
+import glob
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -40,76 +56,180 @@ MESH_FOG_XML = """<scene version="3.0.0">
 def mesh_fog_scene(folder, res=96):
     """A fog-filled box around a 20k-triangle bumpy sphere (written as PLY), lit by a point light:
     the pair-rate benchmark's geometry-heavy scene. Returns the XML path."""
-    import trimesh
     from .geometry import bumpy_sphere_triangles
-    from pathlib import Path
-    tris = bumpy_sphere_triangles()
-    mesh = trimesh.Trimesh(vertices=tris.reshape(-1, 3), faces=np.arange(len(tris) * 3).reshape(-1, 3),
-                           process=True)
     folder = Path(folder)
-    mesh.export(folder / "mesh.ply")
+    faces = write_ply(bumpy_sphere_triangles(), folder / "mesh.ply")
     xml = folder / "mesh-fog.xml"
     xml.write_text(MESH_FOG_XML.format(res=res))
-    return xml, len(mesh.faces)
+    return xml, faces
 
 
-def pair_rate(scene, passes=3, device=None):
-    """Median VRL pair evaluations per second of the unclustered gather (K = 2+2 samples per
-    pair, every sample with its shadow ray, as in the matrix and the earlier figures; the render
-    default gathers with 1+1), after a warm-up pass."""
+def pair_rate(scene, passes=3, device=None, visibility_rr=None):
+    """VRL pair evaluations per second of the unclustered gather (K = 2+2 samples per pair, with
+    visibility, as in the matrix and the earlier figures; the render default gathers with 1+1;
+    ``visibility_rr`` the gather's roulette, default the renderer's): median over ``passes``
+    passes after a warm-up pass. Returns a dict: ``pairs_per_s``, ``device``, ``pairs_per_pass``,
+    ``shadow_rays_per_pair`` and ``visibility_rr``."""
     from ..integrator import Renderer, Settings
-    r = Renderer(scene, Settings(method="unclustered", components=("vrl",), gather_k=2), device=device)
+    s = Settings(method="unclustered", components=("vrl",), gather_k=2)
+    if visibility_rr is not None:
+        s.visibility_rr = visibility_rr
+    r = Renderer(scene, s, device=device)
     r.render_pass()
-    rates = [st.n_rend / st.seconds["gather"] for st in (r.render_pass() for _ in range(passes))]
-    return float(np.median(rates)), r.dctx.description
+    stats = [r.render_pass() for _ in range(passes)]
+    n = sum(st.n_rend for st in stats)
+    return {"pairs_per_s": float(np.median([st.n_rend / st.seconds["gather"] for st in stats])),
+            "device": r.dctx.description, "pairs_per_pass": n / len(stats),
+            "shadow_rays_per_pair": sum(st.rays_rend for st in stats) / max(n, 1),
+            "visibility_rr": s.visibility_rr}
 
+
+def write_ply(triangles, path):
+    """(T, 3, 3) triangles as a PLY mesh (vertices merged) at ``path``; returns the face count."""
+    import trimesh
+    tri = np.asarray(triangles, np.float64).reshape(-1, 3, 3)
+    mesh = trimesh.Trimesh(vertices=tri.reshape(-1, 3), faces=np.arange(len(tri) * 3).reshape(-1, 3),
+                           process=True)
+    mesh.export(path)
+    return len(mesh.faces)
+
+
+# ------------------------------------------------------------------------------------------------
+# Mitsuba 3 side: runs in the Python that has Mitsuba (numpy and the standard library only)
+# ------------------------------------------------------------------------------------------------
+VARIANT = "llvm_ad_rgb"
 
 MITSUBA_RATES = r"""
 import json, sys, time
-import mitsuba as mi
-mi.set_variant("scalar_rgb")
-ply, spp, res = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-def scene(integrator):
-    return mi.load_dict({"type": "scene", "integrator": integrator,
-        "sensor": {"type": "perspective", "fov": 50,
-                   "to_world": mi.ScalarTransform4f().look_at([0, 0, 2.9], [0, 0, 0], [0, 1, 0]),
-                   "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
-                   "sampler": {"type": "independent", "sample_count": spp}},
-        "mesh": {"type": "ply", "filename": ply, "bsdf": {"type": "diffuse"}},
-        "light": {"type": "point", "position": [1.5, 2.0, 1.5]}})
-def timed(sc):
-    mi.render(sc, spp=1)
-    best = 1e30
-    for _ in range(3):
-        t = time.perf_counter(); mi.render(sc, spp=spp); best = min(best, time.perf_counter() - t)
-    return best
-import numpy as np
-sd = scene({"type": "aov", "aovs": "d:depth"})
-hit = float((np.array(mi.render(sd, spp=4))[..., 0] > 0).mean())   # only hits cast shadow rays
-t_depth = timed(sd)
-t1 = timed(scene({"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}))
-t9 = timed(scene({"type": "direct", "emitter_samples": 9, "bsdf_samples": 0}))
-n = res * res * spp
-print(json.dumps({"closest_rays_per_s": n / t_depth, "shadow_rays_per_s": 8 * n * hit / max(t9 - t1, 1e-9),
-                  "hit_fraction": hit,
-                  "t_depth": t_depth, "t_direct1": t1, "t_direct9": t9, "rays": n}))
+job = json.loads(sys.argv[1])
+def fail(msg):
+    print("VRLCL-MITSUBA-ERROR " + msg, file=sys.stderr); sys.exit(3)
+try:
+    import numpy as np
+    import drjit as dr
+    import mitsuba as mi
+except ImportError as e:
+    fail(f"{sys.executable} cannot import Mitsuba 3 ({e}): pip install mitsuba")
+try:
+    mi.set_variant(job["variant"])
+except (ImportError, AttributeError, ValueError) as e:
+    fail(f"variant {job['variant']} unavailable: {str(e).strip().splitlines()[-1] if str(e).strip() else e!r}")
+closest, shadow = np.load(job["closest"]), np.load(job["shadow"])
+n, repeats = len(closest), int(job["repeats"])
+scene = mi.load_dict({"type": "scene", "mesh": {"type": "ply", "filename": job["ply"]}})
+def rays(a):
+    col = lambda i: mi.Float(np.ascontiguousarray(a[:, i]))
+    r = mi.Ray3f(mi.Point3f(col(0), col(1), col(2)), mi.Vector3f(col(4), col(5), col(6)))
+    r.maxt = col(3)          # (Ray3f(o, d, x) would take x as the time)
+    dr.eval(r); dr.sync_thread()
+    return r
+def timed(fn, ray):
+    res = fn(ray); dr.eval(res); dr.sync_thread()     # warm-up: tracing + JIT compile
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter(); res = fn(ray); dr.eval(res); dr.sync_thread()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts)), ts, res
+rc, rs = rays(closest), rays(shadow)
+t_pre, ts_pre, pi = timed(scene.ray_intersect_preliminary, rc)
+t_si, ts_si, _ = timed(scene.ray_intersect, rc)
+t_sh, ts_sh, occ = timed(scene.ray_test, rs)
+try:
+    libllvm = sorted({l.split()[-1] for l in open("/proc/self/maps") if "libLLVM" in l})
+except OSError:
+    libllvm = []
+print("VRLCL-MITSUBA-RESULT " + json.dumps({
+    "variant": job["variant"], "mitsuba": mi.__version__, "drjit": dr.__version__,
+    "threads": dr.thread_count(), "rays": n, "libllvm": libllvm,
+    "method": "one wavefront per query, median of %d launches after a warm-up" % repeats,
+    "closest_rays_per_s": n / t_pre, "closest_si_rays_per_s": n / t_si, "shadow_rays_per_s": n / t_sh,
+    "hit_fraction": dr.count(pi.is_valid())[0] / n, "occluded_fraction": dr.count(occ)[0] / n,
+    "seconds": {"closest": ts_pre, "closest_si": ts_si, "shadow": ts_sh}}))
 """
 
+_LIBLLVM_GLOBS = ("/usr/lib/*-linux-gnu/libLLVM-19.so", "/usr/lib/*-linux-gnu/libLLVM.so.19*",
+                  "/usr/lib/llvm-19/lib/libLLVM*.so*")
 
-def mitsuba_ray_rates(ply, spp=64, res=256):
-    """Mitsuba 3 (scalar_rgb, Embree inside) on the same mesh: closest-hit rays/s from an `aov`
-    depth render, shadow rays/s from the extra time of a `direct` render with 9 emitter samples
-    over one with 1 (8 more shadow rays per sample, each with its light sample and BSDF
-    evaluation). The closest-hit rate includes Mitsuba's per-sample overhead (sampler, film), so
-    Embree's raw rate is higher. None if no Mitsuba."""
-    import subprocess
+
+def libllvm19():
+    """Debian's libLLVM 19 (package ``libllvm19``) if installed, else None."""
+    for pattern in _LIBLLVM_GLOBS:
+        for path in sorted(glob.glob(pattern)):
+            if os.path.isfile(path):
+                return path
+    return None
+
+
+def mitsuba_env():
+    """The environment for the Mitsuba subprocess: ``DRJIT_LIBLLVM_PATH`` set to libLLVM 19
+    where it is unset and :func:`libllvm19` finds one (older LLVMs abort Dr.Jit's llvm backend)."""
+    env = dict(os.environ)
+    if not env.get("DRJIT_LIBLLVM_PATH"):
+        path = libllvm19()
+        if path:
+            env["DRJIT_LIBLLVM_PATH"] = path
+    return env
+
+
+def find_mitsuba_python():
+    """``$VRLCL_MITSUBA_PYTHON`` if set (it must exist), else this interpreter if it has Mitsuba;
+    raises VrlclError (one line) otherwise."""
+    py = os.environ.get("VRLCL_MITSUBA_PYTHON")
+    if py:
+        if not os.path.exists(py):
+            raise VrlclError(f"VRLCL_MITSUBA_PYTHON={py} does not exist")
+        return py
     from .reference import mitsuba_python
-    try:
-        py = mitsuba_python()
-    except VrlclError:
-        return None
-    p = subprocess.run([py, "-c", MITSUBA_RATES, str(ply), str(spp), str(res)],
-                       capture_output=True, text=True, timeout=600)
-    if p.returncode != 0:
-        raise VrlclError(f"Mitsuba ray-rate run failed: {p.stderr.strip().splitlines()[-1:]}")
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return mitsuba_python()
+
+
+def _why(proc):
+    """One line saying why the Mitsuba subprocess failed."""
+    lines = [l.strip() for l in (proc.stderr or "").splitlines() if l.strip()]
+    llvm = [l for l in lines if l.startswith("LLVM ERROR") or l.startswith("jit_llvm_init()")]
+    if llvm:     # the LLVM found cannot compile Dr.Jit's code (abort) or is refused as too old
+        return (llvm[-1][:200] + " (the llvm variant needs a newer LLVM: install Debian's "
+                "libllvm19, or name one with DRJIT_LIBLLVM_PATH)")
+    for l in lines:
+        if l.startswith("VRLCL-MITSUBA-ERROR "):
+            return l[len("VRLCL-MITSUBA-ERROR "):]
+    sig = f"killed by signal {-proc.returncode}" if proc.returncode < 0 else f"exit status {proc.returncode}"
+    return sig + (f": {lines[-1][:200]}" if lines else "")
+
+
+def mitsuba_ray_rates(ply, closest, shadow, repeats=3, timeout=600):
+    """Mitsuba 3's Embree (llvm_ad_rgb, the variant users run) on the mesh ``ply`` and on vrlcl's
+    rays ``closest`` and ``shadow`` ((n, 8) float32, :func:`~vrlcl.experiments.geometry.random_rays`
+    layout), in a subprocess (see the module docstring). Returns a dict: ``variant``,
+    ``method``, ``closest_rays_per_s`` (Embree's closest hit), ``closest_si_rays_per_s`` (with
+    Mitsuba's SurfaceInteraction), ``shadow_rays_per_s``, ``hit_fraction``,
+    ``occluded_fraction``, ``threads``, versions. Raises VrlclError with a one-line reason if
+    there is no Mitsuba or it fails."""
+    import subprocess
+    import tempfile
+    py = find_mitsuba_python()
+    env = mitsuba_env()
+    with tempfile.TemporaryDirectory() as tmp:
+        job = {"ply": str(Path(ply).resolve()), "closest": os.path.join(tmp, "closest.npy"),
+               "shadow": os.path.join(tmp, "shadow.npy"), "repeats": int(repeats), "variant": VARIANT}
+        np.save(job["closest"], np.ascontiguousarray(closest, np.float32))
+        np.save(job["shadow"], np.ascontiguousarray(shadow, np.float32))
+        try:
+            p = subprocess.run([py, "-c", MITSUBA_RATES, json.dumps(job)], capture_output=True,
+                               text=True, timeout=timeout, env=env)
+        except subprocess.TimeoutExpired:
+            raise VrlclError(f"Mitsuba 3 ray rates ({py}): timed out after {timeout} s") from None
+        except OSError as e:
+            raise VrlclError(f"Mitsuba 3 ray rates: cannot run {py}: {e.strerror or e}") from None
+    for line in reversed(p.stdout.splitlines() if p.returncode == 0 else []):
+        if line.startswith("VRLCL-MITSUBA-RESULT "):
+            return json.loads(line[len("VRLCL-MITSUBA-RESULT "):])
+    raise VrlclError(f"Mitsuba 3 ray rates ({py}): {_why(p)}")
+
+
+def describe_mitsuba(mi):
+    """One line naming Mitsuba's variant, threads, LLVM and how its rates were measured."""
+    s = f"Mitsuba {mi['mitsuba']} {mi['variant']}, {mi['threads']} threads, {mi['method']}"
+    if mi.get("libllvm"):
+        s += f", {', '.join(os.path.basename(p) for p in mi['libllvm'])}"
+    return s
