@@ -123,3 +123,24 @@ def test_visibility_roulette_is_unbiased(dctx):
     zs = stats.norm.ppf(stats.t.cdf(tstat, passes - 1))
     p = stats.chi2.sf(np.sum(zs ** 2), len(zs))
     assert p > 1e-3, (p, zs)
+
+
+def test_bench_roulette_reports_fewer_rays_with_the_roulette(dctx):
+    from vrlcl.experiments.pairs import roulette
+
+    def scene():
+        sc = load_scene("scenes/cornell-fog.xml")
+        sc.camera.width = sc.camera.height = 16
+        return sc
+    rows = roulette(scene, [0.0, 2.0], passes=2, method="unclustered")
+    assert [r["tau"] for r in rows] == [0.0, 2.0]
+    assert rows[0]["wall_x_var"] == rows[0]["gather_x_var"] == 1.0
+    assert 0 < rows[1]["rays_per_pair"] < rows[0]["rays_per_pair"]
+    assert all(r["var"] > 0 and r["wall_seconds"] > 0 for r in rows)
+
+
+@pytest.mark.parametrize("tau", [-1.0, float("nan"), float("inf")])
+def test_a_bad_roulette_threshold_is_refused(tau):
+    from vrlcl.errors import VrlclError
+    with pytest.raises(VrlclError, match="visibility-rr"):
+        Settings(visibility_rr=tau).validate()

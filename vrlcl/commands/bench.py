@@ -12,6 +12,7 @@
                                      (Mitsuba 3 llvm_ad_rgb) on its largest mesh: the headline ratio
     vrlcl bench rays                 BVH closest-hit and shadow-ray rates beside Embree's on the
                                      same incoherent rays, BVH build time
+    vrlcl bench roulette SCENE       the gather's visibility roulette: rays per pair, wall x var
     vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
 
 Without a reference, c falls back to the per-pixel variance of one pass: passes use independent
@@ -68,10 +69,21 @@ def add_parser(sub):
                    help="the gather's visibility roulette (default: the renderer's; 0 = off)")
     _mitsuba_args(p)
     p.add_argument("--device")
+    o = bs.add_parser("roulette", help="the gather's visibility roulette: rays per pair and "
+                      "wall x variance per threshold, renders interleaved pass by pass")
+    o.add_argument("scene")
+    o.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    o.add_argument("--size", type=size, metavar="WxH", help="film override")
+    o.add_argument("--taus", default="0,0.5,1,2", help="thresholds, comma-separated; the first is "
+                   "the baseline (default 0,0.5,1,2)")
+    o.add_argument("--passes", type=positive(int), default=12)
+    o.add_argument("--method", default="adaptive", choices=["adaptive", "fixed", "unclustered"])
     t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
                       "and equal-time efficiency against Mitsuba 3 volpath")
     t.add_argument("scenes", nargs="*", help="names in scenes/tests (default: all with references)")
     t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
+    t.add_argument("--repeats", type=positive(int), default=1, help="runs per scene, other seeds "
+                   "(the table shows medians)")
     t.add_argument("--json")
     t.add_argument("--device")
     r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh beside Mitsuba 3's Embree "
@@ -246,16 +258,36 @@ def _cmd_rays(args):
     return 0
 
 
+def _cmd_roulette(args):
+    try:
+        taus = [float(x) for x in args.taus.split(",") if x.strip()]
+    except ValueError:
+        raise VrlclError(f"--taus: not a list of numbers: '{args.taus}'") from None
+    rows = pairs.roulette(lambda: _load(args), taus, passes=args.passes, method=args.method)
+    print(f"{args.scene}, {args.method}, VRL layer, {args.passes} passes per tau, interleaved; "
+          f"ratios over tau = {taus[0]:g} (above 1: better)")
+    print(f"{'tau':>6} {'rays/pair':>10} {'var/pass':>11} {'gather s':>9} {'wall s':>7} "
+          f"{'gather x var':>13} {'wall x var':>11}")
+    for r in rows:
+        print(f"{r['tau']:6g} {r['rays_per_pair']:10.2f} {r['var']:11.4g} {r['gather_seconds']:9.2f} "
+              f"{r['wall_seconds']:7.2f} {r['gather_x_var']:13.2f} {r['wall_x_var']:11.2f}")
+    return 0
+
+
 def _cmd_transport(args):
     names = args.scenes or transport.reference_scene_names()
-    res = transport.transport(names, seconds=args.seconds, device=args.device)
+    res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats)
+    print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "
+          f"vrlcl), above 1: vrlcl wins")
     print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "
-          f"{'Mitsuba MSE':>11} {'s':>6} {'efficiency':>10}")
+          f"{'Mitsuba MSE':>11} {'s':>6} {'variant':>12} {'efficiency':>10}  each repeat")
     for name, r in res.items():
         d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
-        mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['efficiency_vs_mitsuba']:10.2f}"
-              if "mitsuba_mse" in r else f"{'(no Mitsuba)':>29}")
-        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}")
+        mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['mitsuba_variant']:>12} "
+              f"{r['efficiency_vs_mitsuba']:10.2f}  "
+              + " ".join(f"{x['efficiency_vs_mitsuba']:.2f}" for x in r["repeats"])
+              if "mitsuba_mse" in r else f"{'(no Mitsuba)':>42}")
+        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}", flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)
@@ -264,4 +296,4 @@ def _cmd_transport(args):
 
 def run(args):
     return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
-            "transport": _cmd_transport}[args.bench](args)
+            "roulette": _cmd_roulette, "transport": _cmd_transport}[args.bench](args)

@@ -6,18 +6,18 @@ in a subprocess, so that a pair rate (and vrlcl's own ray rates, ``vrlcl bench r
 read beside the ray rate of a production ray tracer measured in the same run.
 
 Mitsuba runs in the Python named by ``$VRLCL_MITSUBA_PYTHON`` (else this one, if it has
-Mitsuba). The rays are vrlcl's (:func:`vrlcl.experiments.geometry.random_rays`), handed over as
+Mitsuba; :func:`vrlcl.experiments.reference.mitsuba_python`). The rays are vrlcl's (:func:`vrlcl.experiments.geometry.random_rays`), handed over as
 ``.npy`` files. In the ``llvm_ad_rgb`` variant they are traced as one wavefront each
 (``scene.ray_intersect_preliminary``, i.e. Embree's closest hit; ``scene.ray_intersect``, the
 same plus Mitsuba's SurfaceInteraction; ``scene.ray_test`` for the shadow segments, maxt = 1),
 timed around ``dr.eval`` + ``dr.sync_thread`` after a warm-up launch that holds the JIT compile,
 median of the repeats. The llvm variant needs an LLVM that can compile Dr.Jit's code: LLVM 15
 aborts (``LLVM ERROR: Cannot select: ... fminimum``), 14 is refused as too old; Debian's
-``libllvm19`` works, and :func:`mitsuba_env` points ``DRJIT_LIBLLVM_PATH`` at it when unset.
+``libllvm19`` works, and :func:`vrlcl.experiments.reference.mitsuba_env` points
+``DRJIT_LIBLLVM_PATH`` at it when unset.
 Where llvm cannot run, the comparison says why in one line and is skipped (``scalar_rgb`` has no
 wavefront API, so it could only be timed through renders, which is not a ray rate).
 """
-import glob
 import json
 import os
 from pathlib import Path
@@ -147,42 +147,6 @@ print("VRLCL-MITSUBA-RESULT " + json.dumps({
     "seconds": {"closest": ts_pre, "closest_si": ts_si, "shadow": ts_sh}}))
 """
 
-_LIBLLVM_GLOBS = ("/usr/lib/*-linux-gnu/libLLVM-19.so", "/usr/lib/*-linux-gnu/libLLVM.so.19*",
-                  "/usr/lib/llvm-19/lib/libLLVM*.so*")
-
-
-def libllvm19():
-    """Debian's libLLVM 19 (package ``libllvm19``) if installed, else None."""
-    for pattern in _LIBLLVM_GLOBS:
-        for path in sorted(glob.glob(pattern)):
-            if os.path.isfile(path):
-                return path
-    return None
-
-
-def mitsuba_env():
-    """The environment for the Mitsuba subprocess: ``DRJIT_LIBLLVM_PATH`` set to libLLVM 19
-    where it is unset and :func:`libllvm19` finds one (older LLVMs abort Dr.Jit's llvm backend)."""
-    env = dict(os.environ)
-    if not env.get("DRJIT_LIBLLVM_PATH"):
-        path = libllvm19()
-        if path:
-            env["DRJIT_LIBLLVM_PATH"] = path
-    return env
-
-
-def find_mitsuba_python():
-    """``$VRLCL_MITSUBA_PYTHON`` if set (it must exist), else this interpreter if it has Mitsuba;
-    raises VrlclError (one line) otherwise."""
-    py = os.environ.get("VRLCL_MITSUBA_PYTHON")
-    if py:
-        if not os.path.exists(py):
-            raise VrlclError(f"VRLCL_MITSUBA_PYTHON={py} does not exist")
-        return py
-    from .reference import mitsuba_python
-    return mitsuba_python()
-
-
 def _why(proc):
     """One line saying why the Mitsuba subprocess failed."""
     lines = [l.strip() for l in (proc.stderr or "").splitlines() if l.strip()]
@@ -207,7 +171,8 @@ def mitsuba_ray_rates(ply, closest, shadow, repeats=3, timeout=600):
     there is no Mitsuba or it fails."""
     import subprocess
     import tempfile
-    py = find_mitsuba_python()
+    from .reference import mitsuba_env, mitsuba_python
+    py = mitsuba_python()
     env = mitsuba_env()
     with tempfile.TemporaryDirectory() as tmp:
         job = {"ply": str(Path(ply).resolve()), "closest": os.path.join(tmp, "closest.npy"),
@@ -233,3 +198,33 @@ def describe_mitsuba(mi):
     if mi.get("libllvm"):
         s += f", {', '.join(os.path.basename(p) for p in mi['libllvm'])}"
     return s
+
+
+def roulette(scene_factory, taus, passes=12, method="adaptive"):
+    """The visibility roulette's trade (``vrlcl bench roulette``): one renderer per threshold τ in
+    ``taus`` (VRL layer, the same seed, so the same VRLs in every pass), their passes
+    interleaved so that load on the machine hits all alike. ``scene_factory()`` makes a fresh
+    scene. Returns one dict per τ: ``tau``, the mean per-pixel variance of one pass over the
+    passes (``var``), gather and pass wall seconds, gather shadow rays per pair, and
+    ``wall_x_var`` and ``gather_x_var`` relative to the first τ (above 1: better)."""
+    from ..integrator import Renderer, Settings
+    rs = []
+    for tau in taus:
+        r = Renderer(scene_factory(), Settings(method=method, components=("vrl",), visibility_rr=tau))
+        r.render_pass()                      # warm-up (first-launch compiles), not counted
+        rs.append(r)
+    imgs = [[] for _ in rs]
+    acc = np.zeros((len(rs), 4))             # gather s, wall s, rays, pairs
+    for _ in range(passes):
+        for i, r in enumerate(rs):
+            st = r.render_pass()
+            imgs[i].append(r.last_pass_images["vrl"].mean(2).astype(np.float64))
+            acc[i] += (st.seconds.get("gather", 0.0), st.wall, st.rays_rend, st.n_rend)
+    var = np.array([np.var(np.array(im), axis=0, ddof=1).mean() for im in imgs])
+    out = []
+    for i, tau in enumerate(taus):
+        out.append({"tau": float(tau), "var": float(var[i]), "gather_seconds": float(acc[i, 0]),
+                    "wall_seconds": float(acc[i, 1]), "rays_per_pair": float(acc[i, 2] / max(acc[i, 3], 1)),
+                    "wall_x_var": float(var[0] * acc[0, 1] / (var[i] * acc[i, 1])),
+                    "gather_x_var": float(var[0] * acc[0, 0] / (var[i] * acc[i, 0]))})
+    return out

@@ -5,10 +5,13 @@ against Mitsuba 3 ``volpath`` on the same XML").
     vrlcl compare A.exr B.exr [--png diff.png] [--alpha 0.01] [--block B] [--json]
 
 :func:`render_mitsuba` renders a scene file with Mitsuba 3's ``volpath`` integrator (the scene's
-``max_depth``, ``rr_depth`` 5) in a subprocess of a Python that has Mitsuba: this interpreter if
-``import mitsuba`` works here, else ``$VRLCL_MITSUBA_PYTHON``; otherwise it raises a
-:class:`~vrlcl.errors.VrlclError` (``pip install vrlcl[reference]``). Variant: ``llvm_ad_rgb``
-when it works on this machine's LLVM, else ``scalar_rgb`` (or the one given). It renders M
+``max_depth``, ``rr_depth`` 5) in a subprocess of a Python that has Mitsuba:
+``$VRLCL_MITSUBA_PYTHON`` if set, else this interpreter if ``import mitsuba`` works here;
+otherwise it raises a :class:`~vrlcl.errors.VrlclError` (``pip install vrlcl[reference]``).
+Variant: ``llvm_ad_rgb``, the one users run, when it works on this machine's LLVM (Dr.Jit needs
+LLVM 16 or newer in practice: Debian's ``libllvm19``, which :func:`mitsuba_env` points
+``DRJIT_LIBLLVM_PATH`` at), else ``scalar_rgb`` (or the one given); the variant used is in
+the header and printed. It renders M
 independent batches of spp/M samples with different seeds and writes, in vrlcl's EXR layout
 (:mod:`vrlcl.imageio`), the mean over batches as the beauty ``R, G, B`` and the variance of
 that mean, ``var_over_batches / M``, as ``variance.R/G/B``. The header holds
@@ -94,22 +97,51 @@ def _worker(job):
 # vrlcl side
 # ------------------------------------------------------------------------------------------------
 def mitsuba_python():
-    """The interpreter that runs Mitsuba (see the module docstring)."""
+    """The interpreter that runs Mitsuba (see the module docstring): ``$VRLCL_MITSUBA_PYTHON``
+    if set (it must exist), else this one if it has Mitsuba."""
     import importlib.util
     from ..errors import VrlclError
-    if importlib.util.find_spec("mitsuba") is not None:
-        return sys.executable
     env = os.environ.get("VRLCL_MITSUBA_PYTHON")
     if env:
+        if not os.path.exists(env):
+            raise VrlclError(f"VRLCL_MITSUBA_PYTHON={env} does not exist")
         return env
+    if importlib.util.find_spec("mitsuba") is not None:
+        return sys.executable
     raise VrlclError("Mitsuba 3 is not installed for this Python: `pip install vrlcl[reference]` "
                      "(or `pip install mitsuba`), or set VRLCL_MITSUBA_PYTHON to a Python that has it")
+
+
+_LIBLLVM_GLOBS = ("/usr/lib/*-linux-gnu/libLLVM-19.so", "/usr/lib/*-linux-gnu/libLLVM.so.19*",
+                  "/usr/lib/llvm-19/lib/libLLVM*.so*")
+
+
+def libllvm19():
+    """Debian's libLLVM 19 (package ``libllvm19``) if installed, else None."""
+    import glob
+    for pattern in _LIBLLVM_GLOBS:
+        for path in sorted(glob.glob(pattern)):
+            if os.path.isfile(path):
+                return path
+    return None
+
+
+def mitsuba_env():
+    """The environment of a Mitsuba subprocess: ``DRJIT_LIBLLVM_PATH`` set to libLLVM 19 where it
+    is unset and :func:`libllvm19` finds one. Dr.Jit's llvm backend (the llvm_ad_rgb variant users
+    run) refuses LLVM 14 and aborts on this Debian's LLVM 15 (``Cannot select ... fminimum``)."""
+    env = dict(os.environ)
+    if not env.get("DRJIT_LIBLLVM_PATH"):
+        path = libllvm19()
+        if path:
+            env["DRJIT_LIBLLVM_PATH"] = path
+    return env
 
 
 def _run_worker(py, job, verbose=False, timeout=None):
     cmd = [py, str(Path(__file__).resolve()), "--mitsuba-worker", json.dumps(job)]
     return subprocess.run(cmd, stdout=subprocess.PIPE, stderr=None if verbose else subprocess.PIPE,
-                          text=True, timeout=timeout)
+                          text=True, timeout=timeout, env=mitsuba_env())
 
 
 _VARIANT_CACHE = {}

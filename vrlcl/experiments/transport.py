@@ -28,42 +28,53 @@ def _mse(img, ref, ref_var):
     return float(np.mean((img - ref) ** 2) - np.mean(ref_var))
 
 
-def transport(names, seconds=20.0, device=None):
+def transport(names, seconds=20.0, device=None, repeats=1):
     """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
-    difference from the reference per channel, and the equal-time efficiency 1/(MSE × seconds)
-    of vrlcl (adaptive, every layer) against Mitsuba 3 volpath, both rendered now in one run."""
+    difference from the reference per channel, and the equal-time efficiency
+    (MSE × seconds of Mitsuba 3 volpath) / (MSE × seconds of vrlcl, adaptive, every layer), both
+    rendered now in one run, ``repeats`` times with other seeds; vrlcl's seconds are its passes'
+    wall time (host and device), Mitsuba's its render time. Rows hold the medians over repeats
+    (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used."""
     import tempfile
     from .. import imageio
     from ..integrator import Renderer, Settings
     from ..scene import load_scene
     from . import reference
+    try:
+        reference.mitsuba_python()
+        have_mitsuba = True
+    except VrlclError:
+        have_mitsuba = False
     out = {}
     for name in names:
         xml = SCENE_DIR / f"{name}.xml"
         ref = imageio.read_exr(REFERENCE_DIR / f"{name}.exr")
-        r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77), device=device)
-        r.render_pass()                              # warm-up: first-launch compiles
-        r.film = type(r.film)(r.width, r.height, layers=r.layers)
-        r.history.clear()
-        r.run(seconds=seconds, progress=False)
-        t_v = sum(r.totals()["seconds"].values())
-        img = r.film.beauty()
-        row = {"vrlcl_seconds": t_v, "vrlcl_passes": r.film.passes,
-               "vrlcl_mse": _mse(img, ref["beauty"], ref["variance"]),
-               "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
-        try:
-            py_ok = reference.mitsuba_python()
-        except VrlclError:
-            py_ok = None
-        if py_ok:
-            with tempfile.TemporaryDirectory() as tmp:
-                probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2, seed=901)
-                spp = max(2, int(64 * seconds / max(probe["seconds"], 1e-3)) // 2 * 2)
-                info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2, seed=902)
-                m = imageio.read_exr(Path(tmp) / "m.exr")
-            row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
-                        "mitsuba_mse": _mse(m["beauty"], ref["beauty"], ref["variance"])})
-            row["efficiency_vs_mitsuba"] = ((row["mitsuba_mse"] * row["mitsuba_seconds"])
-                                            / (row["vrlcl_mse"] * row["vrlcl_seconds"]))
-        out[name] = row
+        reps = []
+        for rep in range(repeats):
+            r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77 + rep), device=device)
+            r.render_pass()                              # warm-up: first-launch compiles
+            r.film = type(r.film)(r.width, r.height, layers=r.layers)
+            r.history.clear()
+            r.run(seconds=seconds, progress=False)
+            img = r.film.beauty()
+            row = {"vrlcl_seconds": r.totals()["wall"], "vrlcl_passes": r.film.passes,
+                   "vrlcl_mse": _mse(img, ref["beauty"], ref["variance"]),
+                   "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
+            if have_mitsuba:
+                with tempfile.TemporaryDirectory() as tmp:
+                    probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2, seed=901 + 2 * rep)
+                    spp = max(2, int(64 * seconds / max(probe["seconds"], 1e-3)) // 2 * 2)
+                    info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2, seed=902 + 2 * rep)
+                    m = imageio.read_exr(Path(tmp) / "m.exr")
+                row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
+                            "mitsuba_variant": info["variant"],
+                            "mitsuba_mse": _mse(m["beauty"], ref["beauty"], ref["variance"])})
+                row["efficiency_vs_mitsuba"] = ((row["mitsuba_mse"] * row["mitsuba_seconds"])
+                                                / (row["vrlcl_mse"] * row["vrlcl_seconds"]))
+            reps.append(row)
+        med = {k: (float(np.median([x[k] for x in reps])) if isinstance(reps[0][k], (int, float)) else reps[0][k])
+               for k in reps[0] if k != "mean_rel_diff"}
+        med["mean_rel_diff"] = np.median([x["mean_rel_diff"] for x in reps], axis=0).tolist()
+        med["repeats"] = reps
+        out[name] = med
     return out
