@@ -35,16 +35,26 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
     __global Vrl* out = vrls + (size_t)p * max_vrls;
     int count = 0;
 
-    /* emission (§2.1): Φ0 = Le·|cos| / (p_pos·p_dir), cosine-weighted directions */
+    /* emission (§2.1): Φ0 = Le·|cos| / (p_pos·p_dir): cosine-weighted from area lights, uniform
+     * over the sphere from point lights and over the cone from spots (falloff / pdf) */
     float u0 = rng_next(&rng), u1 = rng_next(&rng), u2 = rng_next(&rng);
     EmitterSample es = sample_emitter_point(&s, u0, u1, u2);
     float3 o = es.p, d;
     float3 phi0;
     float v1 = rng_next(&rng), v2 = rng_next(&rng);
     if (es.pdf_area <= 0.0f) { counts[p] = 0; return; }
-    if (s.emitters[es.emitter].type == EMITTER_POINT) {
+    __global const Emitter* em = &s.emitters[es.emitter];
+    if (em->type == EMITTER_POINT) {
         d = sample_uniform_sphere(v1, v2);
         phi0 = es.le * (4.0f * PI_F) / es.pdf_area;
+    } else if (em->type == EMITTER_SPOT) {    /* uniform in the cone, weight falloff / pdf */
+        float one_minus = 1.0f - em->cos_cutoff;
+        float ct = 1.0f - v1 * one_minus, st = sqrt(fmax(0.0f, 1.0f - ct * ct));
+        float3 a = (float3)(em->ax, em->ay, em->az), b1, b2;
+        make_frame(a, &b1, &b2);
+        float ph = 2.0f * PI_F * v2;
+        d = ct * a + st * (cos(ph) * b1 + sin(ph) * b2);
+        phi0 = es.le * (emitter_falloff(em, d) * 2.0f * PI_F * one_minus / es.pdf_area);
     } else {
         d = sample_cosine(es.n, v1, v2);
         phi0 = es.le * PI_F / es.pdf_area;

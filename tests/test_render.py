@@ -30,11 +30,7 @@ FURNACE_XML = """<scene version="3.0.0">
         <bsdf type="null"/>
         <ref name="interior" id="fog"/>
     </shape>
-    <emitter type="point">
-        <point name="position" x="0" y="0" z="0"/>
-        <rgb name="intensity" value="1, 2, 3"/>
-        <ref id="fog"/>
-    </emitter>
+    {emitter}
 </scene>
 """
 
@@ -52,16 +48,28 @@ def _short_vrl_integral(vrls, sigma_t, nodes=48):
     return phi * integ
 
 
-def test_light_tracing_energy_in_an_absorbing_furnace(tmp_path, dctx):
-    """A point light of intensity I deep inside a medium ball (escape ~ e^-30): every watt is
-    absorbed, so ∫ fluence dV = 4πI / σa per channel, and the short-VRL track-length sum
-    Σ Φ_l ∫ T_l dv is an unbiased estimator of it (ALGORITHM.md §2–§3)."""
+POINT_LIGHT = """<emitter type="point">
+        <point name="position" x="0" y="0" z="0"/><rgb name="intensity" value="1, 2, 3"/><ref id="fog"/>
+    </emitter>"""
+SPOT_LIGHT = """<emitter type="spot">
+        <float name="cutoff_angle" value="40"/><float name="beam_width" value="25"/>
+        <rgb name="intensity" value="1, 2, 3"/><ref id="fog"/>
+        <transform name="to_world"><lookat origin="0, 0, 0" target="1, 2, 3" up="0, 0, 1"/></transform>
+    </emitter>"""
+
+
+@pytest.mark.parametrize("light", ["point", "spot"])
+def test_light_tracing_energy_in_an_absorbing_furnace(tmp_path, dctx, light):
+    """A point or spot light of intensity I deep inside a medium ball (escape ~ e^-30): every watt
+    is absorbed, so ∫ fluence dV = I Ω / σa per channel (Ω = 4π for a point light, the spot's
+    ∫ falloff dω = 2π(1 − (sin c − sin b)/(c − b)) for cutoff c and beam b), and the short-VRL
+    track-length sum Σ Φ_l ∫ T_l dv is an unbiased estimator of it (ALGORITHM.md §2–§3)."""
     st = np.array([1.0, 1.5, 2.0])
     alb = np.array([0.5, 0.6, 0.7])
     radius = 40.0
     path = tmp_path / "furnace.xml"
     path.write_text(FURNACE_XML.format(st=", ".join(map(str, st / 2)), alb=", ".join(map(str, alb)),
-                                       radius=radius))
+                                       radius=radius, emitter=POINT_LIGHT if light == "point" else SPOT_LIGHT))
     scene = vrlcl.load_scene(path)
     ds = DeviceScene(dctx, scene)
     lt = LightTracer(dctx, ds)
@@ -73,7 +81,9 @@ def test_light_tracing_energy_in_an_absorbing_furnace(tmp_path, dctx):
     per_batch = np.array(per_batch)                                   # each already / N_p
     mean = per_batch.mean(0)
     se = per_batch.std(0, ddof=1) / np.sqrt(batches)
-    expected = 4 * np.pi * np.array([1.0, 2.0, 3.0]) / ((1 - alb) * st)
+    c, b = np.radians(40.0), np.radians(25.0)
+    omega = 4 * np.pi if light == "point" else 2 * np.pi * (1 - (np.sin(c) - np.sin(b)) / (c - b))
+    expected = omega * np.array([1.0, 2.0, 3.0]) / ((1 - alb) * st)
     # 4 standard errors per channel (3 channels): a false alarm rate below 2e-4
     assert np.all(np.abs(mean - expected) < 4 * se), (mean, expected, se)
     assert np.all(se / expected < 0.05), "the test has too little power"
@@ -194,3 +204,58 @@ def test_dropped_eye_segments_are_counted_not_silent():
     enough = Renderer(scene, Settings(method="adaptive", vrls=50, components=("vrl",)))
     enough.run(passes=1, progress=False)
     assert enough.sidecar()["eye_segments_dropped"] == 0
+
+
+SPOT_FLOOR_XML = """<scene version="3.0.0">
+    <sensor type="perspective">
+        <float name="fov" value="60"/>
+        <transform name="to_world"><lookat origin="0, 3, 0" target="0, 0, 0" up="0, 0, -1"/></transform>
+        <film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/>
+              <rfilter type="box"/></film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><rotate x="1" angle="-90"/><scale value="3"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.5, 0.5, 0.5"/></bsdf>
+    </shape>
+    <emitter type="spot">
+        <float name="cutoff_angle" value="35"/><float name="beam_width" value="15"/>
+        <rgb name="intensity" value="4, 5, 6"/>
+        <transform name="to_world"><lookat origin="0.3, 1, 0.2" target="-0.2, 0, 0.1" up="0, 0, 1"/></transform>
+    </emitter>
+</scene>"""
+
+
+def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
+    """Direct light of Mitsuba 3's spot on a diffuse floor in vacuum against the closed form
+    L = ρ/π · I · falloff(θ) · cos θ_floor / d², averaged over each pixel on a 16×16 grid: a Z test
+    per pixel on the film's variance of the mean (pixel jitter is the only noise), plus the
+    image mean within 4 standard errors."""
+    path = tmp_path / "spot.xml"
+    path.write_text(SPOT_FLOOR_XML)
+    scene = vrlcl.load_scene(path)
+    r = Renderer(scene, Settings(components=("direct",)))
+    r.run(passes=48, progress=False)
+    img, var = r.film.mean("direct"), r.film.variance_of_mean("direct")
+    o, fwd, right, up = scene.camera.basis()
+    g = (np.arange(16) + 0.5) / 16
+    u = ((np.arange(24)[:, None] + g[None, :]) / 24).reshape(-1)           # film x, 24·16
+    su, sv = np.meshgrid(u, u)                                              # (rows v, cols u)
+    d = fwd + (2 * su - 1)[..., None] * right + (1 - 2 * sv)[..., None] * up
+    x = o + (-o[1] / d[..., 1])[..., None] * d                             # on the floor y = 0
+    sp = scene.point_emitters[0]
+    v = x - sp.position
+    dist = np.linalg.norm(v, axis=-1)
+    theta = np.arccos(np.clip(v @ sp.direction / dist, -1, 1))
+    c, b = sp.cutoff, sp.beam
+    fall = np.where(theta <= b, 1.0, np.clip((c - theta) / (c - b), 0.0, 1.0))
+    fall = np.where(np.cos(theta) > np.cos(c), fall, 0.0)
+    cos_floor = sp.position[1] / dist
+    L = (0.5 / np.pi) * fall * cos_floor / dist ** 2
+    expected = L.reshape(24, 16, 24, 16).mean((1, 3))[..., None] * np.asarray(sp.intensity)
+    assert expected.max() > 0 and (expected == 0).mean() > 0.1        # the cone's edge is in view
+    lit = var > 0
+    z = (img[lit] - expected[lit]) / np.sqrt(var[lit])
+    assert np.abs(z).max() < 5.5, np.abs(z).max()
+    se = np.sqrt(var.sum()) / img.size
+    assert abs(img.mean() - expected.mean()) < 4 * se + 1e-4 * expected.mean()
+    assert np.all(img[~lit] == 0) and np.all(expected[~lit] < 1e-3 * expected.max())

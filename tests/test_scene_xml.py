@@ -767,3 +767,31 @@ def test_error_include_cycle(tmp_path):
 def test_error_missing_file(tmp_path):
     with pytest.raises(VrlclError, match="cannot read scene file"):
         load_scene(str(tmp_path / "none.xml"))
+
+
+# --- spot lights (Mitsuba 3's `spot`) ---------------------------------------------------------
+
+def test_spot_defaults_and_lookat(tmp_path):
+    sc = load(tmp_path, """<emitter type="spot">
+        <transform name="to_world"><lookat origin="1, 2, 3" target="1, 0, 3" up="0, 0, 1"/></transform>
+    </emitter>""")
+    (s,) = sc.point_emitters
+    assert np.allclose(s.position, [1, 2, 3]) and np.allclose(s.direction, [0, -1, 0])
+    assert np.isclose(s.cutoff, np.radians(20)) and np.isclose(s.beam, np.radians(15))
+    assert np.allclose(s.intensity, 1.0)
+    c, b = s.cutoff, s.beam
+    assert np.isclose(s.solid_angle(), 2 * np.pi * (1 - (np.sin(c) - np.sin(b)) / (c - b)))
+
+
+@pytest.mark.parametrize("body,match", [
+    ('<emitter type="spot"><float name="cutoff_angle" value="95"/> <!--X-->\n</emitter>',
+     "'cutoff_angle' of"),
+    ('<emitter type="spot"><float name="beam_width" value="30"/> <!--X-->\n</emitter>',
+     "'beam_width' of"),
+    ('<emitter type="spot"><transform name="to_world"><scale value="2"/></transform> <!--X-->\n'
+     '</emitter>', "scales or shears"),
+    ('<emitter type="spot"><texture name="texture" type="bitmap"/> <!--X-->\n</emitter>',
+     "texture"),
+])
+def test_spot_errors(tmp_path, body, match):
+    expect_error(tmp_path, body, match)

@@ -1,4 +1,4 @@
-/* Emitter sampling (area triangles, emitting spheres, point lights), chosen by power.
+/* Emitter sampling (area triangles, emitting spheres, point and spot lights), chosen by power.
  * Inputs: the Emitter/EmitTri tables of the Scene (types.h, filled by vrlcl/scene/device.py).
  * Units: radiance W/(m² sr), intensity W/sr, returned flux weights in W. */
 #pragma once
@@ -7,12 +7,27 @@
 
 typedef struct {
     float3 p;        /* point on the emitter */
-    float3 n;        /* emitting-side unit normal (zero for point lights) */
-    float3 le;       /* radiance (area) or intensity (point) */
-    float pdf_area;  /* pdf of p per unit area times the emitter choice (1 for point: a delta) */
+    float3 n;        /* emitting-side unit normal (zero for point and spot lights) */
+    float3 le;       /* radiance (area) or intensity (point, spot: its beam's) */
+    float pdf_area;  /* pdf of p per unit area times the emitter choice (point, spot: the choice) */
     int emitter;
     int medium;      /* medium on the emitting side */
 } EmitterSample;
+
+/* Point and spot lights: a delta in position (no area; no ray ever hits them). */
+ALWAYS_INLINE int emitter_is_delta(int type) { return type != EMITTER_AREA; }
+
+/* The intensity factor of emitter em in the unit direction d leaving it: 1 for a point light;
+ * for a spot (Mitsuba 3's falloff) 1 within the beam, (cutoff − θ)·inv_transition between the
+ * beam and the cutoff angle, 0 beyond (θ the angle between d and the spot's axis). */
+inline float emitter_falloff(__global const Emitter* em, float3 d)
+{
+    if (em->type != EMITTER_SPOT) return 1.0f;
+    float c = d.x * em->ax + d.y * em->ay + d.z * em->az;
+    if (!(c > em->cos_cutoff)) return 0.0f;
+    if (c >= em->cos_beam) return 1.0f;
+    return (em->cutoff - acos(c < 1.0f ? c : 1.0f)) * em->inv_transition;
+}
 
 /* Choose an emitter ∝ power and a point on it, uniform by area. */
 inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, float u2)
@@ -25,7 +40,7 @@ inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, fl
     es.emitter = e;
     es.le = (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
     es.medium = em->medium;
-    if (em->type == EMITTER_POINT) {
+    if (emitter_is_delta(em->type)) {
         es.p = (float3)(em->px, em->py, em->pz);
         es.n = (float3)(0.0f);
         es.pdf_area = pe;

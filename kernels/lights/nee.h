@@ -75,8 +75,9 @@ inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
     float3 wi = v / dist;
     nl.wi = wi;
     nl.dist = dist;
-    if (s->emitters[es.emitter].type == EMITTER_POINT) {
-        nl.le_g = es.le / (d2 * es.pdf_area);
+    __global const Emitter* em = &s->emitters[es.emitter];
+    if (emitter_is_delta(em->type)) {
+        nl.le_g = es.le * (emitter_falloff(em, -wi) / (d2 * es.pdf_area));
     } else {
         float cos_l = -dot(es.n, wi);
         if (cos_l > 0.0f) {
@@ -93,7 +94,7 @@ inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
 inline float nee_pdf_sa(const Scene* s, int e, float3 x, float3 y, float3 n_y)
 {
     __global const Emitter* em = &s->emitters[e];
-    if (em->type == EMITTER_POINT || !(em->area > 0.0f)) return 0.0f;
+    if (emitter_is_delta(em->type) || !(em->area > 0.0f)) return 0.0f;
     float pe = s->emitter_cdf[e] - (e > 0 ? s->emitter_cdf[e - 1] : 0.0f);
     float3 v = x - y;
     float d2 = dot(v, v);

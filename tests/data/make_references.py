@@ -29,7 +29,8 @@ SCENES = ROOT / "scenes" / "tests"
 BATCHES = 64
 # output name: (scene in scenes/tests/, total samples per pixel, defines). The sample counts are
 # chosen so that the whole set renders in about 16 minutes on the 2-core development machine
-# with scalar_rgb (this machine's LLVM cannot run llvm_ad_rgb).
+# with scalar_rgb; with Debian's libllvm19 installed, llvm_ad_rgb is used (references.json says
+# which variant made each file).
 REFERENCES = {
     "no-media": ("no-media", 32768, {}),
     "fog-ball": ("fog-ball", 32768, {}),
@@ -37,6 +38,7 @@ REFERENCES = {
     "mirror-fog": ("mirror-fog", 32768, {}),
     "fog-room": ("fog-room", 16384, {}),
     "diffuse-room-depth3": ("diffuse-room", 16384, {"max_depth": 3}),
+    "spot-fog": ("spot-fog", 16384, {}),                 # llvm_ad_rgb (libllvm19), 2026-12-17
 }
 
 

@@ -24,7 +24,7 @@ def _struct(fields):
 # Enumerations shared with the kernels (emitted as #defines).
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
-    "EMITTER_AREA": 0, "EMITTER_POINT": 1,
+    "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
     "NO_MEDIUM": -1, "NO_INDEX": -1,
@@ -59,10 +59,12 @@ MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3
 
 # Emitter. Area: `radiance` over the triangles [first_tri, first_tri + num_tri) of the emitter
 # triangle table (EmitTri), `area` their total area. Point: `position`, `intensity` (in `radiance`).
+# Spot: a point whose intensity falls off away from the unit axis `a`: 1 where cos θ ≥ cos_beam,
+# (cutoff − θ)·inv_transition down to cos_cutoff, 0 beyond (Mitsuba 3's spot).
 # `power` is the emitted flux's luminance (used to sample emitters by power).
 EMITTER = struct("Emitter", [("type", I), ("shape", I), ("first_tri", I), ("num_tri", I)] + [
     ("radiance", F, (3,)), ("area", F)] + _xyz("p") + [("power", F), ("medium", I),
-    ("_pad0", I), ("_pad1", I), ("_pad2", I)])
+    ("cos_cutoff", F), ("cos_beam", F), ("cutoff", F)] + _xyz("a") + [("inv_transition", F)])
 
 # A triangle of an area emitter: p0 and edges e1 = p1 - p0, e2 = p2 - p0; n is the unit geometric
 # normal (the emitting side, Mitsuba's one-sided area light), cdf the running area CDF within its

@@ -27,9 +27,10 @@ import numpy as np
 import pyopencl as cl
 
 from ..bvh import build_bvh
-from .convex import clear_media
 from ..cl import dtypes
 from ..errors import VrlclError
+from . import model
+from .convex import clear_media
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
@@ -238,6 +239,13 @@ class DeviceScene:
             e["px"], e["py"], e["pz"] = np.asarray(pe.position, dtype=np.float64)
             e["power"] = 4.0 * np.pi * luminance(inten)
             e["medium"] = self.medium_index(pe.medium)
+            if isinstance(pe, model.SpotEmitter):
+                c, b = float(pe.cutoff), float(pe.beam)
+                e["type"] = E["EMITTER_SPOT"]
+                e["ax"], e["ay"], e["az"] = np.asarray(pe.direction, dtype=np.float64)
+                e["cos_cutoff"], e["cos_beam"], e["cutoff"] = np.cos(c), np.cos(b), c
+                e["inv_transition"] = 1.0 / (c - b) if c > b else 0.0
+                e["power"] = pe.solid_angle() * luminance(inten)
             em.append(e)
         self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
         self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)

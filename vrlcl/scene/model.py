@@ -56,6 +56,23 @@ class PointEmitter:
 
 
 @dataclass(eq=False)
+class SpotEmitter(PointEmitter):
+    """A point emitter whose intensity in direction ω is ``intensity`` × falloff(θ), θ the angle
+    between ω and ``direction``: 1 for θ ≤ beam, (cutoff − θ)/(cutoff − beam) up to cutoff, 0
+    beyond (Mitsuba 3's spot; angles in radians)."""
+    direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    cutoff: float = np.radians(20.0)
+    beam: float = np.radians(15.0)
+
+    def solid_angle(self):
+        """∫ falloff dω (sr): 2π(1 − (sin c − sin b)/(c − b)), or 2π(1 − cos c) for b = c."""
+        c, b = float(self.cutoff), float(self.beam)
+        if c - b < 1e-9:
+            return 2.0 * np.pi * (1.0 - np.cos(c))
+        return 2.0 * np.pi * (1.0 - (np.sin(c) - np.sin(b)) / (c - b))
+
+
+@dataclass(eq=False)
 class Shape:
     """A triangle mesh (``kind == "mesh"``: vertices (n,3), faces (m,3), geometric normals from the
     winding, cross(p1-p0, p2-p0)) or an analytic sphere (``kind == "sphere"``: center, radius;

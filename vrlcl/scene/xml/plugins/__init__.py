@@ -12,7 +12,7 @@ PLUGINS = {
              "conductor": bsdfs.conductor, "twosided": bsdfs.twosided, "null": bsdfs.null},
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},
-    "emitter": {"area": emitters.area, "point": emitters.point},
+    "emitter": {"area": emitters.area, "point": emitters.point, "spot": emitters.spot},
     "sensor": {"perspective": sensors.perspective},
     "film": {"hdrfilm": sensors.hdrfilm},
     "sampler": dict.fromkeys(sensors.SAMPLERS, sensors.sampler),

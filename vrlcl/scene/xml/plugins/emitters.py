@@ -1,7 +1,10 @@
-"""Emitter plugins: ``area`` (nested in a shape; a :class:`model.AreaEmitter`) and ``point``
-(a :class:`model.PointEmitter`, in the medium nested in it)."""
+"""Emitter plugins: ``area`` (nested in a shape; a :class:`model.AreaEmitter`), ``point`` (a
+:class:`model.PointEmitter`) and ``spot`` (a :class:`model.SpotEmitter`), the last two in the
+medium nested in them."""
+import numpy as np
+
 from ... import model
-from ..params import Args, Color, Point, Transform
+from ..params import Args, Color, Float, Point, Transform
 from ..report import err
 
 AREA = {"radiance": Color(1.0, emitter=True)}
@@ -38,3 +41,41 @@ def point(b, obj):
     args.finish()
     return model.PointEmitter(position=position, intensity=intensity,
                               medium=b.endpoint_medium(obj, kids), source=obj.source)
+
+
+SPOT = {
+    "intensity": Color(1.0, emitter=True),
+    "cutoff_angle": Float(20.0),        # degrees
+    "beam_width": Float(None),          # degrees; default 3/4 of cutoff_angle
+    "to_world": Transform(),            # the light sits at the origin and points along +Z
+}
+
+
+def spot(b, obj):
+    """Mitsuba 3's spot light: intensity I in the beam (angle < beam_width), falling linearly in
+    the angle to 0 at cutoff_angle. The spot's ``texture`` is not read (an error, as every
+    unknown property). to_world must be rigid (rotation and translation: a lookat), since
+    Mitsuba measures the falloff in the transformed frame and vrlcl on the world axis."""
+    args = Args(obj, SPOT)
+    kids = b.kids(obj)
+    for kid, _, where in kids:
+        b.check_kid(obj, kid, where)
+    intensity, cutoff, to_world = args["intensity"], args["cutoff_angle"], args["to_world"]
+    beam = args["beam_width"]
+    beam = 0.75 * cutoff if beam is None else beam
+    if not (0.0 < cutoff < 90.0):
+        raise err(f"'cutoff_angle' of {obj.desc} must lie in (0, 90) degrees (got {cutoff:g})",
+                  args.where("cutoff_angle"))
+    if not (0.0 <= beam <= cutoff):
+        raise err(f"'beam_width' of {obj.desc} must lie in [0, cutoff_angle = {cutoff:g}] degrees "
+                  f"(got {beam:g})", args.where("beam_width"))
+    lin = to_world[:3, :3]
+    if not np.allclose(lin.T @ lin, np.eye(3), atol=1e-5):
+        raise err(f"the to_world of {obj.desc} scales or shears; vrlcl reads a spot light's "
+                  "transform as a rotation and translation only (use lookat)", args.where("to_world"))
+    args.finish()
+    axis = lin @ np.array([0.0, 0.0, 1.0])
+    return model.SpotEmitter(position=to_world[:3, 3].copy(), intensity=intensity,
+                             medium=b.endpoint_medium(obj, kids), source=obj.source,
+                             direction=axis / np.linalg.norm(axis), cutoff=np.radians(cutoff),
+                             beam=np.radians(beam))
