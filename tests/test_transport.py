@@ -25,6 +25,7 @@ reference by vrlcl.experiments.reference.compare:
   pixels).
 """
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -390,7 +391,10 @@ def test_missing_mitsuba_is_a_clear_error(monkeypatch):
     with pytest.raises(VrlclError, match=r"pip install vrlcl\[reference\]"):
         reference.mitsuba_python()
     monkeypatch.setenv("VRLCL_MITSUBA_PYTHON", "/some/python")
-    assert reference.mitsuba_python() == "/some/python"
+    with pytest.raises(VrlclError, match="VRLCL_MITSUBA_PYTHON=/some/python does not exist"):
+        reference.mitsuba_python()
+    monkeypatch.setenv("VRLCL_MITSUBA_PYTHON", sys.executable)   # named: taken before this one
+    assert reference.mitsuba_python() == sys.executable
 
 
 def _have_mitsuba():
