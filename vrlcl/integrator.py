@@ -199,6 +199,10 @@ class Renderer:
         if self.num_paths == 0 and vrl and scattering:
             log.warning("the light paths of this scene create no VRLs (no scattering medium is lit); "
                         "the vrl layer will be black")
+        if vrl and scattering and scene.max_depth >= 0:
+            log.warning("max_depth %d is not applied to the vrl layer: it renders multiple scattering "
+                        "of every length, so it differs from Mitsuba's volpath at this max_depth "
+                        "(max_depth -1 is exact)", scene.max_depth)
         self._vrl_buf = None
         if vrl and settings.method != "unclustered":
             _compile_clustering()
