@@ -15,8 +15,8 @@ class SampleMatrix:
 
     def enqueue(self, vrl_buf, num_vrls, rows, seed, pass_index, kvv, kvs):
         """Launch the matrix of the pixels ``rows`` against the pass' VRLs: a stage.Pending whose
-        result() is (A, xi2), float32 (R, N), and whose ``work`` is the rows whose pixel has
-        gather work (N_prep = N × work), and whose ``rays`` are the shadow rays it cast."""
+        result() is (A, xi2), float32 (R, N), whose ``work`` is the rows whose pixel has gather
+        work (N_prep = N × work) and whose ``rays`` are the shadow rays it cast."""
         ctx, q = self.dctx.ctx, self.dctx.queue
         R, N = len(rows), int(num_vrls)
         A = np.zeros((R, N), np.float32)
