@@ -17,6 +17,23 @@ Reading happens in two passes, as in Mitsuba's own parser:
 
 Then :mod:`.placement` checks that the camera and point emitters sit in the media they name.
 
+The plugins read (:data:`.plugins.PLUGINS`; every other Mitsuba 3 plugin type is an error that
+lists these, and so is every property a plugin does not read):
+
+=========  ==================================================================================
+shape      obj, ply, rectangle, cube, sphere
+bsdf       diffuse, dielectric, conductor (material "none": a mirror), twosided, null
+emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
+           to_world; no texture)
+medium     homogeneous; phase isotropic, hg
+sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
+           samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
+=========  ==================================================================================
+
+Refused, among Mitsuba 3's own: the disk, cylinder and serialized shapes; roughconductor,
+roughdielectric, thindielectric, plastic, roughplastic and the textures; the directional,
+constant and envmap emitters; heterogeneous media.
+
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a
 :class:`SceneWarning`.
