@@ -149,7 +149,7 @@ def _compile_clustering():
 
 class _Black:
     """A layer with nothing to render (a pass without VRLs), shaped like a stage.Pending."""
-    nonfinite = work = 0
+    nonfinite = work = rays = 0
 
     def __init__(self, h, w):
         self.img = np.zeros((h, w, 3), np.float32)

@@ -44,7 +44,7 @@ class Pending:
     @property
     def rays(self):
         self.result()
-        return int(self._counts[2]) if len(self._counts) > 2 else 0
+        return int(self._counts[2])
 
 
 class PixelStage:
