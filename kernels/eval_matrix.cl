@@ -1,7 +1,8 @@
 /* Stage: the sample matrix (ALGORITHM.md Part B §5, §7).
  *
- * Work-item g = i * num_vrls + l: VRL l < num_vrls against representative row i < num_rows,
- * whose pixel is rows[i] (a 1-D range: PoCL schedules it far better than a 2-D one); the row uses that pixel's eye chain of this pass. Outputs (row-major, R × N float32):
+ * Work-item g = i * chunks + c: the PAIR_LANES VRLs l = 8c … 8c + 7 (< num_vrls) against
+ * representative row i < num_rows, whose pixel is rows[i], in lanes (vrl/pair.h; a 1-D range:
+ * PoCL schedules it far better than a 2-D one); the row uses that pixel's eye chain of this pass. Outputs (row-major, R × N float32):
  * A[i*N + l] = Â_il (luminance, W/(m² sr)) and XI2[i*N + l] = ξ̂²_il. Non-finite entries are
  * written as 0 and counted in counts[0]; counts[1] += 1 per row whose pixel has an eye segment in a
  * medium or a surface end (the rows that cost pair evaluations); counts[2] += the shadow rays
@@ -17,23 +18,35 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
                           int kvv, int kvs, __global float* A, __global float* XI2,
                           __global int* counts)
 {
+    int chunks = (num_vrls + PAIR_LANES - 1) / PAIR_LANES;
     int g = get_global_id(0);
-    if (g >= num_vrls * num_rows) return;
-    int i = g / num_vrls, l = g - i * num_vrls;
+    if (g >= chunks * num_rows) return;
+    int i = g / chunks, l0 = (g - i * chunks) * PAIR_LANES;
+    int n = num_vrls - l0 < PAIR_LANES ? num_vrls - l0 : PAIR_LANES;
     SCENE_INIT(s);
     int pix = rows[i];
     EyeHit eh = hits[pix];
-    if (l == 0 && (eh.nseg > 0 || eh.shape >= 0)) atomic_inc(counts + 1);
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_MATRIX, (uint)l);
-    VisBudget vb = vis_budget(0.0f);
-    PairEstimate pe = pair_estimate(&s, vrls[l], segs + (size_t)pix * max_seg, &eh, kvv, kvs, 1.0f,
-                                    &vb, &rng);
-    if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
-    if (!(isfinite(pe.mean) && isfinite(pe.xi2))) {
-        atomic_inc(counts);
-        pe.mean = 0.0f;
-        pe.xi2 = 0.0f;
+    if (l0 == 0 && (eh.nseg > 0 || eh.shape >= 0)) atomic_inc(counts + 1);
+    int idx[PAIR_LANES];
+    float w[PAIR_LANES];
+    Rng rng[PAIR_LANES];
+    for (int k = 0; k < PAIR_LANES; ++k) {
+        idx[k] = l0 + (k < n ? k : 0);
+        w[k] = 1.0f;
+        rng[k] = rng_init(seed, pass, (uint)pix, STREAM_MATRIX, (uint)idx[k]);
     }
-    A[(size_t)i * num_vrls + l] = pe.mean;
-    XI2[(size_t)i * num_vrls + l] = pe.xi2;
+    VisBudget vb = vis_budget(0.0f);
+    PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, segs + (size_t)pix * max_seg, &eh,
+                                       kvv, kvs, &vb, rng);
+    if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
+    for (int k = 0; k < n; ++k) {
+        float mean = pl.mean.a[k], xi2 = pl.xi2.a[k];
+        if (!(isfinite(mean) && isfinite(xi2))) {
+            atomic_inc(counts);
+            mean = 0.0f;
+            xi2 = 0.0f;
+        }
+        A[(size_t)i * num_vrls + l0 + k] = mean;
+        XI2[(size_t)i * num_vrls + l0 + k] = xi2;
+    }
 }

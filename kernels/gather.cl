@@ -31,14 +31,23 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
         if (b > a) atomic_add(counts + 1, b - a);
         __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
         VisBudget vb = vis_budget(rr_tau);
-        for (int e = a; e < b; ++e) {
-            int l = list_vrl[e];
-            float w = list_weight[e];
-            Rng rng = rng_init(seed, pass, (uint)pix, STREAM_GATHER, (uint)l);
-            PairEstimate pe = pair_estimate(&s, vrls[l], mysegs, &eh, kvv, kvs, w, &vb, &rng);
-            float3 c = pe.rgb * w;
-            if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
-            else atomic_inc(counts);
+        for (int e = a; e < b; e += PAIR_LANES) {
+            int n = b - e < PAIR_LANES ? b - e : PAIR_LANES;
+            int idx[PAIR_LANES];
+            float w[PAIR_LANES];
+            Rng rng[PAIR_LANES];
+            for (int i = 0; i < PAIR_LANES; ++i) {
+                int k = i < n ? e + i : e;
+                idx[i] = list_vrl[k];
+                w[i] = list_weight[k];
+                rng[i] = rng_init(seed, pass, (uint)pix, STREAM_GATHER, (uint)idx[i]);
+            }
+            PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, rng);
+            for (int i = 0; i < n; ++i) {
+                float3 c = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
+                if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
+                else atomic_inc(counts);
+            }
         }
         if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     }

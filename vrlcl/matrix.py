@@ -2,6 +2,7 @@
 import numpy as np
 import pyopencl as cl
 
+from .cl.dtypes import PAIR_LANES
 from .cl.device import launch, read_only_buffer
 from .stage import Pending
 
@@ -27,7 +28,7 @@ class SampleMatrix:
         a_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, A.nbytes)
         x_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, xi2.nbytes)
         cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 12)
-        ev = launch(q, self.kernel, N * R, *self.dscene.args(), vrl_buf, np.int32(N),
+        ev = launch(q, self.kernel, -(-N // PAIR_LANES) * R, *self.dscene.args(), vrl_buf, np.int32(N),
                     self.eye.segments, self.eye.hits, np.int32(self.eye.max_segments),
                     read_only_buffer(ctx, rows, np.int32), np.int32(R), np.uint32(seed),
                     np.uint32(pass_index), np.int32(kvv), np.int32(kvs), a_buf, x_buf, self._counts)

@@ -71,55 +71,84 @@ ALWAYS_INLINE float3 vis_free_transmittance(const Scene* s, int medium, float d)
     return vis_exp_neg(vm_scale(vis_sigma_t(s, medium), d));
 }
 
-ALWAYS_INLINE float3 shadow_transmittance_counted(const Scene* s_all, float3 from, float3 to,
-                                                  int medium, int* rays)
+/* T_conn·V of a connection, factored as scale · exp(−sigma · ‖to − from‖) per channel, so that a
+ * caller holding many connections can take the exponentials in lanes (vrl/pair.h): a clear
+ * segment in one medium gives scale 1 and that medium's σt; a blocked one scale 0; a segment
+ * walked across null interfaces its whole transmittance in scale and sigma 0. */
+typedef struct {
+    float3 scale;
+    float3 sigma;
+} VisFactor;
+
+ALWAYS_INLINE VisFactor vis_factor(float3 scale, float3 sigma)
 {
+    VisFactor f;
+    f.scale = scale;
+    f.sigma = sigma;
+    return f;
+}
+
+ALWAYS_INLINE VisFactor vis_factor_counted(const Scene* s, float3 from, float3 to, int medium,
+                                           int* rays)
+{
+    const float3 one = (float3)(1.0f);
     /* Both ends inside the (convex) hull box: the segment cannot meet the triangles on the box's
      * faces (a closed room's walls), so it is traced against the inner BVH, which lacks them;
      * with no inner geometry at all the connection needs no ray. */
-    Scene inner;
-    const Scene* s = s_all;
-    if (vis_inside_hull(&s_all->info, from) && vis_inside_hull(&s_all->info, to)) {
-        if (s_all->info.inner_num_tris == 0 && s_all->info.num_spheres == 0) {
-            if (medium < 0) return (float3)(1.0f);
-            return vis_exp_neg(vm_scale(vis_sigma_t(s_all, medium), vis_length(vm_sub(to, from))));
-        }
-        inner = *s_all;
-        inner.nodes = s_all->inner_nodes;
-        inner.tris = s_all->inner_tris;
-        inner.tri_shape = s_all->inner_tri_shape;
-        s = &inner;
-    }
+    int inner = vis_inside_hull(&s->info, from) && vis_inside_hull(&s->info, to);
+    if (inner && s->info.inner_num_tris == 0 && s->info.num_spheres == 0)
+        return vis_factor(one, vis_sigma_t(s, medium));
     const float tmax = 1.0f - VIS_END_EPS;
     float3 d = vm_sub(to, from);
     *rays += 1;
-    int first = scene_any_shape(s, from, d, 0.0f, tmax);
-    if (first < 0) {                                   /* clear: one medium, one ray */
-        if (medium < 0) return (float3)(1.0f);
-        return vis_exp_neg(vm_scale(vis_sigma_t(s, medium), vis_length(d)));
+    int first = -1;
+    for (int i = 0; i < s->info.num_spheres && first < 0; ++i) {
+        float ts;
+        if (sphere_test(((__global const float4*)s->spheres)[i], from, d, 0.0f, tmax, &ts))
+            first = s->sphere_shape[i];
     }
-    if (!vis_is_null(s, first)) return (float3)(0.0f);
+    if (first < 0) {
+        BvhRay r = bvh_ray(from, d);
+        int slot = inner ? bvh_any(s->inner_nodes, s->inner_tris, &r, 0.0f, tmax)
+                         : bvh_any(s->nodes, s->tris, &r, 0.0f, tmax);
+        first = slot < 0 ? -1 : (inner ? s->inner_tri_shape[slot] : s->tri_shape[slot]);
+    }
+    if (first < 0) return vis_factor(one, vis_sigma_t(s, medium));   /* clear: one medium, one ray */
+    if (!vis_is_null(s, first)) return vis_factor((float3)(0.0f), (float3)(0.0f));
     /* walk the null crossings in order; pieces are measured between the crossing points on the
      * segment (the offset origins of the continuation rays leave no gaps) */
+    Scene sw = *s;
+    if (inner) {
+        sw.nodes = s->inner_nodes;
+        sw.tris = s->inner_tris;
+        sw.tri_shape = s->inner_tri_shape;
+    }
     float3 tau = (float3)(0.0f);
     float3 o = from, last = from;
     for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
         float3 dd = to - o;
         Hit h;
         *rays += 1;
-        if (!scene_intersect_range(s, o, dd, 0.0f, tmax, &h))
-            return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
+        if (!scene_intersect_range(&sw, o, dd, 0.0f, tmax, &h))
+            return vis_factor(vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last)), (float3)(0.0f));
         __global const Shape* sh = s->shapes + h.shape;
-        if (s->bsdfs[sh->bsdf].type != BSDF_NULL) return (float3)(0.0f);
+        if (s->bsdfs[sh->bsdf].type != BSDF_NULL) return vis_factor((float3)(0.0f), (float3)(0.0f));
         float3 p = o + h.t * dd;
         tau += vis_sigma_t(s, medium) * length(p - last);
         last = p;
         if (sh->has_media) medium = dot(h.n, dd) >= 0.0f ? sh->exterior : sh->interior;
         o = offset_ray(p, h.n, dd);
         if (dot(to - o, dd) <= 0.0f)                 /* `to` lies within the offset */
-            return vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last));
+            return vis_factor(vis_exp_neg(tau + vis_sigma_t(s, medium) * length(to - last)), (float3)(0.0f));
     }
-    return (float3)(0.0f);
+    return vis_factor((float3)(0.0f), (float3)(0.0f));
+}
+
+ALWAYS_INLINE float3 shadow_transmittance_counted(const Scene* s, float3 from, float3 to,
+                                                  int medium, int* rays)
+{
+    VisFactor f = vis_factor_counted(s, from, to, medium, rays);
+    return vm_mul(f.scale, vis_exp_neg(vm_scale(f.sigma, vis_length(vm_sub(to, from)))));
 }
 
 ALWAYS_INLINE float3 shadow_transmittance(const Scene* s, float3 from, float3 to, int medium)

@@ -89,7 +89,9 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
 
 /* §5 matrix entry of one pair (vrls[0], its eye chain segs[0 .. hits[0].nseg), end hits[0]) from
  * K_vv = K_vs = K samples, repeated once per work-item, by the production estimator
- * (vrl/pair.h pair_estimate, as eval_matrix.cl and gather.cl call it) in the scene SCENE_ARGS.
+ * (vrl/pair.h pair_estimate_lanes, as eval_matrix.cl and gather.cl call it) in the scene
+ * SCENE_ARGS, with the pair in lane gid % PAIR_LANES of a full set of lanes whose other lanes hold
+ * the same VRL on other streams (so that a lane's result must not depend on its neighbours).
  * out[4 gid ..] = mean_vv, mean_vs, Â, ξ̂² (luminance). Â and ξ̂² come from one call on the whole
  * pair; mean_vv and mean_vs from two more calls on the same random numbers (the vv part alone,
  * then the vs part alone from where the vv part left the stream), so the host can check that
@@ -98,22 +100,29 @@ __kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const Ey
                          __global const EyeHit* hits, int K, uint seed, __global float* out)
 {
     int gid = get_global_id(0);
+    int lane = gid % PAIR_LANES;
     SCENE_INIT(s);
-    Vrl vr = vrls[0];
     EyeHit eh = hits[0];
     EyeHit eh_vv = eh, eh_vs = eh;
     eh_vv.shape = -1;                  /* no surface end: the vv part alone */
     eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
-    Rng r = rng_init(seed, 0, gid, 5, 0);
-    Rng r_parts = r;
+    int idx[PAIR_LANES];
+    float w[PAIR_LANES];
+    Rng r[PAIR_LANES], r_parts[PAIR_LANES];
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        idx[i] = 0;
+        w[i] = 1.0f;
+        r[i] = rng_init(seed, 0, gid, 5, i == lane ? 0u : 1u + (uint)i);
+        r_parts[i] = r[i];
+    }
     VisBudget b = vis_budget(0.0f);    /* every connection traced, as in the matrix */
-    PairEstimate vv = pair_estimate(&s, vr, segs, &eh_vv, K, K, 1.0f, &b, &r_parts);
-    PairEstimate vs = pair_estimate(&s, vr, segs, &eh_vs, K, K, 1.0f, &b, &r_parts);
-    PairEstimate pe = pair_estimate(&s, vr, segs, &eh, K, K, 1.0f, &b, &r);
-    out[4 * gid] = vv.mean;
-    out[4 * gid + 1] = vs.mean;
-    out[4 * gid + 2] = pe.mean;
-    out[4 * gid + 3] = pe.xi2;
+    PairLanes vv = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vv, K, K, &b, r_parts);
+    PairLanes vs = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vs, K, K, &b, r_parts);
+    PairLanes pe = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh, K, K, &b, r);
+    out[4 * gid] = vv.mean.a[lane];
+    out[4 * gid + 1] = vs.mean.a[lane];
+    out[4 * gid + 2] = pe.mean.a[lane];
+    out[4 * gid + 3] = pe.xi2.a[lane];
 }
 
 /* Free-flight samples of the channel mixture for sigma_t = st[0..2]. */

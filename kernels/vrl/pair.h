@@ -1,28 +1,32 @@
-/* One (pixel, VRL) pair: the matrix entry Â_il and its variance ξ̂²_il (ALGORITHM.md Part B §5),
- * and the RGB estimate the gather sums. Shared by eval_matrix.cl and gather.cl, so that the
- * sample matrix and the render use the same estimator and the same K (§5, §15.8).
+/* One pixel against up to PAIR_LANES VRLs at once: the matrix entries Â_il, their variances ξ̂²_il
+ * (ALGORITHM.md Part B §5) and the RGB estimates the gather sums. Shared by eval_matrix.cl and
+ * gather.cl, so that the sample matrix and the render use the same estimator and the same K (§5,
+ * §15.8); the χ² suite tests it (tests/vrl_test.cl pair_entry).
  *
  * A pixel's eye chain (trace_eye.cl) has nseg eye segments in media and maybe a surface end x_s.
  * Sample k (k < K_vv) takes one medium→medium sample on *every* segment and sums them (§4.1),
  * giving one iid estimate of the pair's whole vv contribution; likewise K_vs samples of the
  * medium→surface term at x_s (§4.2). Â = mean_vv + mean_vs, ξ̂² = xi2_vv + xi2_vs, on luminance
  * (§5, Mitsuba's luminance weights); the RGB estimate is the same mean in RGB.
- * Connections: shadow_transmittance from the VRL point (in the VRL's medium) to the eye point;
- * from x_s (offset to y's side, in the medium on that side) to y. A sample whose unoccluded
- * factor is 0 casts no shadow ray, nor does a connection inside a clear medium
- * (geometry/visibility.h); the others may be rouletted (VisBudget). Units: radiance W/(m² sr). */
+ * Connections: T_conn·V from the VRL point (in the VRL's medium) to the eye point; from x_s
+ * (offset to y's side, in the medium on that side) to y. A sample whose unoccluded factor is 0
+ * casts no shadow ray, nor does a connection inside a clear medium (geometry/visibility.h); the
+ * others may be rouletted (VisBudget). Units: radiance W/(m² sr).
+ *
+ * Lanes (issue 10): the sampling math of vrl/estimator.h (§4.1 steps 1–5, §4.2; the equation
+ * references are there) runs on 8 VRLs at once in explicit vector lanes (common/lanes.h), and so
+ * do the connection's exponentials (VisFactor); only the shadow rays and the roulette go one lane
+ * at a time. Per lane it is the scalar estimator: the same terms, the same draws from the lane's
+ * own stream in the same order (xi1, xi2 of a segment, then that connection's roulette draw; xi of
+ * the surface sample, then its roulette draw). Idle lanes (n < PAIR_LANES) compute on a copy of
+ * lane 0 and give 0. */
 #pragma once
+#include "common/lanes.h"
 #include "common/scene.h"
 #include "common/rng.h"
 #include "geometry/visibility.h"
 #include "surface/bsdf.h"
 #include "vrl/estimator.h"
-
-typedef struct {
-    float3 rgb;     /* the pair's RGB estimate (mean over samples, vv + vs) */
-    float mean;     /* Â: luminance of rgb */
-    float xi2;      /* ξ̂²: unbiased variance of the mean, on luminance (§5) */
-} PairEstimate;
 
 /* Russian roulette on a connection's visibility (issue 10). A connection whose unoccluded
  * contribution to the pixel, c = weight · luminance(f) / K, lies below tau × the mean c of the
@@ -52,98 +56,359 @@ ALWAYS_INLINE VisBudget vis_budget(float tau)
 }
 
 /* T_conn·V of a connection from `from` (in medium mf) to `to` (in medium mt) of unoccluded
- * contribution f and length dist, under the budget's roulette. */
-ALWAYS_INLINE float3 pair_visibility(const Scene* s, float3 from, float3 to, int mf, int mt,
-                                     float dist, float3 f, VisBudget* b, Rng* rng)
+ * contribution f, under the budget's roulette, as a VisFactor (its exponential is the caller's). */
+ALWAYS_INLINE VisFactor pair_visibility(const Scene* s, float3 from, float3 to, int mf, int mt,
+                                        float3 f, VisBudget* b, Rng* rng)
 {
     float c = b->weight * luminance(f);
     float mean_tau = b->tau * b->sum;           /* tau · mean · n */
     b->sum += c;
     b->n += 1.0f;
-    if (vis_clear_medium(s, mf, mt)) return vis_free_transmittance(s, mf, dist);
+    if (vis_clear_medium(s, mf, mt)) return vis_factor((float3)(1.0f), vis_sigma_t(s, mf));
     float inv_q = 1.0f;
     if (c > 0.0f && c * (b->n - 1.0f) < mean_tau) {
         float q = c * (b->n - 1.0f) / mean_tau;
-        if (rng_next(rng) >= q) return (float3)(0.0f);
+        if (rng_next(rng) >= q) return vis_factor((float3)(0.0f), (float3)(0.0f));
         inv_q = 1.0f / q;
     }
-    return shadow_transmittance_counted(s, from, to, mf, &b->rays) * inv_q;
+    VisFactor v = vis_factor_counted(s, from, to, mf, &b->rays);
+    v.scale *= inv_q;
+    return v;
 }
 
-ALWAYS_INLINE float3 pair_vv_sample(const Scene* s, Vrl vrl, Medium mv, __global const EyeSegment* segs,
-                             int nseg, float h_min, VisBudget* b, Rng* rng)
+typedef struct {
+    LaneF r, g, b;      /* RGB estimate per lane */
+    LaneF mean;         /* Â: luminance of the estimate */
+    LaneF xi2;          /* ξ̂²: variance of the mean, on luminance (§5) */
+} PairLanes;
+
+/* The lanes' VRLs and their media, as lanes. */
+typedef struct {
+    LVec s, d;                  /* start, unit direction */
+    lfloat len;                 /* length ℓ */
+    lfloat pr, pg, pb;          /* power Φ */
+    lfloat sr, sg, sb;          /* σs of the VRL's medium */
+    lfloat tr, tg, tb;          /* σt of the VRL's medium */
+    lfloat g;                   /* HG g of the VRL's medium (0: isotropic) */
+    int any_hg;                 /* some lane's medium is HG */
+    int medium[PAIR_LANES];
+} VrlLanes;
+
+ALWAYS_INLINE VrlLanes vrl_lanes(const Scene* s, __global const Vrl* vrls, const int* idx, int n)
 {
-    float3 sum = (float3)(0.0f);
-    for (int k = 0; k < nseg; ++k) {
-        EyeSegment seg = segs[k];
-        Medium me = s->media[seg.medium];
-        float3 x, y;
-        float dist;
-        float xi1 = rng_next(rng), xi2 = rng_next(rng);
-        float3 f = vrl_vv_unoccluded_factor(vrl, mv, seg, me, h_min, xi1, xi2, &x, &y, &dist);
-        if (f.x > 0.0f || f.y > 0.0f || f.z > 0.0f)
-            sum += f * pair_visibility(s, y, x, vrl.medium, seg.medium, dist, f, b, rng);
+    LaneF sx, sy, sz, dx, dy, dz, len, pr, pg, pb, sr, sg, sb, tr, tg, tb, g;
+    VrlLanes L;
+    L.any_hg = 0;
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        Vrl v = vrls[idx[i < n ? i : 0]];
+        Medium m = s->media[v.medium];
+        sx.a[i] = v.sx; sy.a[i] = v.sy; sz.a[i] = v.sz;
+        dx.a[i] = v.dx; dy.a[i] = v.dy; dz.a[i] = v.dz;
+        len.a[i] = v.length;
+        pr.a[i] = v.pr; pg.a[i] = v.pg; pb.a[i] = v.pb;
+        sr.a[i] = m.sigma_s[0]; sg.a[i] = m.sigma_s[1]; sb.a[i] = m.sigma_s[2];
+        tr.a[i] = m.sigma_t[0]; tg.a[i] = m.sigma_t[1]; tb.a[i] = m.sigma_t[2];
+        g.a[i] = medium_g(m);
+        L.any_hg |= g.a[i] != 0.0f;
+        L.medium[i] = v.medium;
     }
-    return sum;
+    L.s.x = sx.v; L.s.y = sy.v; L.s.z = sz.v;
+    L.d.x = dx.v; L.d.y = dy.v; L.d.z = dz.v;
+    L.len = len.v;
+    L.pr = pr.v; L.pg = pg.v; L.pb = pb.v;
+    L.sr = sr.v; L.sg = sg.v; L.sb = sb.v;
+    L.tr = tr.v; L.tg = tg.v; L.tb = tb.v;
+    L.g = g.v;
+    return L;
 }
 
-ALWAYS_INLINE float3 pair_vs_sample(const Scene* s, Vrl vrl, Medium mv, const EyeHit* eh, float h_min,
-                                    VisBudget* b, Rng* rng)
+/* phase_eval per lane. */
+ALWAYS_INLINE lfloat lane_phase(lfloat g, lfloat cos_theta)
 {
-    float3 y;
-    float dist;
-    float xi = rng_next(rng);
-    /* f_s needs the direction to y, which the sampler picks: evaluate the diffuse lobe after it */
-    float3 f = vrl_vs_unoccluded_factor(vrl, mv, *eh, (float3)(1.0f), h_min, xi, &y, &dist);
-    if (!(f.x > 0.0f || f.y > 0.0f || f.z > 0.0f)) return (float3)(0.0f);
-    float3 xs = (float3)(eh->px, eh->py, eh->pz), n = (float3)(eh->nx, eh->ny, eh->nz);
-    float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
-    float3 wi = (y - xs) / dist;
-    __global const Shape* sh = &s->shapes[eh->shape];
-    float3 fs = diffuse_eval(&s->bsdfs[sh->bsdf], n, wi, wo);
-    if (!(fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f)) return (float3)(0.0f);
-    int medium = medium_after(sh, n, wi, eh->medium);
-    f *= fs;
-    return f * pair_visibility(s, offset_ray(xs, n, wi), y, medium, vrl.medium, dist, f, b, rng);
+    lfloat t = 1.0f + g * g - 2.0f * g * cos_theta;
+    lfloat hg = INV_4PI_F * (1.0f - g * g) / (t * lane_sqrt(t));
+    return lane_sel(g == 0.0f, lane_f(INV_4PI_F), hg);
 }
 
-/* Â, ξ̂² and the RGB estimate of pair (pixel's chain, vrl) from K_vv + K_vs fresh samples; weight
- * is the pair's weight in the pixel's sum (for the budget's roulette). */
-ALWAYS_INLINE PairEstimate pair_estimate(const Scene* s, Vrl vrl, __global const EyeSegment* segs,
-                                  const EyeHit* eh, int kvv, int kvs, float weight, VisBudget* b,
-                                  Rng* rng)
+/* short_vrl_factor (media.h) per lane: T_c(v)/P_surv(v) of the VRL's medium (§3). */
+ALWAYS_INLINE LVec lane_short_vrl_factor(const VrlLanes* L, lfloat v)
 {
-    PairEstimate pe;
-    Medium mv = s->media[vrl.medium];
+    lfloat m = lane_min(lane_min(L->tr, L->tg), L->tb);
+    LVec T = {lane_exp(-(L->tr - m) * v), lane_exp(-(L->tg - m) * v), lane_exp(-(L->tb - m) * v)};
+    lfloat k = 3.0f / (T.x + T.y + T.z);
+    T.x *= k; T.y *= k; T.z *= k;
+    return T;
+}
+
+/* equiangular_sample (estimator.h) per lane. */
+ALWAYS_INLINE lfloat lane_equiangular(lfloat tp, lfloat D, lfloat L, lfloat xi, lfloat* delta)
+{
+    lfloat D2 = D * D;
+    lfloat da = lane_atan2p(L * D, D2 - tp * (L - tp));
+    lfloat c;
+    lfloat sn = lane_sincos(xi * da, &c);
+    lfloat t = sn * (D2 + tp * tp) / (D * c + tp * sn);
+    t = lane_min(lane_max(t, lane_f(0.0f)), L);
+    *delta = da;
+    return t;
+}
+
+/* vrl_sample_vv (estimator.h, §4.1 steps 1–5) per lane, against one eye segment (e, w, U). */
+ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, float h_min,
+                                    lfloat xi1, lfloat xi2, LVec* x, LVec* y, lfloat* u_out,
+                                    lfloat* v_out)
+{
+    LVec w0 = lv_sub(e, l->s);
+    LVec c = lv_cross(w, l->d);
+    lfloat s2 = lv_dot(c, c);
+    lint par = s2 < VRL_PARALLEL_SIN * VRL_PARALLEL_SIN;
+    lfloat st = lane_sqrt(s2);
+    lfloat ist = lane_sel(par, lane_f(0.0f), 1.0f / lane_sel(par, lane_f(1.0f), st));
+    /* step 1: line distance and x0 = sθ v̂(0)/h, x1 = sθ v̂(ℓ)/h */
+    lfloat h = lane_max(lane_abs(lv_dot(w0, c)) * ist, lane_f(h_min));
+    lfloat ih = 1.0f / h;
+    lfloat x0 = -lv_dot(lv_cross(c, w), w0) * ist * ih;
+    lfloat dx = st * l->len * ih;
+    lfloat x1 = x0 + dx;
+    /* step 2: sinh sampler in the mirrored frame where a0 + a1 >= 0 */
+    lint flip = x0 + x1 < 0.0f;
+    lfloat a0 = lane_sel(flip, -x1, x0);
+    lfloat a1 = lane_sel(flip, -x0, x1);
+    lfloat s0 = lane_sqrt(1.0f + a0 * a0);
+    lfloat s1 = lane_sqrt(1.0f + a1 * a1);
+    lfloat g0 = lane_sel(a0 >= 0.0f, a0 + s0, 1.0f / (s0 - a0));
+    lfloat dA = lane_log1p(dx * (1.0f + (a1 + a0) / (s1 + s0)) / g0);
+    lfloat m = lane_expm1(xi1 * dA);
+    lfloat vp = h * ist * m * (g0 * m + 2.0f * s0) / (2.0f * (1.0f + m));
+    lfloat v = lane_sel(flip, l->len - vp, vp);
+    v = lane_sel(par, xi1 * l->len, v);
+    v = lane_min(lane_max(v, lane_f(0.0f)), l->len);
+    /* step 3: equi-angular u | v */
+    LVec yy = lv_madd(l->s, v, l->d);
+    LVec ye = lv_sub(yy, e);
+    lfloat ty = lv_dot(ye, w);
+    lfloat xv = x0 + st * v * ih;
+    lfloat D = h * lane_sqrt(1.0f + xv * xv);
+    LVec cr = lv_cross(ye, w);
+    lfloat Dd = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
+    D = lane_sel(par, Dd, D);
+    lfloat da;
+    lfloat u = lane_equiangular(ty, D, lane_f(U), xi2, &da);
+    /* step 4/5: the closed-form weight */
+    lfloat G = lane_sel(par, l->len * da / D, dA * da * ist);
+    *x = lv_madd(e, u, w);
+    *y = yy;
+    *u_out = u;
+    *v_out = v;
+    return G;
+}
+
+/* vrl_vv_unoccluded_factor (estimator.h, F_vv of §4.1 step 4 without T_conn·V) per lane. */
+ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, EyeSegment seg, Medium me,
+                                             float h_min, lfloat xi1, lfloat xi2, LVec* x, LVec* y,
+                                             lfloat* dist)
+{
+    LVec e = lv_splat((float3)(seg.ox, seg.oy, seg.oz));
+    LVec w = lv_splat((float3)(seg.dx, seg.dy, seg.dz));
+    lfloat u, v;
+    LVec xx, yy;
+    lfloat G = lane_sample_vv(l, e, w, seg.length, h_min, xi1, xi2, &xx, &yy, &u, &v);
+    LVec dxy = lv_sub(xx, yy);
+    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
+    float ge = medium_g(me);
+    lfloat fp = lane_f(INV_4PI_F * INV_4PI_F);
+    if (l->any_hg || ge != 0.0f) {
+        lint pos = d > 0.0f;
+        lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
+        fp = lane_phase(l->g, lv_dot(l->d, dxy) * id) * lane_phase(lane_f(ge), -lv_dot(dxy, w) * id);
+    }
+    LVec Tl = lane_short_vrl_factor(l, v);
+    lfloat k = fp * G;
+    *x = xx;
+    *y = yy;
+    *dist = d;
+    LVec f = {l->pr * (seg.tr * me.sigma_s[0]) * l->sr * Tl.x * lane_exp(-me.sigma_t[0] * u) * k,
+              l->pg * (seg.tg * me.sigma_s[1]) * l->sg * Tl.y * lane_exp(-me.sigma_t[1] * u) * k,
+              l->pb * (seg.tb * me.sigma_s[2]) * l->sb * Tl.z * lane_exp(-me.sigma_t[2] * u) * k};
+    return f;
+}
+
+/* vrl_sample_vs + vrl_vs_unoccluded_factor (estimator.h, F_vs of §4.2 without f_s and T_conn·V)
+ * per lane, towards the surface point of *hit. */
+ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hit, float h_min,
+                                             lfloat xi, LVec* y, lfloat* dist)
+{
+    LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
+    LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
+    float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
+    LVec dd = lv_sub(xs, l->s);
+    lfloat tx = lv_dot(dd, l->d);
+    LVec cr = lv_cross(dd, l->d);
+    lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
+    lfloat db;
+    lfloat v = lane_equiangular(tx, Ds, l->len, xi, &db);
+    lfloat G = db / Ds;
+    LVec yy = lv_madd(l->s, v, l->d);
+    LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
+    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
+    lint pos = d > 0.0f;
+    lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
+    lfloat cn = lv_dot(n, dxy) * id;
+    lfloat cosx = lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
+    lfloat fp = lane_f(INV_4PI_F);
+    if (l->any_hg) fp = lane_phase(l->g, -lv_dot(l->d, dxy) * id);      /* ω_l · ω_{y→x} */
+    LVec Tl = lane_short_vrl_factor(l, v);
+    lfloat k = fp * cosx * G;
+    *y = yy;
+    *dist = d;
+    LVec f = {l->pr * hit->tr * l->sr * Tl.x * k, l->pg * hit->tg * l->sg * Tl.y * k,
+              l->pb * hit->tb * l->sb * Tl.z * k};
+    return f;
+}
+
+/* Welford's update (§5 PairStats) per lane. */
+typedef struct { lfloat n, mean, m2; } StatLanes;
+
+ALWAYS_INLINE void stat_lanes_add(StatLanes* st, lfloat y)
+{
+    st->n += 1.0f;
+    lfloat d = y - st->mean;
+    st->mean += d / st->n;
+    st->m2 += d * (y - st->mean);
+}
+
+ALWAYS_INLINE lfloat stat_lanes_xi2(StatLanes st)
+{
+    return lane_sel(st.n > 1.0f, st.m2 / (st.n * (st.n - 1.0f)), lane_f(0.0f));
+}
+
+ALWAYS_INLINE lfloat lv_luminance(LVec c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }
+
+/* The lanes' connections after the one-lane-at-a-time visibility: per lane the VisFactor (scale,
+ * sigma) and whether the lane contributes; conn_lanes gives f · scale · exp(−sigma · dist). */
+typedef struct {
+    LaneF kr, kg, kb, sr, sg, sb;
+    LaneI on;
+} ConnLanes;
+
+ALWAYS_INLINE void conn_set(ConnLanes* c, int i, int on, VisFactor v)
+{
+    c->on.a[i] = on ? -1 : 0;
+    c->kr.a[i] = v.scale.x; c->kg.a[i] = v.scale.y; c->kb.a[i] = v.scale.z;
+    c->sr.a[i] = v.sigma.x; c->sg.a[i] = v.sigma.y; c->sb.a[i] = v.sigma.z;
+}
+
+ALWAYS_INLINE LVec conn_lanes(const ConnLanes* c, LVec f, lfloat dist)
+{
+    lfloat z = lane_f(0.0f);
+    LVec r = {lane_sel(c->on.v, f.x * c->kr.v * lane_exp(-c->sr.v * dist), z),
+              lane_sel(c->on.v, f.y * c->kg.v * lane_exp(-c->sg.v * dist), z),
+              lane_sel(c->on.v, f.z * c->kb.v * lane_exp(-c->sb.v * dist), z)};
+    return r;
+}
+
+/* The pixel's eye chain (segs, *eh) against lanes i < n: VRLs vrls[idx[i]] of weight weight[i] in
+ * the pixel's sum (for the budget's roulette), with streams rng[i], from K_vv + K_vs fresh
+ * samples. */
+ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* vrls, const int* idx,
+                                            const float* weight, int n,
+                                            __global const EyeSegment* segs, const EyeHit* eh,
+                                            int kvv, int kvs, VisBudget* b, Rng* rng)
+{
+    VrlLanes l = vrl_lanes(s, vrls, idx, n);
     float h_min = vrl_h_min(s->info);
-    float3 rgb = (float3)(0.0f);
-    float xi2 = 0.0f;
+    const VisFactor none = vis_factor((float3)(0.0f), (float3)(0.0f));
+    LVec rgb = lv_splat((float3)(0.0f));
+    lfloat xi2 = lane_f(0.0f);
+    LaneF xa, xb, xc, ya, yb, yc, fa, fb, fc;
+    ConnLanes cn;
     if (eh->nseg > 0) {
-        b->weight = weight / (float)kvv;
-        PairStats st = pair_stats_init();
-        float3 acc = (float3)(0.0f);
+        StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
+        LVec acc = rgb;
         for (int k = 0; k < kvv; ++k) {
-            float3 f = pair_vv_sample(s, vrl, mv, segs, eh->nseg, h_min, b, rng);
-            acc += f;
-            pair_stats_add(&st, luminance(f));
+            LVec sum = lv_splat((float3)(0.0f));
+            for (int j = 0; j < eh->nseg; ++j) {
+                EyeSegment seg = segs[j];
+                Medium me = s->media[seg.medium];
+                LaneF u1, u2;
+                for (int i = 0; i < PAIR_LANES; ++i) {
+                    u1.a[i] = rng_next(&rng[i]);
+                    u2.a[i] = rng_next(&rng[i]);
+                }
+                LVec x, y, f;
+                lfloat dist;
+                f = lane_vv_unoccluded_factor(&l, seg, me, h_min, u1.v, u2.v, &x, &y, &dist);
+                xa.v = x.x; xb.v = x.y; xc.v = x.z;
+                ya.v = y.x; yb.v = y.y; yc.v = y.z;
+                fa.v = f.x; fb.v = f.y; fc.v = f.z;
+                for (int i = 0; i < PAIR_LANES; ++i) {
+                    float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
+                    int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
+                    VisFactor v = none;
+                    if (on) {
+                        b->weight = weight[i] / (float)kvv;
+                        v = pair_visibility(s, (float3)(ya.a[i], yb.a[i], yc.a[i]),
+                                            (float3)(xa.a[i], xb.a[i], xc.a[i]), l.medium[i],
+                                            seg.medium, fi, b, &rng[i]);
+                    }
+                    conn_set(&cn, i, on, v);
+                }
+                LVec c = conn_lanes(&cn, f, dist);
+                sum.x += c.x; sum.y += c.y; sum.z += c.z;
+            }
+            acc.x += sum.x; acc.y += sum.y; acc.z += sum.z;
+            stat_lanes_add(&st, lv_luminance(sum));
         }
-        rgb += acc / (float)kvv;
-        xi2 += pair_stats_xi2(st);
+        float ik = 1.0f / (float)kvv;
+        rgb.x += acc.x * ik; rgb.y += acc.y * ik; rgb.z += acc.z * ik;
+        xi2 += stat_lanes_xi2(st);
     }
     if (eh->shape >= 0) {
-        b->weight = weight / (float)kvs;
-        PairStats st = pair_stats_init();
-        float3 acc = (float3)(0.0f);
+        __global const Shape* sh = &s->shapes[eh->shape];
+        __global const Bsdf* bsdf = &s->bsdfs[sh->bsdf];
+        float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
+        float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
+        StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
+        LVec acc = lv_splat((float3)(0.0f));
         for (int k = 0; k < kvs; ++k) {
-            float3 f = pair_vs_sample(s, vrl, mv, eh, h_min, b, rng);
-            acc += f;
-            pair_stats_add(&st, luminance(f));
+            LaneF u1, dd;
+            for (int i = 0; i < PAIR_LANES; ++i) u1.a[i] = rng_next(&rng[i]);
+            LVec y, f;
+            f = lane_vs_unoccluded_factor(&l, eh, h_min, u1.v, &y, &dd.v);
+            ya.v = y.x; yb.v = y.y; yc.v = y.z;
+            fa.v = f.x; fb.v = f.y; fc.v = f.z;
+            for (int i = 0; i < PAIR_LANES; ++i) {
+                float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
+                int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
+                VisFactor v = none;
+                if (on) {
+                    /* f_s needs the direction to y, which the sampler picked */
+                    float3 yi = (float3)(ya.a[i], yb.a[i], yc.a[i]);
+                    float3 wi = (yi - xs) / dd.a[i];
+                    float3 fs = diffuse_eval(bsdf, nrm, wi, wo);
+                    on = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
+                    if (on) {
+                        int medium = medium_after(sh, nrm, wi, eh->medium);
+                        fi *= fs;
+                        b->weight = weight[i] / (float)kvs;
+                        v = pair_visibility(s, offset_ray(xs, nrm, wi), yi, medium, l.medium[i],
+                                            fi, b, &rng[i]);
+                        v.scale *= fs;
+                    }
+                }
+                conn_set(&cn, i, on, v);
+            }
+            LVec c = conn_lanes(&cn, f, dd.v);
+            acc.x += c.x; acc.y += c.y; acc.z += c.z;
+            stat_lanes_add(&st, lv_luminance(c));
         }
-        rgb += acc / (float)kvs;
-        xi2 += pair_stats_xi2(st);
+        float ik = 1.0f / (float)kvs;
+        rgb.x += acc.x * ik; rgb.y += acc.y * ik; rgb.z += acc.z * ik;
+        xi2 += stat_lanes_xi2(st);
     }
-    pe.rgb = rgb;
-    pe.mean = luminance(rgb);
-    pe.xi2 = xi2;
-    return pe;
+    PairLanes pl;
+    pl.r.v = rgb.x; pl.g.v = rgb.y; pl.b.v = rgb.z;
+    pl.mean.v = lv_luminance(rgb);
+    pl.xi2.v = xi2;
+    return pl;
 }

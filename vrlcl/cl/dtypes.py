@@ -28,7 +28,10 @@ ENUMS = {
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
     "NO_MEDIUM": -1, "NO_INDEX": -1,
+    # VRLs one work-item evaluates at once in vector lanes (kernels/common/lanes.h, float8)
+    "PAIR_LANES": 8,
 }
+PAIR_LANES = ENUMS["PAIR_LANES"]
 
 STRUCTS = {}
 
