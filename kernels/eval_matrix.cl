@@ -29,15 +29,16 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
     if (l0 == 0 && (eh.nseg > 0 || eh.shape >= 0)) atomic_inc(counts + 1);
     int idx[PAIR_LANES];
     float w[PAIR_LANES];
-    Rng rng[PAIR_LANES];
+    LaneI c;
     for (int k = 0; k < PAIR_LANES; ++k) {
         idx[k] = l0 + (k < n ? k : 0);
         w[k] = 1.0f;
-        rng[k] = rng_init(seed, pass, (uint)pix, STREAM_MATRIX, (uint)idx[k]);
+        c.a[k] = idx[k];
     }
+    RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_MATRIX, as_uint8(c.v));
     VisBudget vb = vis_budget(0.0f);
     PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, segs + (size_t)pix * max_seg, &eh,
-                                       kvv, kvs, &vb, rng);
+                                       kvv, kvs, &vb, &rng);
     if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     for (int k = 0; k < n; ++k) {
         float mean = pl.mean.a[k], xi2 = pl.xi2.a[k];

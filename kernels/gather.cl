@@ -35,14 +35,15 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
             int n = b - e < PAIR_LANES ? b - e : PAIR_LANES;
             int idx[PAIR_LANES];
             float w[PAIR_LANES];
-            Rng rng[PAIR_LANES];
+            LaneI c;
             for (int i = 0; i < PAIR_LANES; ++i) {
                 int k = i < n ? e + i : e;
                 idx[i] = list_vrl[k];
                 w[i] = list_weight[k];
-                rng[i] = rng_init(seed, pass, (uint)pix, STREAM_GATHER, (uint)idx[i]);
+                c.a[i] = idx[i];
             }
-            PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, rng);
+            RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_GATHER, as_uint8(c.v));
+            PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, &rng);
             for (int i = 0; i < n; ++i) {
                 float3 c = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
                 if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;

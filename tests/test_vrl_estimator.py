@@ -817,3 +817,21 @@ def throughput_probe(n_seg=4096, n_vrl=512, reps=3):
 
 if __name__ == "__main__":
     throughput_probe()
+
+
+def test_rng_lanes_match_the_scalar_streams(dev):
+    """The pair engine draws 8 streams at once (common/lanes.h RngLanes): every lane must give the
+    words of its own scalar stream (common/rng.h), bit for bit, over several blocks, for any
+    counter words, so that a pair's draws depend on (seed, pass, pixel, stream, VRL) only."""
+    d, prg = dev
+    rng = np.random.default_rng(7)
+    groups, nblocks = 16, 3
+    c = rng.integers(0, 2**32, size=8 * groups, dtype=np.uint64).astype(np.uint32)
+    c[:8] = np.arange(8)                                 # small VRL indices, as in a render
+    W = 4 * nblocks
+    for seed, pass_, a, b in [(1, 0, 0, 4), (2**32 - 1, 17, 123456, 3), (9, 2**31, 2**31 + 5, 5)]:
+        out = _run(d, prg.rng_lanes_words, groups, (8 * groups, 2 * W), np.uint32(seed),
+                   np.uint32(pass_), np.uint32(a), np.uint32(b), _buf(d, c), np.int32(nblocks))
+        bits = out.view(np.uint32)
+        assert np.array_equal(bits[:, :W], bits[:, W:])
+        assert len(np.unique(bits[:, :W])) > 0.99 * bits[:, :W].size     # not a constant

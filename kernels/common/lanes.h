@@ -13,6 +13,7 @@
  * them out of line) and no convert_*. Conditions are masks: a comparison gives -1 (true) or 0 per
  * lane. LaneF / LaneI unions read and write single lanes. */
 #pragma once
+#include "common/rng.h"
 #include "common/vmath.h"
 #include "types.h"
 
@@ -175,4 +176,86 @@ ALWAYS_INLINE lfloat lane_sincos(lfloat th, lfloat* c)
     lint k0 = k == 0, k1 = k == 1;
     *c = lane_sel(k0, cr, lane_sel(k1, -sr, -cr));
     return lane_sel(k0, sr, lane_sel(k1, cr, -sr));
+}
+
+/* ---- Philox4x32-10 in lanes ----------------------------------------------------------------------
+ * RngLanes is PAIR_LANES streams of common/rng.h at once: lane i gives exactly the words of
+ * rng_init(seed, pass, a, b, c[i]) (the test suite checks it bit for bit), four per block, every
+ * lane drawing together. The 32×32→64 multiplies run as ulong8 (one vector multiply for 8 lanes;
+ * clang's __builtin_convertvector widens and narrows without a library call). */
+typedef uint8 luint;
+typedef ulong8 lulong;
+
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_convertvector)
+#define LANE_CVT(v, T) __builtin_convertvector(v, T)
+#endif
+#endif
+#ifndef LANE_CVT
+#define LANE_CVT(v, T) convert_##T(v)
+#endif
+
+typedef struct {
+    uint seed, pass, a, b;      /* the key and the counter words shared by every lane */
+    luint c;                    /* counter word 2 per lane */
+    uint block;                 /* counter word 3: blocks of 4 words drawn so far */
+    luint buf[4];
+    int used;                   /* words of buf consumed (4: draw a block) */
+} RngLanes;
+
+ALWAYS_INLINE RngLanes rng_lanes_init(uint seed, uint pass, uint a, uint b, luint c)
+{
+    RngLanes r;
+    r.seed = seed; r.pass = pass; r.a = a; r.b = b;
+    r.c = c;
+    r.block = 0;
+    r.used = 4;
+    return r;
+}
+
+/* One Philox round on lanes (random123's _philox4x32round). */
+ALWAYS_INLINE void philox_lanes_round(luint* x, uint k0, uint k1)
+{
+    lulong p0 = LANE_CVT(x[0], lulong) * (ulong)0xD2511F53u;
+    lulong p1 = LANE_CVT(x[2], lulong) * (ulong)0xCD9E8D57u;
+    luint hi0 = LANE_CVT(p0 >> 32, luint), lo0 = LANE_CVT(p0, luint);
+    luint hi1 = LANE_CVT(p1 >> 32, luint), lo1 = LANE_CVT(p1, luint);
+    luint n0 = hi1 ^ x[1] ^ k0, n2 = hi0 ^ x[3] ^ k1;
+    x[0] = n0; x[1] = lo1; x[2] = n2; x[3] = lo0;
+}
+
+ALWAYS_INLINE luint rng_lanes_u32(RngLanes* r)
+{
+    if (r->used == 4) {
+        luint x[4] = {(luint)(r->a), (luint)(r->b), r->c, (luint)(r->block)};
+        uint k0 = r->seed, k1 = r->pass;
+        for (int i = 0; i < 10; ++i) {              /* philox4x32_rounds = 10 */
+            philox_lanes_round(x, k0, k1);
+            k0 += 0x9E3779B9u;
+            k1 += 0xBB67AE85u;
+        }
+        r->buf[0] = x[0]; r->buf[1] = x[1]; r->buf[2] = x[2]; r->buf[3] = x[3];
+        r->block += 1;
+        r->used = 0;
+    }
+    luint v = r->buf[0];
+    v = r->used == 1 ? r->buf[1] : v;
+    v = r->used == 2 ? r->buf[2] : v;
+    v = r->used == 3 ? r->buf[3] : v;
+    r->used += 1;
+    return v;
+}
+
+/* Uniform in [0, 1) per lane: the top 24 bits, as rng_next. */
+ALWAYS_INLINE lfloat rng_lanes_next(RngLanes* r)
+{
+    return LANE_CVT(rng_lanes_u32(r) >> 8, lfloat) * (1.0f / 16777216.0f);
+}
+
+/* The scalar stream of lane i (common/rng.h), at its start. */
+ALWAYS_INLINE Rng rng_lane(const RngLanes* r, int i, uint b)
+{
+    LaneI c;
+    c.v = as_lint(r->c);
+    return rng_init(r->seed, r->pass, r->a, b, (uint)c.a[i]);
 }

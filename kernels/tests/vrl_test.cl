@@ -108,17 +108,17 @@ __kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const Ey
     eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
     int idx[PAIR_LANES];
     float w[PAIR_LANES];
-    Rng r[PAIR_LANES], r_parts[PAIR_LANES];
+    LaneI c;
     for (int i = 0; i < PAIR_LANES; ++i) {
         idx[i] = 0;
         w[i] = 1.0f;
-        r[i] = rng_init(seed, 0, gid, 5, i == lane ? 0u : 1u + (uint)i);
-        r_parts[i] = r[i];
+        c.a[i] = i == lane ? 0 : 1 + i;
     }
+    RngLanes r = rng_lanes_init(seed, 0, gid, 5, as_uint8(c.v)), r_parts = r;
     VisBudget b = vis_budget(0.0f);    /* every connection traced, as in the matrix */
-    PairLanes vv = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vv, K, K, &b, r_parts);
-    PairLanes vs = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vs, K, K, &b, r_parts);
-    PairLanes pe = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh, K, K, &b, r);
+    PairLanes vv = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vv, K, K, &b, &r_parts);
+    PairLanes vs = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vs, K, K, &b, &r_parts);
+    PairLanes pe = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh, K, K, &b, &r);
     out[4 * gid] = vv.mean.a[lane];
     out[4 * gid + 1] = vs.mean.a[lane];
     out[4 * gid + 2] = pe.mean.a[lane];
@@ -278,4 +278,29 @@ __kernel void degenerate(__global const float* geo, __global float* out)
     o[2] = v;
     o[3] = vrl_sample_vs(l, ld3(g + 7), g[14], xi1, &y, &vs);
     o[4] = vs;
+}
+
+/* The first 4·nblocks words of lane streams (seed, pass, a, b, c[8 gid + i]) drawn together by
+ * RngLanes (common/lanes.h), and the same streams drawn one by one by common/rng.h, as floats of
+ * their bits: out[(8 gid + i) · 2W + w] = lanes word w, out[(8 gid + i) · 2W + W + w] = scalar
+ * word w, W = 4·nblocks. They must agree bit for bit. */
+__kernel void rng_lanes_words(uint seed, uint pass, uint a, uint b, __global const uint* c,
+                              int nblocks, __global float* out)
+{
+    int gid = get_global_id(0);
+    LaneI ci;
+    for (int i = 0; i < PAIR_LANES; ++i) ci.a[i] = (int)c[PAIR_LANES * gid + i];
+    RngLanes rl = rng_lanes_init(seed, pass, a, b, as_uint8(ci.v));
+    int W = 4 * nblocks;
+    for (int w = 0; w < W; ++w) {
+        LaneI v;
+        v.v = as_lint(rng_lanes_u32(&rl));
+        for (int i = 0; i < PAIR_LANES; ++i)
+            out[(size_t)(PAIR_LANES * gid + i) * 2 * W + w] = as_float(v.a[i]);
+    }
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        Rng r = rng_lane(&rl, i, b);
+        for (int w = 0; w < W; ++w)
+            out[(size_t)(PAIR_LANES * gid + i) * 2 * W + W + w] = as_float(rng_u32(&r));
+    }
 }

@@ -17,9 +17,10 @@
  * references are there) runs on 8 VRLs at once in explicit vector lanes (common/lanes.h), and so
  * do the connection's exponentials (VisFactor); only the shadow rays and the roulette go one lane
  * at a time. Per lane it is the scalar estimator: the same terms, the same draws from the lane's
- * own stream in the same order (xi1, xi2 of a segment, then that connection's roulette draw; xi of
- * the surface sample, then its roulette draw). Idle lanes (n < PAIR_LANES) compute on a copy of
- * lane 0 and give 0. */
+ * own stream in the same order (xi1, xi2 of each segment, then xi of the surface sample), drawn
+ * for all lanes at once (common/lanes.h RngLanes). The roulette draws come from a second stream
+ * per lane, (seed, pass, a, b ^ RNG_ROULETTE, c), since only some lanes draw. Idle lanes
+ * (n < PAIR_LANES) compute on a copy of lane 0 and give 0. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
@@ -27,6 +28,8 @@
 #include "geometry/visibility.h"
 #include "surface/bsdf.h"
 #include "vrl/estimator.h"
+
+#define RNG_ROULETTE 0x80000000u   /* stream-word flag of the roulette draws */
 
 /* Russian roulette on a connection's visibility (issue 10). A connection whose unoccluded
  * contribution to the pixel, c = weight · luminance(f) / K, lies below tau × the mean c of the
@@ -308,13 +311,15 @@ ALWAYS_INLINE LVec conn_lanes(const ConnLanes* c, LVec f, lfloat dist)
 }
 
 /* The pixel's eye chain (segs, *eh) against lanes i < n: VRLs vrls[idx[i]] of weight weight[i] in
- * the pixel's sum (for the budget's roulette), with streams rng[i], from K_vv + K_vs fresh
+ * the pixel's sum (for the budget's roulette), with the streams *rng, from K_vv + K_vs fresh
  * samples. */
 ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* vrls, const int* idx,
                                             const float* weight, int n,
                                             __global const EyeSegment* segs, const EyeHit* eh,
-                                            int kvv, int kvs, VisBudget* b, Rng* rng)
+                                            int kvv, int kvs, VisBudget* b, RngLanes* rng)
 {
+    Rng rr[PAIR_LANES];
+    for (int i = 0; i < PAIR_LANES; ++i) rr[i] = rng_lane(rng, i, rng->b ^ RNG_ROULETTE);
     VrlLanes l = vrl_lanes(s, vrls, idx, n);
     float h_min = vrl_h_min(s->info);
     const VisFactor none = vis_factor((float3)(0.0f), (float3)(0.0f));
@@ -330,14 +335,11 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
             for (int j = 0; j < eh->nseg; ++j) {
                 EyeSegment seg = segs[j];
                 Medium me = s->media[seg.medium];
-                LaneF u1, u2;
-                for (int i = 0; i < PAIR_LANES; ++i) {
-                    u1.a[i] = rng_next(&rng[i]);
-                    u2.a[i] = rng_next(&rng[i]);
-                }
+                lfloat u1 = rng_lanes_next(rng);
+                lfloat u2 = rng_lanes_next(rng);
                 LVec x, y, f;
                 lfloat dist;
-                f = lane_vv_unoccluded_factor(&l, seg, me, h_min, u1.v, u2.v, &x, &y, &dist);
+                f = lane_vv_unoccluded_factor(&l, seg, me, h_min, u1, u2, &x, &y, &dist);
                 xa.v = x.x; xb.v = x.y; xc.v = x.z;
                 ya.v = y.x; yb.v = y.y; yc.v = y.z;
                 fa.v = f.x; fb.v = f.y; fc.v = f.z;
@@ -349,7 +351,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
                         b->weight = weight[i] / (float)kvv;
                         v = pair_visibility(s, (float3)(ya.a[i], yb.a[i], yc.a[i]),
                                             (float3)(xa.a[i], xb.a[i], xc.a[i]), l.medium[i],
-                                            seg.medium, fi, b, &rng[i]);
+                                            seg.medium, fi, b, &rr[i]);
                     }
                     conn_set(&cn, i, on, v);
                 }
@@ -371,10 +373,10 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
         StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
         LVec acc = lv_splat((float3)(0.0f));
         for (int k = 0; k < kvs; ++k) {
-            LaneF u1, dd;
-            for (int i = 0; i < PAIR_LANES; ++i) u1.a[i] = rng_next(&rng[i]);
+            LaneF dd;
+            lfloat u1 = rng_lanes_next(rng);
             LVec y, f;
-            f = lane_vs_unoccluded_factor(&l, eh, h_min, u1.v, &y, &dd.v);
+            f = lane_vs_unoccluded_factor(&l, eh, h_min, u1, &y, &dd.v);
             ya.v = y.x; yb.v = y.y; yc.v = y.z;
             fa.v = f.x; fb.v = f.y; fc.v = f.z;
             for (int i = 0; i < PAIR_LANES; ++i) {
@@ -392,7 +394,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
                         fi *= fs;
                         b->weight = weight[i] / (float)kvs;
                         v = pair_visibility(s, offset_ray(xs, nrm, wi), yi, medium, l.medium[i],
-                                            fi, b, &rng[i]);
+                                            fi, b, &rr[i]);
                         v.scale *= fs;
                     }
                 }
