@@ -67,6 +67,9 @@ def add_parser(sub):
                    help="shadow rays Embree traces on the mesh (default 2^21)")
     p.add_argument("--visibility-rr", type=float, default=None, metavar="TAU",
                    help="the gather's visibility roulette (default: the renderer's; 0 = off)")
+    p.add_argument("--gather-k", type=positive(int), default=2,
+                   help="samples per pair and part (default 2, as in the earlier figures; the "
+                   "render's default is 1)")
     _mitsuba_args(p)
     p.add_argument("--device")
     o = bs.add_parser("roulette", help="the gather's visibility roulette: rays per pair and "
@@ -202,9 +205,10 @@ def _cmd_pairs(args):
         scenes = ([(args.scene, _load(args))] if args.scene else []) + \
                  [(f"mesh-fog ({ntri} triangles)", load_scene(xml))]
         for i, (name, scene) in enumerate(scenes):
-            r = pairs.pair_rate(scene, args.passes, args.device, args.visibility_rr)
+            r = pairs.pair_rate(scene, args.passes, args.device, args.visibility_rr, args.gather_k)
             per = r["shadow_rays_per_pair"]
-            print(f"{name}: {r['pairs_per_s'] / 1e6:.3f} M VRL pair evaluations/s (K = 2+2, with "
+            k = args.gather_k
+            print(f"{name}: {r['pairs_per_s'] / 1e6:.3f} M VRL pair evaluations/s (K = {k}+{k}, with "
                   f"visibility, roulette tau {r['visibility_rr']:g}; median of {args.passes} passes) "
                   f"on {r['device']}; {per:.2f} shadow rays per pair", flush=True)
             tris = _main_mesh(scene)

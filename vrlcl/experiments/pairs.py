@@ -64,14 +64,14 @@ def mesh_fog_scene(folder, res=96):
     return xml, faces
 
 
-def pair_rate(scene, passes=3, device=None, visibility_rr=None):
-    """VRL pair evaluations per second of the unclustered gather (K = 2+2 samples per pair, with
-    visibility, as in the matrix and the earlier figures; the render default gathers with 1+1;
-    ``visibility_rr`` the gather's roulette, default the renderer's): median over ``passes``
-    passes after a warm-up pass. Returns a dict: ``pairs_per_s``, ``device``, ``pairs_per_pass``,
-    ``shadow_rays_per_pair`` and ``visibility_rr``."""
+def pair_rate(scene, passes=3, device=None, visibility_rr=None, gather_k=2):
+    """VRL pair evaluations per second of the unclustered gather (``gather_k`` + ``gather_k``
+    samples per pair, with visibility; 2 as in the matrix and the earlier figures, the render
+    default gathers with 1 + 1; ``visibility_rr`` the gather's roulette, default the renderer's):
+    median over ``passes`` passes after a warm-up pass. Returns a dict: ``pairs_per_s``,
+    ``device``, ``pairs_per_pass``, ``shadow_rays_per_pair`` and ``visibility_rr``."""
     from ..integrator import Renderer, Settings
-    s = Settings(method="unclustered", components=("vrl",), gather_k=2)
+    s = Settings(method="unclustered", components=("vrl",), gather_k=gather_k)
     if visibility_rr is not None:
         s.visibility_rr = visibility_rr
     r = Renderer(scene, s, device=device)
