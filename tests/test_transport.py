@@ -425,7 +425,12 @@ def test_render_mitsuba_writes_mean_and_variance(tmp_path):
 # ------------------------------------------------------------------------------------------------
 # The whole product: the Renderer with adaptive clustering and every layer, against Mitsuba
 # ------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name, passes", [("fog-room", 96), ("glass-medium", 96)])
+# glass-medium needs 384 passes: the light seen through the glass sphere covers a few pixels only in
+# part, so their emission term is a rare event (1-2 % of eye samples, each worth about 3). At 96
+# passes (one eye sample each) some of them had no hit at all, and their t statistic reached -10
+# on seeds other than this one: a too-short sample of a heavy tail, not a bias. At 384 passes,
+# seeds 1, 3, 7 and 21 all agree (max per-pixel |Z| 3.6-4.4).
+@pytest.mark.parametrize("name, passes", [("fog-room", 96), ("glass-medium", 384)])
 def test_renderer_adaptive_beauty_matches_mitsuba(tmp_path, name, passes):
     """`Renderer` as the CLI runs it (adaptive clustering, direct + vrl + residual layers):
     its beauty must match Mitsuba 3 volpath with the same statistics as above."""
