@@ -815,10 +815,6 @@ def throughput_probe(n_seg=4096, n_vrl=512, reps=3):
     return rates
 
 
-if __name__ == "__main__":
-    throughput_probe()
-
-
 def test_rng_lanes_match_the_scalar_streams(dev):
     """The pair engine draws 8 streams at once (common/lanes.h RngLanes): every lane must give the
     words of its own scalar stream (common/rng.h), bit for bit, over several blocks, for any
@@ -835,3 +831,8 @@ def test_rng_lanes_match_the_scalar_streams(dev):
         bits = out.view(np.uint32)
         assert np.array_equal(bits[:, :W], bits[:, W:])
         assert len(np.unique(bits[:, :W])) > 0.99 * bits[:, :W].size     # not a constant
+
+
+if __name__ == "__main__":
+    throughput_probe()
+

@@ -1,48 +1,87 @@
 /* Test-only entry kernels for the VRL estimator (vrl/estimator.h), the pair estimate the renderer
  * uses (vrl/pair.h) and the media helpers (vrl/media.h); driven by tests/test_vrl_estimator.py.
- * Every work-item owns its own RNG stream rng_init(seed, 0, gid, tag, 0), so every result is
- * reproducible. */
+ * Every work-item owns its own RNG streams rng_init(seed, 0, gid, tag, lane), so every result is
+ * reproducible.
+ *
+ * The sampler and estimator kernels run the renderer's lane functions (vrl/pair.h lane_*): all
+ * PAIR_LANES lanes hold the work-item's case with their own random numbers, and the work-item
+ * reports lane gid % PAIR_LANES. The vv_throughput* kernels time the scalar reference of
+ * estimator.h (the probe at the end of the test file). */
 #include "common/rng.h"
 #include "vrl/estimator.h"
 #include "vrl/pair.h"
 
 inline float3 ld3(__global const float* p) { return (float3)(p[0], p[1], p[2]); }
 
+/* A VrlLanes holding the segment (s, d, len) in every lane: all the samplers read. */
+inline VrlLanes lanes_geom(float3 s, float3 d, float len)
+{
+    VrlLanes L = {0};
+    L.s = lv_splat(s);
+    L.d = lv_splat(d);
+    L.len = lane_f(len);
+    return L;
+}
+
+/* Uniforms for every lane from the streams (seed, 0, gid, tag, lane), `k` per lane. */
+inline void lane_uniforms(uint seed, int gid, uint tag, int k, LaneF* u)
+{
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        Rng r = rng_init(seed, 0, gid, tag, i);
+        for (int j = 0; j < k; ++j) u[j].a[i] = rng_next(&r);
+    }
+}
+
 /* Geometry records for the sampler tests, 16 floats each:
  * vv: s[3] d[3] len e[3] w[3] U h_min pad; out: u, v, G per sample. */
 __kernel void sample_vv(__global const float* geo, int nper, uint seed, __global float* out)
 {
-    int gid = get_global_id(0);
+    int gid = get_global_id(0), lane = gid % PAIR_LANES;
     __global const float* g = geo + 16 * (gid / nper);
-    VrlGeom l;
-    l.s = ld3(g);
-    l.d = ld3(g + 3);
-    l.len = g[6];
-    Rng r = rng_init(seed, 0, gid, 1, 0);
-    float xi1 = rng_next(&r), xi2 = rng_next(&r);
-    float3 x, y;
-    float u, v;
-    float G = vrl_sample_vv(l, ld3(g + 7), ld3(g + 10), g[13], g[14], xi1, xi2, &x, &y, &u, &v);
-    out[3 * gid] = u;
-    out[3 * gid + 1] = v;
-    out[3 * gid + 2] = G;
+    VrlLanes l = lanes_geom(ld3(g), ld3(g + 3), g[6]);
+    LaneF xi[2], u, v, G;
+    lane_uniforms(seed, gid, 1, 2, xi);
+    LVec x, y;
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], xi[0].v,
+                         xi[1].v, &x, &y, &u.v, &v.v);
+    out[3 * gid] = u.a[lane];
+    out[3 * gid + 1] = v.a[lane];
+    out[3 * gid + 2] = G.a[lane];
 }
 
-/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample. */
+/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample (vrl/pair.h lane_equiangular towards
+ * xs, G_s = Δβ / D_s, as lane_vs_unoccluded_factor takes it). */
+inline lfloat lane_sample_vs(const VrlLanes* l, float3 xs, float h_min, lfloat xi, lfloat* v)
+{
+    LVec dd = lv_sub(lv_splat(xs), l->s);
+    lfloat tx = lv_dot(dd, l->d);
+    LVec cr = lv_cross(dd, l->d);
+    lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
+    lfloat db;
+    *v = lane_equiangular(tx, Ds, l->len, xi, &db);
+    return db / Ds;
+}
+
 __kernel void sample_vs(__global const float* geo, int nper, uint seed, __global float* out)
 {
-    int gid = get_global_id(0);
+    int gid = get_global_id(0), lane = gid % PAIR_LANES;
     __global const float* g = geo + 16 * (gid / nper);
-    VrlGeom l;
-    l.s = ld3(g);
-    l.d = ld3(g + 3);
-    l.len = g[6];
-    Rng r = rng_init(seed, 0, gid, 2, 0);
-    float3 y;
-    float v;
-    float G = vrl_sample_vs(l, ld3(g + 7), g[10], rng_next(&r), &y, &v);
-    out[2 * gid] = v;
-    out[2 * gid + 1] = G;
+    VrlLanes l = lanes_geom(ld3(g), ld3(g + 3), g[6]);
+    LaneF xi, v, G;
+    lane_uniforms(seed, gid, 2, 1, &xi);
+    G.v = lane_sample_vs(&l, ld3(g + 7), g[10], xi.v, &v.v);
+    out[2 * gid] = v.a[lane];
+    out[2 * gid + 1] = G.a[lane];
+}
+
+/* The lanes of VRL vrls[p] in every lane, its media from `media`. */
+inline VrlLanes lanes_of(__global const Vrl* vrls, int p, __global const Medium* media)
+{
+    Scene sc;
+    sc.media = media;
+    int idx[PAIR_LANES];
+    for (int i = 0; i < PAIR_LANES; ++i) idx[i] = p;
+    return vrl_lanes(&sc, vrls, idx, PAIR_LANES);
 }
 
 /* Full vv estimate of pair gid / nper, connection transmittance in media[conn[pair]] multiplied
@@ -51,20 +90,20 @@ __kernel void vv_estimate(__global const Vrl* vrls, __global const EyeSegment* s
                           __global const Medium* media, __global const int* conn, int nper,
                           float h_min, uint seed, __global float* out)
 {
-    int gid = get_global_id(0);
+    int gid = get_global_id(0), lane = gid % PAIR_LANES;
     int p = gid / nper;
-    Vrl vr = vrls[p];
+    VrlLanes l = lanes_of(vrls, p, media);
     EyeSegment sg = segs[p];
-    Rng r = rng_init(seed, 0, gid, 3, 0);
-    float xi1 = rng_next(&r), xi2 = rng_next(&r);
-    float3 x, y;
-    float dist;
-    float3 f = vrl_vv_unoccluded_factor(vr, media[vr.medium], sg, media[sg.medium], h_min, xi1, xi2,
-                                        &x, &y, &dist);
-    f *= hom_transmittance(medium_sigma_t(media[conn[p]]), dist);
-    out[3 * gid] = f.x;
-    out[3 * gid + 1] = f.y;
-    out[3 * gid + 2] = f.z;
+    LaneF xi[2], dist, fr, fg, fb;
+    lane_uniforms(seed, gid, 3, 2, xi);
+    LVec x, y;
+    LVec f = lane_vv_unoccluded_factor(&l, sg, media[sg.medium], h_min, xi[0].v, xi[1].v, &x, &y,
+                                       &dist.v);
+    fr.v = f.x; fg.v = f.y; fb.v = f.z;
+    float3 T = hom_transmittance(medium_sigma_t(media[conn[p]]), dist.a[lane]);
+    out[3 * gid] = fr.a[lane] * T.x;
+    out[3 * gid + 1] = fg.a[lane] * T.y;
+    out[3 * gid + 2] = fb.a[lane] * T.z;
 }
 
 /* Full vs estimate of pair gid / nper; fs: rgb BSDF value per pair. */
@@ -73,18 +112,20 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
                           __global const float* fs, int nper, float h_min, uint seed,
                           __global float* out)
 {
-    int gid = get_global_id(0);
+    int gid = get_global_id(0), lane = gid % PAIR_LANES;
     int p = gid / nper;
-    Vrl vr = vrls[p];
-    Rng r = rng_init(seed, 0, gid, 4, 0);
-    float3 y;
-    float dist;
-    float3 f = vrl_vs_unoccluded_factor(vr, media[vr.medium], hits[p], ld3(fs + 3 * p), h_min,
-                                        rng_next(&r), &y, &dist);
-    f *= hom_transmittance(medium_sigma_t(media[conn[p]]), dist);
-    out[3 * gid] = f.x;
-    out[3 * gid + 1] = f.y;
-    out[3 * gid + 2] = f.z;
+    VrlLanes l = lanes_of(vrls, p, media);
+    EyeHit eh = hits[p];
+    LaneF xi, dist, fr, fg, fb;
+    lane_uniforms(seed, gid, 4, 1, &xi);
+    LVec y;
+    LVec f = lane_vs_unoccluded_factor(&l, &eh, h_min, xi.v, &y, &dist.v);
+    fr.v = f.x; fg.v = f.y; fb.v = f.z;
+    float3 T = hom_transmittance(medium_sigma_t(media[conn[p]]), dist.a[lane]);
+    float3 b = ld3(fs + 3 * p);
+    out[3 * gid] = fr.a[lane] * b.x * T.x;
+    out[3 * gid + 1] = fg.a[lane] * b.y * T.y;
+    out[3 * gid + 2] = fb.a[lane] * b.z * T.z;
 }
 
 /* §5 matrix entry of one pair (vrls[0], its eye chain segs[0 .. hits[0].nseg), end hits[0]) from
@@ -259,25 +300,25 @@ __kernel void vv_throughput_philox(__global const Vrl* vrls, int nvrl, __global 
 }
 
 /* One vv and one vs sample per record for degenerate inputs (16 floats as for sample_vv; the vs
- * sample goes to the eye origin e): out = G_vv, u, v, G_vs, v_vs. */
+ * sample goes to the eye origin e), in all lanes with lane 0 reported: out = G_vv, u, v, G_vs,
+ * v_vs. */
 __kernel void degenerate(__global const float* geo, __global float* out)
 {
     int gid = get_global_id(0);
     __global const float* g = geo + 16 * gid;
-    VrlGeom l;
-    l.s = ld3(g);
-    l.d = ld3(g + 3);
-    l.len = g[6];
-    Rng r = rng_init(1, 0, gid, 10, 0);
-    float xi1 = rng_next(&r), xi2 = rng_next(&r);
-    float3 x, y;
-    float u, v, vs;
+    VrlLanes l = lanes_geom(ld3(g), ld3(g + 3), g[6]);
+    LaneF xi[2], u, v, G, Gs, vs;
+    lane_uniforms(1, gid, 10, 2, xi);
+    LVec x, y;
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], xi[0].v,
+                         xi[1].v, &x, &y, &u.v, &v.v);
+    Gs.v = lane_sample_vs(&l, ld3(g + 7), g[14], xi[0].v, &vs.v);
     __global float* o = out + 5 * gid;
-    o[0] = vrl_sample_vv(l, ld3(g + 7), ld3(g + 10), g[13], g[14], xi1, xi2, &x, &y, &u, &v);
-    o[1] = u;
-    o[2] = v;
-    o[3] = vrl_sample_vs(l, ld3(g + 7), g[14], xi1, &y, &vs);
-    o[4] = vs;
+    o[0] = G.a[0];
+    o[1] = u.a[0];
+    o[2] = v.a[0];
+    o[3] = Gs.a[0];
+    o[4] = vs.a[0];
 }
 
 /* The first 4·nblocks words of lane streams (seed, pass, a, b, c[8 gid + i]) drawn together by
