@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import imageio, slicing
+from .allocation import SampleAllocator
 from .cl import DeviceContext
 from .cl.device import read_only_buffer
 from .clustering import cluster_pass
@@ -56,7 +57,10 @@ class Settings:
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
-    residual_samples: int = 4   # residual paths per pixel per pass (caustics are heavy-tailed)
+    direct_samples: object = 1          # light samples per pixel and pass in the direct layer,
+    residual_samples: object = 4        # residual paths per pixel and pass (caustics are
+                                        # heavy-tailed); "auto": chosen per pass from the measured
+                                        # variance and time of each layer (allocation.py)
 
     def validate(self):
         if self.method not in METHODS:
@@ -69,7 +73,8 @@ class Settings:
                                  f"{2 if name in ('k_vv', 'k_vs') else 1}")
         if not (self.visibility_rr >= 0 and np.isfinite(self.visibility_rr)):
             raise VrlclError("--visibility-rr must be a finite number >= 0")
-        for name, low, kind in (("slices", 1, int), ("alpha", 1, float)):
+        for name, low, kind in (("slices", 1, int), ("alpha", 1, float),
+                                ("direct_samples", 1, int), ("residual_samples", 1, int)):
             v = getattr(self, name)
             if v != "auto":
                 try:
@@ -94,6 +99,7 @@ class PassStats:
     n_rend: int = 0
     rays_prep: int = 0          # shadow rays cast by the sample matrix
     rays_rend: int = 0          # ... and by the gather
+    samples: dict = field(default_factory=dict)   # direct / residual samples of the pass
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
     wall: float = 0.0           # the whole pass, host and device, seconds
@@ -182,8 +188,9 @@ class Renderer:
         self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye) if vrl else None
         self.gather = Gather(self.dctx, self.dscene, self.eye) if vrl else None
         self.direct = DirectLighting(self.dctx, self.dscene, self.eye) if "direct" in comps else None
-        self.residual = (Residual(self.dctx, self.dscene, self.eye, samples=settings.residual_samples)
-                         if "residual" in comps else None)
+        self.residual = Residual(self.dctx, self.dscene, self.eye) if "residual" in comps else None
+        self.allocator = SampleAllocator({name: getattr(settings, f"{name}_samples")
+                                          for name in ("direct", "residual") if name in comps})
         self.setup_seconds["kernels"] = time.perf_counter() - t0
         self.width, self.height = self.eye.width, self.eye.height
         self.layers = tuple(c for c in COMPONENTS if c in comps)
@@ -320,10 +327,11 @@ class Renderer:
         clock.device("eye_pass", self.eye.trace(seed, k))
         vrl = self._vrl_prepare(seed, k, clock, st) if "vrl" in self.layers else None
         pending = {}
+        counts = self.allocator.counts()
         if self.direct is not None:
-            pending["direct"] = self.direct.enqueue(seed, k)
+            pending["direct"] = self.direct.enqueue(seed, k, samples=counts["direct"])
         if self.residual is not None:
-            pending["residual"] = self.residual.enqueue(seed, k)
+            pending["residual"] = self.residual.enqueue(seed, k, samples=counts["residual"])
         for name, p in pending.items():
             clock.device(name, p.event)
         if vrl is not None:
@@ -338,6 +346,8 @@ class Renderer:
         self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
         st.seconds = clock.finish()
         st.wall = time.perf_counter() - t_pass
+        st.samples = counts
+        self.allocator.record(images, counts, st.seconds, st.wall)
         self.history.append(st)
         return st
 
@@ -464,6 +474,7 @@ class Renderer:
                             "clear_media": list(self.dscene.clear_media)},
             "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"]},
             "slicing": self.slicing_info,
+            "samples": self.allocator.report(),
             "eye_segments_dropped": self.eye.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
@@ -471,7 +482,8 @@ class Renderer:
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
                           "rays_prep": h.rays_prep, "rays_rend": h.rays_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
-                          "seconds": h.seconds, "wall": h.wall} for h in self.history],
+                          "samples": h.samples, "seconds": h.seconds, "wall": h.wall}
+                         for h in self.history],
         }
 
     def save(self, path, png=True, sidecar=True, aux=False, exposure=0.0):
@@ -520,6 +532,7 @@ class Renderer:
     def save_state(self, path):
         self.film.metadata.update({"settings": asdict(self.settings), "num_paths": self.num_paths,
                                    "scene": self.scene_info, "totals": self.totals(),
+                                   "samples_chosen": self.allocator.chosen,
                                    "resolution": [self.width, self.height]})
         self.film.save_state(path)
 
@@ -538,4 +551,5 @@ class Renderer:
             r.num_paths = meta["num_paths"]
         r.film = film
         r.prior_totals = meta.get("totals", {})
+        r.allocator.restore(meta.get("samples_chosen"))
         return r

@@ -38,6 +38,11 @@ def add_parser(sub):
                    help="gather: Russian roulette on the shadow ray of a connection whose "
                         "unoccluded contribution is below TAU x the pixel's mean (default 0.5; "
                         "0 traces every one; unbiased either way)")
+    r.add_argument("--direct-samples", type=auto_or(int), default=1,
+                   help="light samples per pixel and pass in the direct layer (default 1), or "
+                        "auto: chosen per pass from the measured variance and time of each layer")
+    r.add_argument("--residual-samples", type=auto_or(int), default=4,
+                   help="residual paths per pixel and pass (default 4), or auto (as above)")
     r.add_argument("--components", default="direct,vrl,residual",
                    help="terms to render, comma-separated (default direct,vrl,residual; "
                         "e.g. vrl for the convergence experiments)")
@@ -64,6 +69,8 @@ def run(args):
     settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
                                    alpha=args.alpha, beta=args.beta, seed=args.seed,
                                    gather_k=args.gather_k, visibility_rr=args.visibility_rr,
+                                   direct_samples=args.direct_samples,
+                                   residual_samples=args.residual_samples,
                                    components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
     state_path = integrator.state_path_for(out)
     if args.resume:
