@@ -155,6 +155,7 @@ def test_state_roundtrip_and_resume_equals_uninterrupted(tmp_path):
         np.testing.assert_array_equal(resumed.mean(name), full.mean(name))
         np.testing.assert_array_equal(resumed.variance(name), full.variance(name))
     assert resumed.stats() == full.stats()
+    assert resumed.tail() == full.tail()
 
     # In-memory state_dict / from_state, and an explicit rng counter survives.
     full.rng_counter = 1000
@@ -373,3 +374,29 @@ def test_sidecar(tmp_path):
                     "nested": {"x": 2.0}}
     with pytest.raises(TypeError):
         to_jsonable(object())
+
+
+def test_tail_statistic():
+    """The largest single-pass luminance relative to the pixel's mean (issue 11): 1 for a pixel
+    that never changes, the pass count for a pixel that only one pass lit; a state written before
+    the statistic existed loads with the mean as its (lower-bound) peak."""
+    film = Film(W, H, layers=("direct", "vrl"))
+    passes = 10
+    for p in range(passes):
+        img = {"direct": np.full((H, W, 3), 0.5), "vrl": np.full((H, W, 3), 0.1)}
+        if p == 3:
+            img["vrl"][1, 2] = 50.0
+        film.add_pass(img)
+    t = film.tail()
+    assert t["passes"] == passes
+    assert t["direct"] == {"peak_over_image_mean": pytest.approx(1.0),
+                           "pixel_ratio_p999": pytest.approx(1.0)}
+    # the spiked pixel: its pass value 50 over the image mean, and over its own mean
+    image_mean = 0.1 + (50.0 - 0.1) / passes / (W * H)
+    assert t["vrl"]["peak_over_image_mean"] == pytest.approx(50.0 / image_mean)
+    assert np.quantile(np.r_[np.ones(W * H - 1), 50.0 / (50.9 / passes)], 0.999) == \
+        pytest.approx(t["vrl"]["pixel_ratio_p999"])
+    st = film.state_dict()
+    old = {k: v for k, v in st.items() if not k.endswith("/peak")}
+    assert Film.from_state(old).tail()["direct"]["pixel_ratio_p999"] == pytest.approx(1.0)
+    assert Film.from_state(st).tail() == t

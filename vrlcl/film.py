@@ -73,6 +73,11 @@ def _check_name(name, what):
                          "*.variance; no '/', no leading or trailing '.')")
 
 
+def _luminance(img):
+    """Luminance of an (..., 3) image, Mitsuba's weights (as the kernels' luminance)."""
+    return img @ np.array([0.212671, 0.715160, 0.072169])
+
+
 class _Welford:
     """Running mean and sum of squared deviations (M2) of (H, W, 3) float64 samples."""
 
@@ -114,6 +119,8 @@ class Film:
         self.metadata: dict = {}
         self._acc = {name: _Welford(self.shape) for name in layers}
         self._beauty = _Welford(self.shape)
+        # the largest single-pass luminance per pixel and layer (the tail statistic, issue 11)
+        self._peak = {name: np.zeros(self.shape[:2]) for name in layers + (BEAUTY,)}
         self.nonfinite_samples = {name: 0 for name in layers}   # counted by the kernels
         self.nonfinite_pixels = {name: 0 for name in layers}    # caught by the film's guard
         self._aux: dict[str, np.ndarray] = {}
@@ -162,9 +169,11 @@ class Film:
         beauty = np.zeros(self.shape, np.float64)
         for name in self.layers:
             beauty += samples[name]
+            np.maximum(self._peak[name], _luminance(samples[name]), out=self._peak[name])
             self._acc[name].add(samples[name], n)
             self.nonfinite_pixels[name] += guarded[name]
             self.nonfinite_samples[name] += int(nonfinite.get(name, 0))
+        np.maximum(self._peak[BEAUTY], _luminance(beauty), out=self._peak[BEAUTY])
         self._beauty.add(beauty, n)
         self.rng_counter += 1
         return guarded
@@ -268,6 +277,26 @@ class Film:
                                 + sum(self.nonfinite_pixels.values())),
         }
 
+    def tail(self) -> dict:
+        """Heavy tails, per layer and for the beauty (issue 11), from the largest single-pass
+        luminance of every pixel: ``peak_over_image_mean``, the largest of them over the layer's
+        mean luminance over the image (fireflies give hundreds); ``pixel_ratio_p999``, the 99.9th
+        percentile over the pixels at least a tenth as bright as the image mean of their peak
+        over their own mean (1 for a pixel that never changes, the pass count for one that a
+        single pass lit: a pixel whose error estimate is not to be trusted)."""
+        out = {"passes": self.passes}
+        for name in self.layers + (BEAUTY,):
+            mean = _luminance(self._get(name).mean)
+            image = float(mean.mean())
+            ok = mean >= 0.1 * image
+            if image <= 0 or not ok.any():
+                out[name] = {"peak_over_image_mean": 0.0, "pixel_ratio_p999": 0.0}
+                continue
+            peak = self._peak[name]
+            out[name] = {"peak_over_image_mean": float(peak.max() / image),
+                         "pixel_ratio_p999": float(np.quantile(peak[ok] / mean[ok], 0.999))}
+        return out
+
     # ----------------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         """Everything needed to continue the render: name -> numpy array (npz-ready)."""
@@ -281,11 +310,13 @@ class Film:
             "metadata": np.array(json.dumps(to_jsonable(self.metadata), allow_nan=False)),
             "beauty/mean": self._beauty.mean.copy(),
             "beauty/m2": self._beauty.m2.copy(),
+            "beauty/peak": self._peak[BEAUTY].copy(),
             "aux_names": np.array(list(self._aux), dtype=np.str_),
         }
         for name in self.layers:
             st[f"layer/{name}/mean"] = self._acc[name].mean.copy()
             st[f"layer/{name}/m2"] = self._acc[name].m2.copy()
+            st[f"layer/{name}/peak"] = self._peak[name].copy()
             st[f"layer/{name}/nonfinite_samples"] = np.int64(self.nonfinite_samples[name])
             st[f"layer/{name}/nonfinite_pixels"] = np.int64(self.nonfinite_pixels[name])
         for name, a in self._aux.items():
@@ -312,9 +343,20 @@ class Film:
                 return a.copy()
 
             film._beauty.mean, film._beauty.m2 = arr("beauty/mean"), arr("beauty/m2")
+
+            def peak(key, mean):     # states written before the tail statistic: the mean bounds it
+                if key in state:
+                    a = np.asarray(state[key], dtype=np.float64)
+                    if a.shape != film.shape[:2]:
+                        raise ValueError(f"{key} has shape {a.shape}, expected {film.shape[:2]}")
+                    return a.copy()
+                return _luminance(mean)
+
+            film._peak[BEAUTY] = peak("beauty/peak", film._beauty.mean)
             for name in layers:
                 acc = film._acc[name]
                 acc.mean, acc.m2 = arr(f"layer/{name}/mean"), arr(f"layer/{name}/m2")
+                film._peak[name] = peak(f"layer/{name}/peak", acc.mean)
                 film.nonfinite_samples[name] = int(state[f"layer/{name}/nonfinite_samples"])
                 film.nonfinite_pixels[name] = int(state[f"layer/{name}/nonfinite_pixels"])
             for name in np.asarray(state["aux_names"]).reshape(-1):

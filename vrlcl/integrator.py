@@ -475,6 +475,7 @@ class Renderer:
             "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"]},
             "slicing": self.slicing_info,
             "samples": self.allocator.report(),
+            "tail": self.film.tail(),
             "eye_segments_dropped": self.eye.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
