@@ -2,7 +2,8 @@
  *
  * Work-item g = i * chunks + c: the PAIR_LANES VRLs l = 8c … 8c + 7 (< num_vrls) against
  * representative row i < num_rows, whose pixel is rows[i], in lanes (vrl/pair.h; a 1-D range:
- * PoCL schedules it far better than a 2-D one); the row uses that pixel's eye chain of this pass. Outputs (row-major, R × N float32):
+ * PoCL schedules it far better than a 2-D one); the row uses that pixel's eye chain of this
+ * pass. Outputs (row-major, R × N float32):
  * A[i*N + l] = Â_il (luminance, W/(m² sr)) and XI2[i*N + l] = ξ̂²_il. Non-finite entries are
  * written as 0 and counted in counts[0]; counts[1] += 1 per row whose pixel has an eye segment in a
  * medium or a surface end (the rows that cost pair evaluations); counts[2] += the shadow rays

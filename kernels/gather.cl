@@ -2,7 +2,8 @@
  *
  * Work-item = pixel. list = pixel_list[pixel] selects a CSR range [offsets[list],
  * offsets[list+1]) of (VRL index, weight W_C / w_rep) entries: a slice's clustering, the fallback
- * clustering, or (unclustered) every VRL with weight 1. Output: rgb[3*pixel + c], the VRL term
+ * clustering, or (unclustered) every VRL with weight 1; the pixel takes them PAIR_LANES at a time
+ * (vrl/pair.h pair_estimate_lanes). Output: rgb[3*pixel + c], the VRL term
  * L_j = Σ weight · F̂(j, rep) (W/(m² sr)), with fresh K_vv + K_vs samples per pair (§4.3).
  * Non-finite pair estimates are left out and counted in counts[0]; counts[1] += the pairs
  * evaluated (list entries of pixels with an eye segment in a medium or a surface end);
@@ -45,8 +46,8 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
             RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_GATHER, as_uint8(c.v));
             PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, &rng);
             for (int i = 0; i < n; ++i) {
-                float3 c = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
-                if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c;
+                float3 rgb = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
+                if (isfinite(rgb.x) && isfinite(rgb.y) && isfinite(rgb.z)) L += rgb;
                 else atomic_inc(counts);
             }
         }
