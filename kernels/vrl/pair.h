@@ -99,26 +99,39 @@ typedef struct {
 
 ALWAYS_INLINE VrlLanes vrl_lanes(const Scene* s, __global const Vrl* vrls, const int* idx, int n)
 {
-    LaneF sx, sy, sz, dx, dy, dz, len, pr, pg, pb, sr, sg, sb, tr, tg, tb, g;
+    LaneF sx, sy, sz, dx, dy, dz, len, pr, pg, pb;
     VrlLanes L;
-    L.any_hg = 0;
+    int same = 1;
     for (int i = 0; i < PAIR_LANES; ++i) {
         Vrl v = vrls[idx[i < n ? i : 0]];
-        Medium m = s->media[v.medium];
         sx.a[i] = v.sx; sy.a[i] = v.sy; sz.a[i] = v.sz;
         dx.a[i] = v.dx; dy.a[i] = v.dy; dz.a[i] = v.dz;
         len.a[i] = v.length;
         pr.a[i] = v.pr; pg.a[i] = v.pg; pb.a[i] = v.pb;
-        sr.a[i] = m.sigma_s[0]; sg.a[i] = m.sigma_s[1]; sb.a[i] = m.sigma_s[2];
-        tr.a[i] = m.sigma_t[0]; tg.a[i] = m.sigma_t[1]; tb.a[i] = m.sigma_t[2];
-        g.a[i] = medium_g(m);
-        L.any_hg |= g.a[i] != 0.0f;
         L.medium[i] = v.medium;
+        same &= v.medium == L.medium[0];
     }
     L.s.x = sx.v; L.s.y = sy.v; L.s.z = sz.v;
     L.d.x = dx.v; L.d.y = dy.v; L.d.z = dz.v;
     L.len = len.v;
     L.pr = pr.v; L.pg = pg.v; L.pb = pb.v;
+    if (same) {                 /* the common case: one medium, loaded once */
+        Medium m = s->media[L.medium[0]];
+        L.sr = lane_f(m.sigma_s[0]); L.sg = lane_f(m.sigma_s[1]); L.sb = lane_f(m.sigma_s[2]);
+        L.tr = lane_f(m.sigma_t[0]); L.tg = lane_f(m.sigma_t[1]); L.tb = lane_f(m.sigma_t[2]);
+        L.g = lane_f(medium_g(m));
+        L.any_hg = medium_g(m) != 0.0f;
+        return L;
+    }
+    LaneF sr, sg, sb, tr, tg, tb, g;
+    L.any_hg = 0;
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        Medium m = s->media[L.medium[i]];
+        sr.a[i] = m.sigma_s[0]; sg.a[i] = m.sigma_s[1]; sb.a[i] = m.sigma_s[2];
+        tr.a[i] = m.sigma_t[0]; tg.a[i] = m.sigma_t[1]; tb.a[i] = m.sigma_t[2];
+        g.a[i] = medium_g(m);
+        L.any_hg |= g.a[i] != 0.0f;
+    }
     L.sr = sr.v; L.sg = sg.v; L.sb = sb.v;
     L.tr = tr.v; L.tg = tg.v; L.tb = tb.v;
     L.g = g.v;
