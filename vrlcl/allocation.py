@@ -167,13 +167,15 @@ class SampleAllocator:
         return out
 
     def record(self, images, counts, seconds, wall):
+        if not self.auto:               # fixed counts (the default): nothing to measure
+            return
         layer_seconds = 0.0
         for name, img in images.items():
             t = seconds.get(name) if name in counts else None
             self.models[name].add(img, counts.get(name, 1), t)
             layer_seconds += t or 0.0
         self.fixed_seconds.append(max(wall - layer_seconds, 0.0))
-        if not self.auto or len(self.fixed_seconds) < CALIBRATION:
+        if len(self.fixed_seconds) < CALIBRATION:
             return
         fits = {k: self.models[k].fit() for k in self.auto}
         fixed = [self.models[k].measured() for k in ["vrl"] + list(self.fixed)

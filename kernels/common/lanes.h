@@ -38,7 +38,6 @@ ALWAYS_INLINE lfloat lane_sel(lint c, lfloat a, lfloat b)
 {
     return as_lfloat((as_lint(a) & c) | (as_lint(b) & ~c));
 }
-ALWAYS_INLINE lint lane_seli(lint c, lint a, lint b) { return (a & c) | (b & ~c); }
 
 ALWAYS_INLINE lfloat lane_abs(lfloat x) { return as_lfloat(as_lint(x) & 0x7fffffff); }
 ALWAYS_INLINE lfloat lane_max(lfloat a, lfloat b) { return lane_sel(a > b, a, b); }

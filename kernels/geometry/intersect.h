@@ -83,15 +83,24 @@ inline int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* 
     return scene_intersect_range(s, o, d, 0.0f, tmax, hit);
 }
 
-ALWAYS_INLINE int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
+/* scene_any_shape against the scene's spheres and the BVH (nodes, tris, tri_shape): the full one,
+ * or the inner one of geometry/visibility.h. */
+ALWAYS_INLINE int scene_any_shape_in(const Scene* s, __global const float* nodes,
+                                     __global const float* tris, __global const int* tri_shape,
+                                     float3 o, float3 d, float tmin, float tmax)
 {
     for (int i = 0; i < s->info.num_spheres; ++i) {
         float ts;
         if (sphere_test(((__global const float4*)s->spheres)[i], o, d, tmin, tmax, &ts)) return s->sphere_shape[i];
     }
     BvhRay r = bvh_ray(o, d);
-    int slot = bvh_any(s->nodes, s->tris, &r, tmin, tmax);
-    return slot >= 0 ? s->tri_shape[slot] : -1;
+    int slot = bvh_any(nodes, tris, &r, tmin, tmax);
+    return slot >= 0 ? tri_shape[slot] : -1;
+}
+
+ALWAYS_INLINE int scene_any_shape(const Scene* s, float3 o, float3 d, float tmin, float tmax)
+{
+    return scene_any_shape_in(s, s->nodes, s->tris, s->tri_shape, o, d, tmin, tmax);
 }
 
 inline int scene_occluded(const Scene* s, float3 o, float3 d, float tmax)

@@ -101,18 +101,9 @@ ALWAYS_INLINE VisFactor vis_factor_counted(const Scene* s, float3 from, float3 t
     const float tmax = 1.0f - VIS_END_EPS;
     float3 d = vm_sub(to, from);
     *rays += 1;
-    int first = -1;
-    for (int i = 0; i < s->info.num_spheres && first < 0; ++i) {
-        float ts;
-        if (sphere_test(((__global const float4*)s->spheres)[i], from, d, 0.0f, tmax, &ts))
-            first = s->sphere_shape[i];
-    }
-    if (first < 0) {
-        BvhRay r = bvh_ray(from, d);
-        int slot = inner ? bvh_any(s->inner_nodes, s->inner_tris, &r, 0.0f, tmax)
-                         : bvh_any(s->nodes, s->tris, &r, 0.0f, tmax);
-        first = slot < 0 ? -1 : (inner ? s->inner_tri_shape[slot] : s->tri_shape[slot]);
-    }
+    int first = inner ? scene_any_shape_in(s, s->inner_nodes, s->inner_tris, s->inner_tri_shape,
+                                           from, d, 0.0f, tmax)
+                      : scene_any_shape(s, from, d, 0.0f, tmax);
     if (first < 0) return vis_factor(one, vis_sigma_t(s, medium));   /* clear: one medium, one ray */
     if (!vis_is_null(s, first)) return vis_factor((float3)(0.0f), (float3)(0.0f));
     /* walk the null crossings in order; pieces are measured between the crossing points on the

@@ -49,19 +49,7 @@ __kernel void sample_vv(__global const float* geo, int nper, uint seed, __global
     out[3 * gid + 2] = G.a[lane];
 }
 
-/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample (vrl/pair.h lane_equiangular towards
- * xs, G_s = Δβ / D_s, as lane_vs_unoccluded_factor takes it). */
-inline lfloat lane_sample_vs(const VrlLanes* l, float3 xs, float h_min, lfloat xi, lfloat* v)
-{
-    LVec dd = lv_sub(lv_splat(xs), l->s);
-    lfloat tx = lv_dot(dd, l->d);
-    LVec cr = lv_cross(dd, l->d);
-    lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
-    lfloat db;
-    *v = lane_equiangular(tx, Ds, l->len, xi, &db);
-    return db / Ds;
-}
-
+/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample. */
 __kernel void sample_vs(__global const float* geo, int nper, uint seed, __global float* out)
 {
     int gid = get_global_id(0), lane = gid % PAIR_LANES;
@@ -69,7 +57,7 @@ __kernel void sample_vs(__global const float* geo, int nper, uint seed, __global
     VrlLanes l = lanes_geom(ld3(g), ld3(g + 3), g[6]);
     LaneF xi, v, G;
     lane_uniforms(seed, gid, 2, 1, &xi);
-    G.v = lane_sample_vs(&l, ld3(g + 7), g[10], xi.v, &v.v);
+    G.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[10], xi.v, &v.v);
     out[2 * gid] = v.a[lane];
     out[2 * gid + 1] = G.a[lane];
 }
@@ -312,7 +300,7 @@ __kernel void degenerate(__global const float* geo, __global float* out)
     LVec x, y;
     G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], xi[0].v,
                          xi[1].v, &x, &y, &u.v, &v.v);
-    Gs.v = lane_sample_vs(&l, ld3(g + 7), g[14], xi[0].v, &vs.v);
+    Gs.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[14], xi[0].v, &vs.v);
     __global float* o = out + 5 * gid;
     o[0] = G.a[0];
     o[1] = u.a[0];

@@ -249,7 +249,20 @@ ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, EyeSegment seg, 
     return f;
 }
 
-/* vrl_sample_vs + vrl_vs_unoccluded_factor (estimator.h, F_vs of §4.2 without f_s and T_conn·V)
+/* vrl_sample_vs (estimator.h, §4.2) per lane: v equi-angular towards xs; returns
+ * G_s = Δβ / D_s = 1/(p(v) ‖xs−y‖²) and v. */
+ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, lfloat xi, lfloat* v)
+{
+    LVec dd = lv_sub(xs, l->s);
+    lfloat tx = lv_dot(dd, l->d);
+    LVec cr = lv_cross(dd, l->d);
+    lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
+    lfloat db;
+    *v = lane_equiangular(tx, Ds, l->len, xi, &db);
+    return db / Ds;
+}
+
+/* vrl_vs_unoccluded_factor (estimator.h, F_vs of §4.2 without f_s and T_conn·V)
  * per lane, towards the surface point of *hit. */
 ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hit, float h_min,
                                              lfloat xi, LVec* y, lfloat* dist)
@@ -257,13 +270,8 @@ ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hi
     LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
     LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
     float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
-    LVec dd = lv_sub(xs, l->s);
-    lfloat tx = lv_dot(dd, l->d);
-    LVec cr = lv_cross(dd, l->d);
-    lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
-    lfloat db;
-    lfloat v = lane_equiangular(tx, Ds, l->len, xi, &db);
-    lfloat G = db / Ds;
+    lfloat v;
+    lfloat G = lane_sample_vs(l, xs, h_min, xi, &v);
     LVec yy = lv_madd(l->s, v, l->d);
     LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
     lfloat d = lane_sqrt(lv_dot(dxy, dxy));
