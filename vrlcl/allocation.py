@@ -154,8 +154,11 @@ class SampleAllocator:
         if chosen:
             self.chosen = {k: int(v) for k, v in chosen.items() if k in self.auto}
 
-    def counts(self):
-        p = len(self.fixed_seconds)
+    def counts(self, index=None):
+        """The counts of the next pass, or of pass ``index`` when passes are handed out before
+        the earlier ones are recorded (workers.py); either way they depend only on recorded
+        passes, so every pass stays unbiased."""
+        p = len(self.fixed_seconds) if index is None else int(index)
         if self.chosen is None:
             out = {k: START[k][p % 2] for k in self.auto}
         else:

@@ -4,6 +4,7 @@
                  [--method adaptive|fixed|unclustered] [--beta B] [--slices auto|S] [--alpha auto|A]
                  [--gather-k K] [--visibility-rr TAU]
                  [--seed S] [--device D] [--resume] [--aux] [--exposure STOPS] [--quiet]
+                 [--workers N | --scheduler ADDRESS]       (passes on Dask workers)
     vrlcl devices
     vrlcl reference SCENE.xml -o REF.exr --spp N     (Mitsuba 3 reference, needs vrlcl[reference])
     vrlcl compare A.exr B.exr [--png diff.png]       (means, per-pixel Z test)

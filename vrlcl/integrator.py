@@ -103,6 +103,7 @@ class PassStats:
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
     wall: float = 0.0           # the whole pass, host and device, seconds
+    worker: str = "this process"    # who rendered it (workers.py)
 
 
 def state_path_for(output):
@@ -167,7 +168,8 @@ class _Black:
 class Renderer:
     """Progressive VRL renderer of one scene on one OpenCL device (see the module docstring)."""
 
-    def __init__(self, scene, settings=None, device=None, scene_info=None, **overrides):
+    def __init__(self, scene, settings=None, device=None, scene_info=None, plan=None,
+                 **overrides):
         settings = settings or Settings()
         for k, v in overrides.items():
             if not hasattr(settings, k):
@@ -195,12 +197,18 @@ class Renderer:
         self.width, self.height = self.eye.width, self.eye.height
         self.layers = tuple(c for c in COMPONENTS if c in comps)
         self.film = Film(self.width, self.height, layers=self.layers)
+
         self.history = []           # PassStats of the passes rendered by this object
         self.prior_totals = {}      # totals of the passes a resumed render started with
-
-        # N_p fixed for the render from a pilot pass (A.5)
+        self.worker_passes = {}     # passes rendered per worker ("this process" when local)
+        self.worker_setup = {}      # seconds each worker took to make its renderer (workers.py)
+        self.cluster_seconds = {}   # this process' share of a cluster render: scatter, merge
+        # N_p fixed for the render from a pilot pass (A.5), unless a plan brings it (workers.py)
         t0 = time.perf_counter()
-        self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if vrl else 0
+        if plan is not None:
+            self.num_paths = int(plan["num_paths"])
+        else:
+            self.num_paths = self.lights.calibrate(settings.seed, settings.vrls) if vrl else 0
         self.setup_seconds["pilot"] = time.perf_counter() - t0
         scattering = any(np.any(m.sigma_s > 0) for m in scene.media)
         if self.num_paths == 0 and vrl and scattering:
@@ -216,8 +224,18 @@ class Renderer:
         self.kappa = max(settings.k_vv, settings.k_vs) / settings.gather_k   # C.4: gather ξ² / matrix ξ²
         self.prep_cost = (settings.k_vv + settings.k_vs) / (2.0 * settings.gather_k)  # matrix pair / gather pair
         t0 = time.perf_counter()
-        self._choose_slices()
+        if plan is not None:
+            self._set_slicing(plan["slice_id"], plan["alpha"], plan["slicing"])
+        else:
+            self._choose_slices()
         self.setup_seconds["slices"] = time.perf_counter() - t0
+
+    def plan(self):
+        """What a copy of this renderer on another process needs to render the same passes
+        (``Renderer(scene, settings, plan=...)``, used by :mod:`vrlcl.workers`): N_p and the
+        slicing, so that the pilots are not rerun there and every worker slices alike."""
+        return {"num_paths": self.num_paths, "slice_id": self.slice_id, "alpha": self.alpha,
+                "slicing": self.slicing_info}
 
     # --- slices, α (§6, §7, C.3) ------------------------------------------------------------------
     PILOT_PASS = 0xFFFFFFFE     # the pass index of the pilot (render passes count up from 0)
@@ -254,19 +272,26 @@ class Renderer:
         slices = slices or 100
         if alpha is None:               # R_MIN rows per slice on average
             alpha = max(1.0, P / (slices * slicing.R_MIN)) if P else 64.0
-        self.alpha = alpha
-        self.slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices)
+        slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices)
+        info.update(chosen_alpha=alpha, chosen_slices=int(slice_id.max()) + 1
+                    if (slice_id >= 0).any() else 0)
+        self._set_slicing(slice_id, alpha, info)
+        log.info("slicing: %d slices, alpha %.3g (%s)", self.num_slices, alpha,
+                 ", ".join(f"{k} {v}" for k, v in info.items()))
+
+    def _set_slicing(self, slice_id, alpha, info):
+        """Hold the slicing (slice per pixel, -1 for none), α and their sidecar entry."""
+        s = self.settings
+        self.alpha = float(alpha)
+        self.slice_id = np.asarray(slice_id, np.int32)
         self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
         self._rows = slicing.RowSampler(self.slice_id, self.num_slices)
-        info.update(chosen_alpha=alpha, chosen_slices=self.num_slices)
-        self.slicing_info = info
+        self.slicing_info = dict(info)
         self.eye.set_slices(self.slice_id)
         # each pixel's CSR list in the gather: its slice, S for the fallback; 0 when unclustered
         lists = (np.zeros(self.slice_id.size, np.int32) if s.method == "unclustered" else
                  np.where(self.slice_id >= 0, self.slice_id, self.num_slices).astype(np.int32))
         self._pixel_list = read_only_buffer(self.dctx.ctx, lists, np.int32)
-        log.info("slicing: %d slices, alpha %.3g (%s)", self.num_slices, alpha,
-                 ", ".join(f"{k} {v}" for k, v in info.items()))
 
     def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info):
         """The slice count whose convergence constant, as the variance model predicts it from
@@ -319,15 +344,20 @@ class Renderer:
         then the direct and residual layers, which it renders while the host clusters the
         matrix; then the gather. Only the light tracing, the matrix and the end of the pass
         wait for the device."""
+        images, nonfinite, st = self.render_images(self.film.passes, self.allocator.counts())
+        return self.add_pass(images, nonfinite, st)
+
+    def render_images(self, k, counts):
+        """Render pass ``k`` with ``counts`` direct/residual samples without touching the film:
+        returns (images per layer (H, W, 3) float32, NaN/Inf counts per layer, PassStats). A
+        pass depends only on (seed, k) and the render's plan, so any process can render it."""
         t_pass = time.perf_counter()
-        k = self.film.passes
         seed = self.settings.seed
         clock = _Clock()
         st = PassStats()
         clock.device("eye_pass", self.eye.trace(seed, k))
         vrl = self._vrl_prepare(seed, k, clock, st) if "vrl" in self.layers else None
         pending = {}
-        counts = self.allocator.counts()
         if self.direct is not None:
             pending["direct"] = self.direct.enqueue(seed, k, samples=counts["direct"])
         if self.residual is not None:
@@ -341,14 +371,24 @@ class Renderer:
             images[name], nonfinite[name] = pending[name].result(), pending[name].nonfinite
         if "vrl" in pending and st.vrls:
             st.n_rend, st.rays_rend = pending["vrl"].work, pending["vrl"].rays
-        with clock.host("film"):
-            self.film.add_pass(images, nonfinite=nonfinite)
-        self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
         st.seconds = clock.finish()
         st.wall = time.perf_counter() - t_pass
-        st.samples = counts
-        self.allocator.record(images, counts, st.seconds, st.wall)
+        st.samples = dict(counts)
+        return images, nonfinite, st
+
+    def add_pass(self, images, nonfinite, st, worker="this process"):
+        """Add the next pass (rendered by :meth:`render_images`, here or by ``worker``) to the
+        film, the sample allocator and the history; returns its PassStats."""
+        t0 = time.perf_counter()
+        self.film.add_pass(images, nonfinite=nonfinite)
+        film = time.perf_counter() - t0
+        st.seconds["film"] = st.seconds.get("film", 0.0) + film
+        st.wall += film
+        self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
+        self.allocator.record(images, st.samples, st.seconds, st.wall)
+        st.worker = worker
         self.history.append(st)
+        self.worker_passes[worker] = self.worker_passes.get(worker, 0) + 1
         return st
 
     def _vrl_prepare(self, seed, k, clock, st):
@@ -410,11 +450,18 @@ class Renderer:
         return p
 
     # --- driving ----------------------------------------------------------------------------------
-    def run(self, passes=None, seconds=None, progress=None, callback=None):
+    def run(self, passes=None, seconds=None, progress=None, callback=None, client=None,
+            worker_device=None):
         """Render ``passes`` passes, or for ``seconds`` seconds (whichever is given; both: the
         first reached). ``progress``: None = on a terminal or notebook only, False = never.
         ``callback(renderer, stats)`` runs after every pass. Ctrl-C stops after whole passes:
-        the film holds every finished pass."""
+        the film holds every finished pass. With a ``distributed.Client`` the passes are
+        rendered on its workers (on ``worker_device``, see :mod:`vrlcl.workers`) and added here
+        in pass order: the same image as rendering them here."""
+        if client is not None:
+            from .workers import run_on_cluster
+            return run_on_cluster(self, client, passes=passes, seconds=seconds, progress=progress,
+                                  callback=callback, device=worker_device)
         if passes is None and seconds is None:
             passes = 1
         bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
@@ -435,6 +482,24 @@ class Renderer:
         return self
 
     # --- results ----------------------------------------------------------------------------------
+    COUNTERS = ("light_paths", "matrix_entries", "gather_pairs", "eye_segments_dropped")
+
+    def counters(self):
+        """NaN/Inf samples left out per stage and eye segments dropped, over this object's life."""
+        return dict(zip(self.COUNTERS, (
+            self.nonfinite_paths, self.matrix.nonfinite if self.matrix else 0,
+            self.gather.nonfinite if self.gather else 0, self.eye.dropped_segments)))
+
+    def add_counters(self, delta):
+        """Add the counters of passes rendered elsewhere (workers.py)."""
+        if self.lights:
+            self.lights.nonfinite_paths += delta["light_paths"]
+        if self.matrix:
+            self.matrix.nonfinite += delta["matrix_entries"]
+        if self.gather:
+            self.gather.nonfinite += delta["gather_pairs"]
+        self.eye.dropped_segments = self.eye.dropped_segments + delta["eye_segments_dropped"]
+
     @property
     def nonfinite_paths(self):
         return self.lights.nonfinite_paths if self.lights else 0
@@ -444,6 +509,9 @@ class Renderer:
         evaluations, VRLs and seconds per stage."""
         prior = self.prior_totals
         secs = dict(prior.get("seconds", {}))
+        workers = dict(prior.get("worker_passes", {}))
+        for w, n in self.worker_passes.items():
+            workers[w] = workers.get(w, 0) + n
         for h in self.history:
             for k, v in h.seconds.items():
                 secs[k] = secs.get(k, 0.0) + v
@@ -454,7 +522,7 @@ class Renderer:
                 "rays_rend": int(prior.get("rays_rend", 0) + sum(h.rays_rend for h in self.history)),
                 "vrls": int(prior.get("vrls", 0) + sum(h.vrls for h in self.history)),
                 "wall": float(prior.get("wall", 0.0) + sum(h.wall for h in self.history)),
-                "seconds": secs}
+                "seconds": secs, "worker_passes": workers}
 
     def sidecar(self):
         t = self.totals()
@@ -464,6 +532,8 @@ class Renderer:
             "device": self.dctx.description,
             "resolution": [self.width, self.height],
             "passes": self.film.passes,
+            "workers": len(t["worker_passes"]),           # processes that rendered passes
+            "passes_per_worker": t["worker_passes"],
             "light_paths_per_pass": self.num_paths,
             "vrls_total": t["vrls"],
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
@@ -472,7 +542,9 @@ class Renderer:
                             "per_pair_preprocessing": t["rays_prep"] / max(t["n_prep"], 1),
                             "per_pair_rendering": t["rays_rend"] / max(t["n_rend"], 1),
                             "clear_media": list(self.dscene.clear_media)},
-            "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"]},
+            "seconds": {"setup": self.setup_seconds, "stages": t["seconds"], "passes": t["wall"],
+                        **({"cluster": dict(self.cluster_seconds, worker_setup=self.worker_setup)}
+                           if self.cluster_seconds else {})},
             "slicing": self.slicing_info,
             "samples": self.allocator.report(),
             "tail": self.film.tail(),
@@ -483,7 +555,8 @@ class Renderer:
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
                           "rays_prep": h.rays_prep, "rays_rend": h.rays_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
-                          "samples": h.samples, "seconds": h.seconds, "wall": h.wall}
+                          "samples": h.samples, "seconds": h.seconds, "wall": h.wall,
+                          "worker": h.worker}
                          for h in self.history],
         }
 

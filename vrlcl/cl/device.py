@@ -38,10 +38,29 @@ def list_devices():
     return [(i, describe(p, d)) for i, (p, d) in enumerate(_all_devices())]
 
 
+def worker_device(spec, index):
+    """The device spec of worker ``index`` of a cluster (vrlcl.workers) from ``--device``:
+    ``gpu`` gives worker i the (i mod n)-th of the n OpenCL GPUs, a comma-separated list gives it
+    the (i mod n)-th entry, anything else (or None, the default) is the same for every worker."""
+    if spec is None or str(spec).strip() == "":
+        return None
+    spec = str(spec).strip()
+    if spec.lower() == "gpu":
+        gpus = [i for i, (p, d) in enumerate(_all_devices()) if d.type & cl.device_type.GPU]
+        if not gpus:
+            raise VrlclError("--device gpu: no OpenCL GPU on this machine (see `vrlcl devices`)")
+        return str(gpus[index % len(gpus)])
+    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    return parts[index % len(parts)] if parts else None
+
+
 def choose_device(spec=None):
     """Return the ``pyopencl.Device`` named by ``spec`` (index or substring), ``VRLCL_DEVICE``,
-    or the PoCL CPU device by default."""
+    or the PoCL CPU device by default. ``gpu`` and lists are read as for worker 0
+    (:func:`worker_device`)."""
     spec = spec if spec is not None else os.environ.get("VRLCL_DEVICE")
+    if spec is not None and (str(spec).strip().lower() == "gpu" or "," in str(spec)):
+        spec = worker_device(spec, 0)
     devs = _all_devices()
     if not devs:
         raise VrlclError("no OpenCL device found; install pocl-binary-distribution")

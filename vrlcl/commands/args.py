@@ -1,6 +1,6 @@
 """Argument types and the parser class shared by the sub-commands: ``WIDTHxHEIGHT`` sizes,
 ``-D name=value`` defines, positive numbers, ``auto`` or a positive number, and a significance
-level in (0, 1). A bad value raises ``argparse.ArgumentTypeError``, which :class:`Parser` turns,
+level in (0, 1); and the cluster options (:func:`add_cluster_args`). A bad value raises ``argparse.ArgumentTypeError``, which :class:`Parser` turns,
 like every other usage error, into a :class:`~vrlcl.errors.VrlclError` (one line, exit status 2).
 A leaf module: it imports nothing from vrlcl but :mod:`vrlcl.errors`.
 """
@@ -62,3 +62,13 @@ def significance(text):
     if not 0.0 < v < 1.0:
         raise argparse.ArgumentTypeError(f"--alpha must lie in (0, 1), not '{text}'")
     return v
+
+
+def add_cluster_args(p, what="passes"):
+    """``--workers N`` / ``--scheduler ADDRESS`` (vrlcl.workers), for commands that spread work
+    over Dask workers."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=positive(int), metavar="N",
+                   help=f"render the {what} on a local Dask cluster of N worker processes")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help=f"render the {what} on the Dask cluster at ADDRESS (e.g. tcp://host:8786)")

@@ -14,12 +14,14 @@
                                      same incoherent rays, BVH build time
     vrlcl bench roulette SCENE       the gather's visibility roulette: rays per pair, wall x var
     vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
+    vrlcl bench workers SCENE        passes/s here and on local Dask clusters of 1, 2, ... workers,
+                                     with the scatter, worker setup and per-pass merge costs
 
 Without a reference, c falls back to the per-pixel variance of one pass: passes use independent
 random numbers, so for an unbiased estimator the sample variance over P passes estimates the MSE
 of one pass (the tests check separately that all methods converge to the same image). The
 measurements are in :mod:`vrlcl.experiments` (``convergence``, ``pairs``, ``geometry``,
-``transport``); this module parses the arguments and prints the results. The Mitsuba 3 comparisons
+``transport``, ``scaling``); this module parses the arguments and prints the results. The Mitsuba 3 comparisons
 run in ``$VRLCL_MITSUBA_PYTHON`` (see :mod:`vrlcl.experiments.pairs`); without Mitsuba they are
 skipped with a one-line note.
 """
@@ -29,7 +31,7 @@ from pathlib import Path
 
 from ..errors import VrlclError
 from ..experiments import convergence as cv, pairs, transport
-from .args import auto_or, positive, size
+from .args import add_cluster_args, auto_or, positive, size
 
 NAME = "bench"
 
@@ -57,6 +59,7 @@ def add_parser(sub):
                    help="converged VRL reference (`vrlcl reference SCENE --vrl`): c = pairs x MSE")
     c.add_argument("--out", metavar="DIR", help="write table.md, results.json and speedups.png here")
     c.add_argument("--device")
+    add_cluster_args(c, "renders (one task per method and seed)")
     p = bs.add_parser("pairs", help="VRL pair evaluations per second, with visibility, on SCENE "
                       "and on a 20k-triangle fog scene beside Mitsuba 3's Embree ray rates")
     p.add_argument("scene", nargs="?")
@@ -89,6 +92,15 @@ def add_parser(sub):
                    "(the table shows medians)")
     t.add_argument("--json")
     t.add_argument("--device")
+    w = bs.add_parser("workers", help="passes/s in this process and on local Dask clusters of "
+                      "N workers, with the scatter, worker setup and per-pass merge costs")
+    w.add_argument("scene")
+    w.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    w.add_argument("--size", type=size, metavar="WxH", help="film override")
+    w.add_argument("--counts", default="1,2", help="worker counts, comma-separated (default 1,2)")
+    w.add_argument("--passes", type=positive(int), default=8, help="timed passes per run (default 8)")
+    w.add_argument("--repeats", type=positive(int), default=3)
+    w.add_argument("--json")
     r = bs.add_parser("rays", help="BVH ray rates on a 20k-triangle mesh beside Mitsuba 3's Embree "
                       "on the same rays, and the 1M build time")
     r.add_argument("--rays", type=positive(int), default=1 << 20)
@@ -120,9 +132,12 @@ def _cmd_convergence(args):
     alpha = (cv.paper_alpha(args.scene) if args.alpha == "paper" else
              auto_or(float)(args.alpha) if isinstance(args.alpha, str) else args.alpha)
     ref = cv.read_reference(args.reference) if args.reference else None
-    res = cv.convergence(scene, methods, passes=args.passes, repeats=args.repeats, reference=ref,
-                         device=args.device, progress=False,
-                         vrls=args.vrls, alpha=alpha, slices=args.slices, gather_k=args.gather_k)
+    from ..workers import client_from_args
+    with client_from_args(args) as client:
+        res = cv.convergence(scene, methods, passes=args.passes, repeats=args.repeats,
+                             reference=ref, device=args.device, progress=False, client=client,
+                             vrls=args.vrls, alpha=alpha, slices=args.slices,
+                             gather_k=args.gather_k)
     rows = cv.speedups(res)
     w, h = scene.camera.width, scene.camera.height
     chosen = res["adaptive"]["slicing"][0] if res.get("adaptive", {}).get("slicing") else {}
@@ -298,6 +313,27 @@ def _cmd_transport(args):
     return 0
 
 
+def _cmd_workers(args):
+    from ..experiments import scaling
+    try:
+        counts = [int(c) for c in args.counts.split(",") if c.strip()]
+    except ValueError:
+        raise VrlclError(f"--counts wants worker counts like 1,2, not '{args.counts}'") from None
+    if not counts or min(counts) < 1:
+        raise VrlclError("--counts: every worker count must be at least 1")
+    scene = _load(args)
+    res = scaling.benchmark_workers(scene, counts, passes=args.passes, repeats=args.repeats)
+    w, h = scene.camera.width, scene.camera.height
+    print(f"# {args.scene} {w}x{h}, defaults, {args.passes} timed passes, medians over "
+          f"{args.repeats} repeats")
+    print(scaling.format_workers(res))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({str(k): v for k, v in res.items()}, f, indent=1)
+    return 0
+
+
 def run(args):
     return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
-            "roulette": _cmd_roulette, "transport": _cmd_transport}[args.bench](args)
+            "roulette": _cmd_roulette, "transport": _cmd_transport,
+            "workers": _cmd_workers}[args.bench](args)

@@ -2,7 +2,8 @@
 one EXR), either with Mitsuba 3 ``volpath`` (``--spp``, :func:`vrlcl.experiments.reference.
 render_mitsuba`, needs ``vrlcl[reference]``) or as vrlcl's converged VRL layer for ``bench
 convergence --reference`` (``--vrl``, :func:`vrlcl.experiments.convergence.vrl_reference`:
-progressive, and running it again continues the saved render).
+progressive, and running it again continues the saved render). ``--workers N`` or
+``--scheduler ADDRESS`` spread the passes or Mitsuba's batches over Dask workers.
 """
 import sys
 from pathlib import Path
@@ -12,8 +13,9 @@ import numpy as np
 from ..errors import VrlclError
 from ..experiments import convergence as cv
 from ..experiments.reference import DEFAULT_BATCHES, render_mitsuba
+from ..workers import client_from_args
 from . import EXIT_INTERRUPTED
-from .args import define, positive, size
+from .args import add_cluster_args, define, positive, size
 
 NAME = "reference"
 
@@ -42,6 +44,8 @@ def add_parser(sub):
                    metavar="NAME=VALUE", help="override a <default> of the scene")
     r.add_argument("--variant", help="Mitsuba variant (default llvm_ad_rgb, else scalar_rgb)")
     r.add_argument("--seed", type=int, default=0)
+    add_cluster_args(r, "passes (--vrl) or batches (Mitsuba, which needs the scene file at the "
+                        "same path on every worker)")
 
 
 def _vrl_reference(args):
@@ -55,10 +59,12 @@ def _vrl_reference(args):
     alpha = args.pixel_alpha or cv.paper_alpha(args.scene)
     passes = args.passes if (args.passes or args.time) else 400
     try:
-        ref = cv.vrl_reference(scene, args.output, passes=args.passes if args.time else passes,
-                               seconds=args.time, method=args.method, alpha=alpha,
-                               device=args.device, progress=False if args.quiet else None,
-                               scene_info={"path": args.scene, "defines": defines})
+        with client_from_args(args) as client:
+            ref = cv.vrl_reference(scene, args.output, passes=args.passes if args.time else passes,
+                                   seconds=args.time, method=args.method, alpha=alpha,
+                                   device=args.device, progress=False if args.quiet else None,
+                                   scene_info={"path": args.scene, "defines": defines},
+                                   client=client)
     except KeyboardInterrupt:
         print(f"vrlcl: interrupted; the passes so far are in {args.output} (run again to continue)",
               file=sys.stderr)
@@ -80,8 +86,10 @@ def run(args):
     if args.spp is None:
         raise VrlclError("reference: give --spp N for a Mitsuba 3 reference, or --vrl for "
                          "vrlcl's converged VRL layer")
-    info = render_mitsuba(args.scene, out, args.spp, variant=args.variant,
-                          defines=dict(args.defines), passes=args.batches, seed=args.seed)
+    with client_from_args(args) as client:
+        info = render_mitsuba(args.scene, out, args.spp, variant=args.variant,
+                              defines=dict(args.defines), passes=args.batches, seed=args.seed,
+                              client=client)
     print(f"vrlcl: {info['spp']} spp ({info['batches']} batches, {info['variant']}, "
           f"{info['seconds']:.1f} s, rfilter {info['rfilter']}) -> {out}", file=sys.stderr)
     if info["rfilter"].lower().find("box") < 0:

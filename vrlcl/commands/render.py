@@ -1,14 +1,15 @@
 """``vrlcl render SCENE.xml``: render a Mitsuba 3 scene to an EXR (every layer and its variance),
 a PNG preview and a JSON sidecar, for a number of passes or a time; Ctrl-C writes what was
-rendered and saves the render state, which ``--resume`` continues. A thin layer over
-:class:`vrlcl.integrator.Renderer`.
+rendered and saves the render state, which ``--resume`` continues. ``--workers N`` or
+``--scheduler ADDRESS`` render the passes on Dask workers (:mod:`vrlcl.workers`). A thin layer
+over :class:`vrlcl.integrator.Renderer`.
 """
 import sys
 from pathlib import Path
 
 from ..errors import VrlclError
 from . import EXIT_INTERRUPTED
-from .args import auto_or, define, positive, size
+from .args import add_cluster_args, auto_or, define, positive, size
 
 NAME = "render"
 
@@ -47,7 +48,9 @@ def add_parser(sub):
                    help="terms to render, comma-separated (default direct,vrl,residual; "
                         "e.g. vrl for the convergence experiments)")
     r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--device", help="OpenCL device: index or name substring (see `vrlcl devices`)")
+    r.add_argument("--device", help="OpenCL device: index or name substring (see `vrlcl devices`); "
+                   "with workers also gpu (one GPU per worker) or a comma list, one per worker")
+    add_cluster_args(r)
     r.add_argument("--resume", action="store_true", help="continue an interrupted render of OUT")
     r.add_argument("--aux", action="store_true",
                    help="also write inspection layers (slices, clusters, V_trace/V_clust/V_int)")
@@ -58,6 +61,7 @@ def add_parser(sub):
 
 def run(args):
     from .. import integrator, scene as scene_mod
+    from ..workers import client_from_args
     defines = dict(args.defines)
     scene = scene_mod.load_scene(args.scene, defines)
     if args.size:
@@ -85,8 +89,10 @@ def run(args):
         passes = max(0, args.passes - renderer.film.passes)
     interrupted = False
     try:
-        renderer.run(passes=passes if not args.time else None, seconds=args.time,
-                     progress=False if args.quiet else None)
+        with client_from_args(args) as client:
+            renderer.run(passes=passes if not args.time else None, seconds=args.time,
+                         progress=False if args.quiet else None, client=client,
+                         worker_device=args.device)
     except KeyboardInterrupt:
         interrupted = True
     written = renderer.save(out, aux=args.aux, exposure=args.exposure)

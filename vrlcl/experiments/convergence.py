@@ -58,11 +58,13 @@ def paper_alpha(scene_path):
 
 # --- converged reference -------------------------------------------------------------------------
 def vrl_reference(scene, path, passes=None, seconds=None, method="adaptive", seed=REFERENCE_SEED,
-                  device=None, progress=None, checkpoint=60.0, scene_info=None, **settings):
+                  device=None, progress=None, checkpoint=60.0, scene_info=None, client=None,
+                  **settings):
     """Render the vrl layer of ``scene`` into ``path`` (EXR with ``vrl`` and ``vrl.variance``)
     until it holds ``passes`` passes (a total: an existing render at ``path`` is continued, not
     restarted) or for ``seconds`` more seconds. The state is saved every ``checkpoint`` seconds
-    and on Ctrl-C, so a long reference can be stopped and resumed at any time.
+    and on Ctrl-C, so a long reference can be stopped and resumed at any time. With a
+    ``distributed.Client`` the passes are rendered on its workers (:mod:`vrlcl.workers`).
 
     ``method`` defaults to adaptive: it is unbiased (the test suite checks it against the
     unclustered estimator and Mitsuba) and about 15× faster to converge; ``unclustered`` gives a
@@ -91,7 +93,8 @@ def vrl_reference(scene, path, passes=None, seconds=None, method="adaptive", see
             last[0] = time.perf_counter()
     try:
         if todo != 0:
-            r.run(passes=todo, seconds=seconds, progress=progress, callback=save)
+            r.run(passes=todo, seconds=seconds, progress=progress, callback=save, client=client,
+                  worker_device=device)
     finally:                                   # Ctrl-C included: keep every finished pass
         if r.film.passes:
             save(r)
@@ -126,10 +129,13 @@ def mse_against(img, reference):
 
 # --- convergence constants ------------------------------------------------------------------------
 def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None, progress=None,
-                seed=1000, callback=None, warmup=True, **settings):
+                seed=1000, callback=None, warmup=True, client=None, **settings):
     """Render the vrl layer with every method in ``methods`` ('adaptive', 'unclustered',
     'fixed:BETA') for ``passes`` passes, ``repeats`` times with different seeds, all in this
-    process on one device (so the wall-clock numbers compare side by side).
+    process on one device (so the wall-clock numbers compare side by side), or, with a
+    ``distributed.Client``, each render as one task on its workers (the image metrics are those
+    of one process; wall seconds are the workers', which compare side by side only where the
+    workers do not share a machine's cores).
 
     Returns {spec: {metric: [value per repeat], ...}} with the metrics of the module docstring
     (``c`` and ``wall`` only with a ``reference``) and per repeat: ``pairs`` (W), ``seconds``,
@@ -139,53 +145,71 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
     stages from profiling events, which overlap the host's), ``slicing`` (the renderer's
     slicing_info: α and slices chosen). ``seconds`` (the "wall" metrics) is the passes' wall time,
     ``setup`` the render's one-time slicing pilot. ``callback(spec,
-    rep, renderer)`` runs after each render. ``warmup`` renders one uncounted pass first, so the
-    first render's seconds do not include kernel compiles (only its seconds depend on it)."""
-    from ..cl import DeviceContext
-    from ..integrator import Renderer, Settings
+    rep, renderer)`` runs after each render (not with a client). ``warmup`` renders one uncounted
+    pass first, so the first render's seconds do not include kernel compiles (only its seconds
+    depend on it)."""
     parsed = [(spec, *parse_method(spec)) for spec in methods]
-    dctx = device if isinstance(device, DeviceContext) else DeviceContext.shared(device)
-    out = {}
-    for spec, method, beta in parsed:
-        res = {k: [] for k in (*METRICS, "pairs", "seconds", "setup", "mse", "variance",
-                               "clusters_per_slice", "clustering_share", "prep_share",
-                               "stage_shares", "slicing")}
-        for rep in range(repeats):
-            r = Renderer(scene, Settings(method=method, beta=beta, seed=seed + rep,
-                                         components=("vrl",), **settings), device=dctx)
-            if warmup:
-                r.render_pass()             # warm-up pass: first-launch kernel compiles
-                r.film = type(r.film)(r.width, r.height, layers=r.layers)
-                r.history.clear()
-            r.run(passes=passes, progress=progress)
-            t = r.totals()
-            work = t["n_prep"] + t["n_rend"]
-            # the render's wall seconds: its passes, host and device; the once-per-render setup
-            # (the slicing pilot, kernel builds) is reported apart as "setup"
-            secs = t["wall"]
-            res["setup"].append(r.setup_seconds.get("slices", 0.0))
-            var1 = float(r.film.variance("vrl").mean())      # one pass' variance
-            res["pairs"].append(work)
-            res["seconds"].append(secs)
-            res["variance"].append(var1)
-            res["c_var"].append(work / passes * var1)
-            res["wall_var"].append(secs / passes * var1)
-            if reference is not None:
-                mse = mse_against(r.film.mean("vrl"), reference)
-                res["mse"].append(mse)
-                res["c"].append(work * mse)
-                res["wall"].append(secs * mse)
-            res["clusters_per_slice"].append(float(np.mean([h.mean_clusters for h in r.history])))
-            host = t["seconds"].get("clustering", 0.0) + t["seconds"].get("representatives", 0.0)
-            res["clustering_share"].append(host / max(t["wall"], 1e-12))
-            prep = host + t["seconds"].get("matrix", 0.0)
-            res["prep_share"].append(prep / max(t["wall"], 1e-12))
-            res["stage_shares"].append({k: v / max(t["wall"], 1e-12) for k, v in t["seconds"].items()})
-            res["slicing"].append(r.slicing_info)
+    runs = [(spec, method, beta, seed + rep) for spec, method, beta in parsed
+            for rep in range(repeats)]
+    if client is not None:
+        if callback is not None:
+            raise VrlclError("convergence: a callback needs the renders in this process (no client)")
+        scene_f, ref_f = client.scatter([scene, reference], broadcast=True, hash=False)
+        futures = [client.submit(measure_render, scene_f, method, beta, s, passes, ref_f, device,
+                                 warmup, settings, pure=False) for _, method, beta, s in runs]
+        measured = client.gather(futures)
+    else:
+        from ..cl import DeviceContext
+        dctx = device if isinstance(device, DeviceContext) else DeviceContext.shared(device)
+        measured = []
+        for spec, method, beta, s in runs:
+            m, r = measure_render(scene, method, beta, s, passes, reference, dctx, warmup,
+                                  settings, progress=progress, keep=True)
+            measured.append(m)
             if callback is not None:
-                callback(spec, rep, r)
-        out[spec] = res
+                callback(spec, s - seed, r)
+    out = {}
+    for (spec, *_), m in zip(runs, measured):
+        res = out.setdefault(spec, {k: [] for k in (*METRICS, "pairs", "seconds", "setup", "mse",
+                                                    "variance", "clusters_per_slice",
+                                                    "clustering_share", "prep_share",
+                                                    "stage_shares", "slicing")})
+        for k, v in m.items():
+            res[k].append(v)
     return out
+
+
+def measure_render(scene, method, beta, seed, passes, reference, device, warmup, settings,
+                   progress=False, keep=False):
+    """One render of :func:`convergence` and its metrics (a dict of one value each); with
+    ``keep`` returns (metrics, renderer). A Dask task when :func:`convergence` has a client."""
+    from ..integrator import Renderer, Settings
+    from ..workers import this_worker_device
+    r = Renderer(scene, Settings(method=method, beta=beta, seed=seed, components=("vrl",),
+                                 **settings), device=this_worker_device(device))
+    if warmup:
+        r.render_pass()             # warm-up pass: first-launch kernel compiles
+        r.film = type(r.film)(r.width, r.height, layers=r.layers)
+        r.history.clear()
+    r.run(passes=passes, progress=progress)
+    t = r.totals()
+    work = t["n_prep"] + t["n_rend"]
+    # the render's wall seconds: its passes, host and device; the once-per-render setup
+    # (the slicing pilot, kernel builds) is reported apart as "setup"
+    secs = t["wall"]
+    var1 = float(r.film.variance("vrl").mean())      # one pass' variance
+    m = {"pairs": work, "seconds": secs, "setup": r.setup_seconds.get("slices", 0.0),
+         "variance": var1, "c_var": work / passes * var1, "wall_var": secs / passes * var1}
+    if reference is not None:
+        mse = mse_against(r.film.mean("vrl"), reference)
+        m.update(mse=mse, c=work * mse, wall=secs * mse)
+    m["clusters_per_slice"] = float(np.mean([h.mean_clusters for h in r.history]))
+    host = t["seconds"].get("clustering", 0.0) + t["seconds"].get("representatives", 0.0)
+    m["clustering_share"] = host / max(t["wall"], 1e-12)
+    m["prep_share"] = (host + t["seconds"].get("matrix", 0.0)) / max(t["wall"], 1e-12)
+    m["stage_shares"] = {k: v / max(t["wall"], 1e-12) for k, v in t["seconds"].items()}
+    m["slicing"] = r.slicing_info
+    return (m, r) if keep else m
 
 
 def _ratio(a, b):

@@ -64,13 +64,15 @@ def _worker(job):
         print("probe ok")
         return
     spp, batches = int(job["spp"]), int(job["batches"])
+    first, last = job.get("batch_range") or (0, batches)     # a worker's share (vrlcl.workers)
     per_batch = max(1, spp // batches)
     chunk = per_batch if variant.startswith("scalar") else max(1, min(per_batch, MAX_LANES // (w * h)))
-    seed = int(job.get("seed", 0)) * 1000003
+    calls = -(-per_batch // chunk)          # mi.render calls per batch, one seed each
+    seed = int(job.get("seed", 0)) * 1000003 + first * calls
     s1 = np.zeros((h, w, 3))
     s2 = np.zeros((h, w, 3))
     t0 = time.perf_counter()
-    for b in range(batches):
+    for b in range(first, last):
         acc = np.zeros((h, w, 3))
         done = 0
         while done < per_batch:
@@ -84,13 +86,11 @@ def _worker(job):
         s2 += acc * acc
         if job.get("verbose"):
             print(f"batch {b + 1}/{batches}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
-    seconds = time.perf_counter() - t0
-    mean = s1 / batches
-    var_batches = np.maximum(s2 - batches * mean * mean, 0.0) / max(1, batches - 1)
     info = {"variant": variant, "spp": per_batch * batches, "batches": batches,
-            "seconds": seconds, "mitsuba": mi.__version__, "max_depth": int(job["max_depth"]),
-            "rfilter": rfilter, "resolution": [w, h], "defines": defines}
-    np.savez(job["out"], mean=mean, var=var_batches / batches, info=np.array(json.dumps(info)))
+            "seconds": time.perf_counter() - t0, "mitsuba": mi.__version__,
+            "max_depth": int(job["max_depth"]), "rfilter": rfilter, "resolution": [w, h],
+            "defines": defines}
+    np.savez(job["out"], s1=s1, s2=s2, info=np.array(json.dumps(info)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -162,12 +162,37 @@ def choose_variant(py, job):
     return _VARIANT_CACHE[py]
 
 
+def mitsuba_variant(job):
+    """:func:`choose_variant` in the Mitsuba of this process' machine (a Dask task)."""
+    return choose_variant(mitsuba_python(), job)
+
+
+def mitsuba_batches(job):
+    """Render the job's batches (``batch_range``, default all) in a Mitsuba subprocess; returns
+    {s1, s2: sums of the batch means and of their squares, info}. A Dask task of
+    :func:`render_mitsuba` with a client: the scene file must be at the same path there."""
+    import tempfile
+    from ..errors import VrlclError
+    py = mitsuba_python()
+    with tempfile.TemporaryDirectory(prefix="vrlcl-ref-") as tmp:
+        job = dict(job, out=os.path.join(tmp, "out.npz"))
+        if job["variant"] is None:
+            job["variant"] = choose_variant(py, job)
+        proc = _run_worker(py, job, job.get("verbose", False))
+        if proc.returncode != 0:
+            tail = (proc.stderr or "").strip().splitlines()[-5:]
+            raise VrlclError(f"Mitsuba render of {job['xml']} failed ({py}): " + " | ".join(tail))
+        r = np.load(job["out"])
+        return {"s1": r["s1"], "s2": r["s2"], "info": json.loads(str(r["info"]))}
+
+
 def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT_BATCHES, seed=0,
-                   max_depth=None, verbose=False):
+                   max_depth=None, verbose=False, client=None):
     """Render ``xml`` with Mitsuba 3 ``volpath`` at ``spp`` samples per pixel split into
     ``passes`` batches; write the mean and its variance to ``out_exr``; return the render info
-    (dict: variant, spp, batches, seconds, mitsuba, max_depth, rfilter, resolution)."""
-    import tempfile
+    (dict: variant, spp, batches, seconds, mitsuba, max_depth, rfilter, resolution, workers).
+    With a ``distributed.Client`` the batches are split into contiguous ranges rendered on its
+    workers (each seeded as in one process, so the image is the same up to summation order)."""
     from ..errors import VrlclError
     from .. import imageio
     spp, passes = int(spp), int(passes)
@@ -182,20 +207,23 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
     if max_depth is None:
         from ..scene import load_scene
         max_depth = load_scene(xml, defines).max_depth
-    py = mitsuba_python()
-    with tempfile.TemporaryDirectory(prefix="vrlcl-ref-") as tmp:
-        job = {"xml": xml, "spp": spp, "batches": passes, "variant": variant, "defines": defines,
-               "seed": int(seed), "max_depth": int(max_depth), "out": os.path.join(tmp, "out.npz"),
-               "verbose": bool(verbose)}
-        if variant is None:
-            job["variant"] = choose_variant(py, job)
-        proc = _run_worker(py, job, verbose)
-        if proc.returncode != 0:
-            tail = (proc.stderr or "").strip().splitlines()[-5:]
-            raise VrlclError(f"Mitsuba render of {xml} failed ({py}): " + " | ".join(tail))
-        r = np.load(job["out"])
-        mean, var = r["mean"], r["var"]
-        info = json.loads(str(r["info"]))
+    job = {"xml": xml, "spp": spp, "batches": passes, "variant": variant, "defines": defines,
+           "seed": int(seed), "max_depth": int(max_depth), "verbose": bool(verbose)}
+    if client is None:
+        parts = [mitsuba_batches(job)]
+    else:                               # contiguous batch ranges, one task per worker thread
+        if job["variant"] is None:
+            job["variant"] = client.submit(mitsuba_variant, job, pure=False).result()
+        n = min(passes, max(1, sum(client.nthreads().values())))
+        edges = np.linspace(0, passes, n + 1).round().astype(int)
+        parts = client.gather([client.submit(mitsuba_batches, dict(job, batch_range=(int(a), int(b))),
+                                             pure=False) for a, b in zip(edges[:-1], edges[1:])])
+    s1 = sum(p["s1"] for p in parts)
+    s2 = sum(p["s2"] for p in parts)
+    info = dict(parts[0]["info"], seconds=sum(p["info"]["seconds"] for p in parts),
+                workers=len(parts))
+    mean = s1 / passes
+    var = np.maximum(s2 - passes * mean * mean, 0.0) / max(1, passes - 1) / passes
     out_exr = Path(out_exr)
     out_exr.parent.mkdir(parents=True, exist_ok=True)
     imageio.write_exr(out_exr, {"beauty": mean, "variance": var},

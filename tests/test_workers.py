@@ -1,0 +1,186 @@
+"""Passes on Dask workers (vrlcl.workers): a local cluster of 2 processes on the loopback gives
+the image of one process, survives a killed worker, keeps every finished pass on Ctrl-C and
+resumes on another number of workers."""
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+import vrlcl
+from vrlcl import workers
+from vrlcl.cl.device import worker_device
+from vrlcl.errors import VrlclError
+
+SCENE = "scenes/cornell-fog.xml"
+LAYERS = ("beauty", "direct", "vrl", "residual")
+
+
+def _scene():
+    return vrlcl.load_scene(SCENE, {"res": "24"})
+
+
+def _single(passes, seed):
+    r = vrlcl.Renderer(_scene(), seed=seed)
+    r.run(passes=passes, progress=False)
+    return r
+
+
+def _max_rel(a, b):
+    """Largest difference between two renders' means and variances, relative to each layer's
+    largest value."""
+    out = 0.0
+    for layer in LAYERS:
+        for get in (a.film.mean, a.film.variance):
+            x, y = get(layer), getattr(b.film, get.__name__)(layer)
+            out = max(out, float(np.abs(x - y).max() / max(np.abs(x).max(), 1e-30)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def client():
+    with workers.connect(workers=2) as c:
+        yield c
+
+
+def test_cluster_render_is_the_single_process_render(client):
+    one = _single(6, seed=5)
+    r = vrlcl.Renderer(_scene(), seed=5)
+    r.run(passes=6, progress=False, client=client)
+    assert r.film.passes == 6
+    assert _max_rel(one, r) <= 1e-5
+    side = r.sidecar()
+    assert side["passes_per_worker"] and sum(side["passes_per_worker"].values()) == 6
+    assert side["workers"] == len(side["passes_per_worker"])
+    assert {p["worker"] for p in side["per_pass"]} <= set(side["passes_per_worker"])
+    assert side["seconds"]["cluster"]["merge"] >= 0
+
+
+def test_time_limit_holds_across_the_cluster(client):
+    import time
+    r = vrlcl.Renderer(_scene(), seed=8)
+    t0 = time.perf_counter()
+    r.run(seconds=1.0, progress=False, client=client)
+    took = time.perf_counter() - t0
+    assert r.film.passes >= 1
+    # the passes out at the deadline are finished, as one process finishes its pass: a few
+    # pass times at most (a 24² pass takes well under a second), never a second budget
+    assert took < 1.0 + 20.0
+    assert _max_rel(_single(r.film.passes, 8), r) <= 1e-5
+
+
+def test_interrupted_cluster_render_keeps_its_passes_and_resumes_on_one_worker(client, tmp_path):
+    seed = 6
+
+    def stop(renderer, st):
+        if renderer.film.passes == 3:
+            raise KeyboardInterrupt
+
+    r = vrlcl.Renderer(_scene(), seed=seed)
+    with pytest.raises(KeyboardInterrupt):
+        r.run(passes=8, progress=False, client=client, callback=stop)
+    kept = r.film.passes
+    assert kept >= 3                           # every finished pass up to the first missing one
+    assert _max_rel(_single(kept, seed), r) <= 1e-5
+    state = tmp_path / "r.exr.state.npz"
+    r.save_state(state)
+    resumed = vrlcl.Renderer.resume(state, _scene())
+    with workers.connect(workers=1) as one_worker:
+        resumed.run(passes=8 - kept, progress=False, client=one_worker)
+    assert resumed.film.passes == 8
+    assert _max_rel(_single(8, seed), resumed) <= 1e-5
+
+
+def test_a_killed_worker_costs_its_pass_not_the_render(client):
+    seed, passes = 7, 8
+    killed = []
+
+    def kill_a_busy_worker(renderer, st):
+        if killed:
+            return
+        busy = [w for w, keys in client.processing().items() if keys]
+        if not busy:
+            return
+        pids = client.run(os.getpid, workers=[busy[0]])
+        os.kill(pids[busy[0]], signal.SIGKILL)     # the nanny starts a new worker process
+        killed.append(client.processing()[busy[0]])
+
+    r = vrlcl.Renderer(_scene(), seed=seed)
+    r.run(passes=passes, progress=False, client=client, callback=kill_a_busy_worker)
+    assert killed and killed[0], "no worker was busy to kill"
+    assert r.film.passes == passes
+    assert _max_rel(_single(passes, seed), r) <= 1e-5
+
+
+def test_cli_render_with_workers(tmp_path, capsys):
+    from vrlcl.cli import main
+    from vrlcl import imageio
+    out = tmp_path / "w.exr"
+    assert main(["render", SCENE, "-D", "res=24", "--passes", "4", "--seed", "9", "--workers", "2",
+                 "-q", "-o", str(out)]) == 0
+    side = json.loads(out.with_suffix(".json").read_text())
+    assert side["passes"] == 4 and sum(side["passes_per_worker"].values()) == 4
+    layers = imageio.read_exr(out)
+    one = _single(4, seed=9)
+    for layer in ("vrl", "direct", "residual"):
+        ref = one.film.mean(layer)
+        assert np.abs(layers[layer] - ref).max() <= 1e-5 * max(np.abs(ref).max(), 1e-30)
+    assert main(["render", SCENE, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1",
+                 "-o", str(out)]) == 2
+    assert "not allowed with argument" in capsys.readouterr().err
+
+
+def test_worker_device_specs():
+    assert worker_device(None, 3) is None
+    assert worker_device("0", 5) == "0"
+    assert [worker_device("0, 1,2", i) for i in range(4)] == ["0", "1", "2", "0"]
+    from vrlcl.cl.device import _all_devices
+    import pyopencl as cl
+    if not any(d.type & cl.device_type.GPU for _, d in _all_devices()):
+        with pytest.raises(VrlclError, match="no OpenCL GPU"):
+            worker_device("gpu", 0)
+
+
+def test_unreachable_scheduler_is_one_line_error():
+    with pytest.raises(VrlclError, match="cannot reach the Dask scheduler"):
+        with workers.connect(scheduler="tcp://127.0.0.1:1"):
+            pass
+
+
+def test_convergence_renders_as_tasks_measure_what_one_process_measures(client):
+    from vrlcl.experiments import convergence as cv
+    scene = _scene()
+    kw = dict(passes=2, repeats=1, seed=40, warmup=False)
+    here = cv.convergence(scene, ["adaptive", "unclustered"], **kw)
+    there = cv.convergence(scene, ["adaptive", "unclustered"], client=client, **kw)
+    for spec in here:
+        for metric in ("pairs", "variance", "c_var", "clusters_per_slice"):
+            assert np.allclose(here[spec][metric], there[spec][metric], rtol=1e-5), (spec, metric)
+    with pytest.raises(VrlclError, match="callback"):
+        cv.convergence(scene, ["adaptive"], client=client, callback=lambda *a: None, **kw)
+
+
+def test_vrl_reference_on_workers(client, tmp_path):
+    from vrlcl.experiments import convergence as cv
+    scene = _scene()
+    a = cv.vrl_reference(scene, tmp_path / "a.exr", passes=3, progress=False, seed=41)
+    b = cv.vrl_reference(scene, tmp_path / "b.exr", passes=3, progress=False, seed=41,
+                         client=client)
+    assert a["passes"] == b["passes"] == 3
+    assert np.abs(a["mean"] - b["mean"]).max() <= 1e-5 * np.abs(a["mean"]).max()
+
+
+@pytest.mark.skipif(not os.environ.get("VRLCL_MITSUBA_PYTHON"),
+                    reason="needs Mitsuba 3 ($VRLCL_MITSUBA_PYTHON)")
+def test_mitsuba_batches_split_over_workers_give_the_same_reference(client, tmp_path):
+    from vrlcl import imageio
+    from vrlcl.experiments import reference
+    xml = "scenes/tests/fog-ball.xml"
+    one = reference.render_mitsuba(xml, tmp_path / "one.exr", 16, variant="scalar_rgb", passes=4)
+    two = reference.render_mitsuba(xml, tmp_path / "two.exr", 16, variant="scalar_rgb", passes=4,
+                                   client=client)
+    assert one["workers"] == 1 and two["workers"] == 2 and two["batches"] == 4
+    a, b = imageio.read_exr(tmp_path / "one.exr"), imageio.read_exr(tmp_path / "two.exr")
+    for layer in ("beauty", "variance"):
+        assert np.abs(a[layer] - b[layer]).max() <= 1e-5 * np.abs(a[layer]).max()

@@ -1,0 +1,268 @@
+"""Passes on Dask workers: one render spread over many processes or machines (issue 14).
+
+    import vrlcl
+    from vrlcl import workers
+    scene = vrlcl.load_scene("scenes/cornell-fog.xml")
+    r = vrlcl.Renderer(scene, seed=1)
+    with workers.connect(workers=2) as client:       # or connect(scheduler="tcp://host:8786")
+        r.run(passes=64, client=client)              # any distributed.Client will do
+    r.save("cornell.exr")                            # sidecar: "workers", "passes_per_worker"
+
+How it works. A pass depends only on the seed, its index k and the render's *plan* (N_p light
+paths per pass and the slicing, :meth:`Renderer.plan`), and the film is a sum over passes. So the
+renderer in this process does the one-time setup (the pilots), and then hands passes out as
+Dask tasks. Each worker process keeps a :class:`~vrlcl.integrator.Renderer` of its own (its
+OpenCL context, kernels built through its own kernel cache, the scene on its device), made on
+its first pass from a :class:`RenderJob`: the loaded scene model (triangles, materials, camera),
+the settings and the plan, scattered once to every worker. A task renders pass k with
+:meth:`Renderer.render_images` and returns its layer images; this process adds them to the film
+in pass order, so N workers give the image of one process (the same float64 sums in the same
+order, on the same kind of device).
+
+* ``passes`` and ``seconds`` hold for the whole cluster: passes are handed out while fewer than
+  ``passes`` are out and the time is not up; those already out are then waited for, as one
+  process finishes its pass. At most ``workers' threads + half of them`` passes are out at once.
+* A worker that dies costs its pass, not the render: the scheduler gives the pass to another
+  worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), and a pass rendered
+  twice is the same pass, so the image stays unbiased and unchanged.
+* Ctrl-C cancels the passes that are out and keeps every finished pass up to the first missing
+  one; ``--resume`` then continues on any number of workers.
+* Direct and residual sample counts (``auto`` included) are chosen here when a pass is handed
+  out, from the passes recorded so far.
+
+What a cluster needs: the same vrlcl version (and its dependencies) in every worker's Python,
+an OpenCL device per worker (PoCL comes with vrlcl). The scene does not need a shared folder:
+it travels as its loaded model. Only ``vrlcl reference --workers`` (Mitsuba) needs the scene
+file at the same path on every worker, since Mitsuba reads it there.
+
+``--device`` per worker: ``gpu`` gives worker i the (i mod n)-th GPU, ``0,2,3`` the (i mod 3)-th
+entry; the index i is the number at the end of the worker's name (LocalCluster names its workers
+0, 1, ...; ``dask worker --name host-3``).
+"""
+import contextlib
+import logging
+import re
+import time
+import uuid
+from collections import OrderedDict
+
+from .errors import VrlclError
+
+log = logging.getLogger("vrlcl")
+
+__all__ = ["connect", "client_from_args", "RenderJob", "run_on_cluster", "render_pass_task",
+           "worker_name", "this_worker_device"]
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:                      # a dependency; only a broken install lacks it
+        raise VrlclError("--workers/--scheduler need Dask's distributed package "
+                         "(pip install distributed)") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def connect(workers=None, scheduler=None, quiet=True):
+    """A ``distributed.Client`` for the with-block: on the running scheduler at ``scheduler``
+    (e.g. ``tcp://host:8786``), or on a local cluster of ``workers`` processes with one thread
+    each (started here and stopped at the end of the block)."""
+    distributed = _distributed()
+    if scheduler and workers:
+        raise VrlclError("give --workers N (a local cluster) or --scheduler ADDRESS, not both")
+    silence = logging.ERROR if quiet else logging.INFO
+    logging.getLogger("distributed").setLevel(silence)      # Dask logs at INFO by default
+    if scheduler:
+        try:
+            client = distributed.Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as e:
+            raise VrlclError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+        cluster = None
+    else:
+        n = int(workers or 1)
+        if n < 1:
+            raise VrlclError("--workers must be at least 1")
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           dashboard_address=":0", silence_logs=silence)
+        client = distributed.Client(cluster)
+        client.wait_for_workers(n)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def client_from_args(args):
+    """The commands' ``--workers N`` / ``--scheduler ADDRESS``: a :func:`connect` context, or one
+    that gives None (render in this process) when neither is given."""
+    if not (getattr(args, "workers", None) or getattr(args, "scheduler", None)):
+        return contextlib.nullcontext()
+    return connect(workers=args.workers, scheduler=args.scheduler)
+
+
+def this_worker_device(spec):
+    """``--device`` as this process should read it: per worker on a Dask worker
+    (:func:`vrlcl.cl.device.worker_device`), as given elsewhere."""
+    name = worker_name()
+    if name == "this process" or not isinstance(spec, (str, type(None))):
+        return spec
+    from .cl.device import worker_device
+    return worker_device(spec, _worker_index(name))
+
+
+class RenderJob:
+    """What a worker needs to render passes of one render; pickled and sent once per worker."""
+
+    def __init__(self, scene, settings, plan, device=None, scene_info=None):
+        self.scene, self.settings, self.plan = scene, settings, plan
+        self.device, self.scene_info = device, scene_info
+        self.key = uuid.uuid4().hex             # names the render in task keys and worker caches
+
+
+def worker_name():
+    """This worker's name ("0", "1", ... in a LocalCluster), or "this process" outside Dask."""
+    try:
+        w = _distributed().get_worker()
+    except ValueError:
+        return "this process"
+    return str(w.name) if w.name is not None else str(w.address)
+
+
+def _worker_index(name):
+    m = re.search(r"(\d+)$", name)
+    return int(m.group(1)) if m else 0
+
+
+_RENDERERS = OrderedDict()      # per worker process: job key -> Renderer (the last few renders)
+_KEEP = 2
+
+
+def _renderer_for(job):
+    """The worker's renderer of ``job`` (made on its first pass); returns (renderer, seconds it
+    took to make, or None when it was already there)."""
+    r = _RENDERERS.get(job.key)
+    if r is not None:
+        _RENDERERS.move_to_end(job.key)
+        return r, None
+    from .integrator import Renderer
+    t0 = time.perf_counter()
+    r = Renderer(job.scene, job.settings, device=this_worker_device(job.device),
+                 scene_info=job.scene_info, plan=job.plan)
+    _RENDERERS[job.key] = r
+    while len(_RENDERERS) > _KEEP:
+        _RENDERERS.popitem(last=False)
+    return r, time.perf_counter() - t0
+
+
+def render_pass_task(job, k, counts):
+    """A Dask task: render pass ``k`` of ``job`` with ``counts`` direct/residual samples on this
+    worker. Returns a dict: pass, images, nonfinite, stats (PassStats), counters (what the pass
+    added to the renderer's NaN/dropped-segment counts), worker, setup (seconds to make the
+    worker's renderer, on its first pass only)."""
+    r, setup = _renderer_for(job)
+    before = r.counters()
+    images, nonfinite, st = r.render_images(k, counts)
+    after = r.counters()
+    return {"pass": k, "images": images, "nonfinite": nonfinite, "stats": st,
+            "counters": {n: after[n] - before[n] for n in after}, "worker": worker_name(),
+            "setup": setup}
+
+
+def _shipped_job(renderer, client, device):
+    """The renderer's RenderJob and its future on ``client``'s workers, scattered on the first
+    run with this client and device (later runs reuse the workers' renderers)."""
+    cached = getattr(renderer, "_cluster_job", None)
+    if cached is not None and cached[0] == (client.id, device):
+        return cached[1], cached[2]
+    job = RenderJob(renderer.scene, renderer.settings, renderer.plan(), device,
+                    renderer.scene_info)
+    t = time.perf_counter()
+    [future] = client.scatter([job], broadcast=True, hash=False)
+    renderer.cluster_seconds["scatter"] = (renderer.cluster_seconds.get("scatter", 0.0)
+                                           + time.perf_counter() - t)
+    renderer._cluster_job = ((client.id, device), job, future)
+    return job, future
+
+
+def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, callback=None,
+                   device=None):
+    """Render passes of ``renderer`` on the workers of ``client`` and add them to its film in
+    pass order (see the module docstring); the arguments are :meth:`Renderer.run`'s.
+    ``device`` is the ``--device`` spec of the workers (default: each worker's default device)."""
+    distributed = _distributed()
+    from .progress import Progress
+    if passes is None and seconds is None:
+        passes = 1
+    job, job_future = _shipped_job(renderer, client, device)
+    threads = sum(client.nthreads().values())
+    if threads == 0:
+        raise VrlclError("the Dask cluster has no workers")
+    window = threads + max(1, threads // 2)
+    start, end = renderer.film.passes, (None if passes is None else renderer.film.passes + passes)
+    out, done = {}, {}                       # pass -> future handed out / result not yet merged
+    pending = distributed.as_completed()
+    t0 = time.perf_counter()
+    bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
+                   enable=None if progress is None else bool(progress))
+    nxt = start
+
+    def hand_out():
+        nonlocal nxt
+        while (len(out) < window and (end is None or nxt < end)
+               and (seconds is None or time.perf_counter() - t0 < seconds)):
+            counts = renderer.allocator.counts(nxt)
+            f = client.submit(render_pass_task, job_future, nxt, counts, pure=False,
+                              key=f"vrlcl-pass-{nxt}-{job.key}")
+            out[nxt] = f
+            pending.add(f)
+            nxt += 1
+
+    def merge(res):
+        t = time.perf_counter()
+        renderer.add_counters(res["counters"])
+        st = renderer.add_pass(res["images"], res["nonfinite"], res["stats"], worker=res["worker"])
+        if res["setup"] is not None:
+            renderer.worker_setup[res["worker"]] = res["setup"]
+        renderer.cluster_seconds["merge"] = (renderer.cluster_seconds.get("merge", 0.0)
+                                             + time.perf_counter() - t)
+        bar.update(1, work=st.n_prep + st.n_rend, workers=len(renderer.worker_passes))
+        if callback is not None:
+            callback(renderer, st)
+
+    def merge_ready():
+        while renderer.film.passes in done:
+            merge(done.pop(renderer.film.passes))
+
+    try:
+        with bar:
+            hand_out()
+            while out:
+                f = next(pending)
+                k = next(p for p, g in out.items() if g is f)
+                try:
+                    res = f.result()
+                except distributed.KilledWorker:
+                    raise VrlclError(f"pass {k}: the workers that took it died "
+                                     "(distributed.scheduler.allowed-failures times)") from None
+                del out[k]
+                done[k] = res
+                merge_ready()
+                hand_out()
+    except BaseException:                    # Ctrl-C or a failed pass: keep what is finished
+        while True:
+            k = renderer.film.passes
+            if k in done:
+                merge(done.pop(k))
+            elif k in out and out[k].status == "finished":
+                merge(out.pop(k).result())
+            else:
+                break
+        client.cancel(list(out.values()))
+        raise
+    finally:
+        renderer.cluster_seconds["elapsed"] = (renderer.cluster_seconds.get("elapsed", 0.0)
+                                               + time.perf_counter() - t0)
+    return renderer
