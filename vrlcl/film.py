@@ -1,9 +1,9 @@
 """The film: progressive accumulation of per-pass estimates, their variance, and render state.
 
-Pure host code (numpy); no OpenCL. ALGORITHM.md Part A.3: the film keeps the terms of the
-estimator as separate layers (``direct`` = emission + direct/single scattering, ``vrl``,
-``residual``) plus their sum, the *beauty* image; each as a running mean over passes and a
-running per-pixel variance.
+Pure host code (numpy, and one numba-compiled sweep per layer and pass); no OpenCL.
+ALGORITHM.md Part A.3: the film keeps the terms of the estimator as separate layers
+(``direct`` = emission + direct/single scattering, ``vrl``, ``residual``) plus their sum, the
+*beauty* image; each as a running mean over passes and a running per-pixel variance.
 
 Inputs
     One call of :meth:`Film.add_pass` per render pass, with one image per layer: ``(H, W, 3)``
@@ -55,6 +55,7 @@ import io
 import json
 
 import numpy as np
+from numba import njit
 
 from .errors import VrlclError
 from .imageio import BEAUTY, atomic_write_bytes, to_jsonable, write_exr
@@ -87,13 +88,31 @@ class _Welford:
         self.mean = np.zeros(shape, np.float64)
         self.m2 = np.zeros(shape, np.float64)
 
-    def add(self, x, n):
-        """Add sample ``x`` as the ``n``-th (n counts this sample). Consumes ``x`` (in place)."""
-        d = x - self.mean
-        self.mean += d * (1.0 / n)
-        x -= self.mean                 # x - mean_new
-        x *= d
-        self.m2 += x
+
+@njit(cache=True, nogil=True)
+def _accumulate(x, mean, m2, peak, total, inv_n):
+    """One pass' sample ``x`` (H, W, 3) into a layer, in one sweep: a pixel with a NaN/Inf
+    channel counts as 0 (returned: how many); Welford's update of ``mean`` and ``m2`` in
+    float64; ``peak`` = max(peak, luminance); the sample added to ``total`` (H, W, 3) unless it
+    is empty (the beauty's own call)."""
+    bad = 0
+    add = total.shape[0] > 0
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            r, g, b = np.float64(x[i, j, 0]), np.float64(x[i, j, 1]), np.float64(x[i, j, 2])
+            if not (np.isfinite(r) and np.isfinite(g) and np.isfinite(b)):
+                r = g = b = 0.0
+                bad += 1
+            for c, v in ((0, r), (1, g), (2, b)):
+                d = v - mean[i, j, c]
+                mean[i, j, c] += d * inv_n
+                m2[i, j, c] += (v - mean[i, j, c]) * d
+                if add:
+                    total[i, j, c] += v
+            lum = 0.212671 * r + 0.715160 * g + 0.072169 * b
+            if lum > peak[i, j]:
+                peak[i, j] = lum
+    return bad
 
 
 class Film:
@@ -133,7 +152,9 @@ class Film:
         if a.shape != self.shape:
             raise ValueError(f"film: layer {name!r} has shape {a.shape}, expected {self.shape} "
                              f"or {(self.height * self.width, 3)}")
-        return a.astype(np.float64)      # a copy: the guard below may write into it
+        if a.dtype not in (np.float32, np.float64):
+            a = a.astype(np.float64)
+        return np.ascontiguousarray(a)   # read only: _accumulate converts each value
 
     def add_pass(self, images: dict, nonfinite: dict | None = None) -> dict:
         """Accumulate one pass: ``images`` maps every film layer to its (H, W, 3) estimate.
@@ -154,27 +175,21 @@ class Film:
         if any(int(v) < 0 for v in nonfinite.values()):
             raise ValueError("film: negative non-finite count")
 
-        samples, guarded = {}, {}
-        for name in self.layers:
-            x = self._as_image(name, images[name])
-            bad = ~np.isfinite(x).all(axis=2)
-            nbad = int(bad.sum())
-            if nbad:
-                x[bad] = 0.0
-            samples[name], guarded[name] = x, nbad
+        samples = {name: self._as_image(name, images[name]) for name in self.layers}
 
-        # Validation done: now mutate.
+        # Validation done: now mutate (one compiled sweep per layer, then the beauty).
         self.passes += 1
-        n = self.passes
+        inv_n = 1.0 / self.passes
         beauty = np.zeros(self.shape, np.float64)
+        guarded = {}
         for name in self.layers:
-            beauty += samples[name]
-            np.maximum(self._peak[name], _luminance(samples[name]), out=self._peak[name])
-            self._acc[name].add(samples[name], n)
+            acc = self._acc[name]
+            guarded[name] = int(_accumulate(samples[name], acc.mean, acc.m2, self._peak[name],
+                                            beauty, inv_n))
             self.nonfinite_pixels[name] += guarded[name]
             self.nonfinite_samples[name] += int(nonfinite.get(name, 0))
-        np.maximum(self._peak[BEAUTY], _luminance(beauty), out=self._peak[BEAUTY])
-        self._beauty.add(beauty, n)
+        _accumulate(beauty, self._beauty.mean, self._beauty.m2, self._peak[BEAUTY],
+                    np.zeros((0, 0, 3)), inv_n)
         self.rng_counter += 1
         return guarded
 

@@ -220,7 +220,7 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
             pending.add(f)
             nxt += 1
 
-    def merge(res):
+    def merge(res, call=True):
         t = time.perf_counter()
         renderer.add_counters(res["counters"])
         st = renderer.add_pass(res["images"], res["nonfinite"], res["stats"], worker=res["worker"])
@@ -229,7 +229,7 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
         renderer.cluster_seconds["merge"] = (renderer.cluster_seconds.get("merge", 0.0)
                                              + time.perf_counter() - t)
         bar.update(1, work=st.n_prep + st.n_rend, workers=len(renderer.worker_passes))
-        if callback is not None:
+        if callback is not None and call:
             callback(renderer, st)
 
     def merge_ready():
@@ -252,15 +252,17 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
                 merge_ready()
                 hand_out()
     except BaseException:                    # Ctrl-C or a failed pass: keep what is finished
-        while True:
-            k = renderer.film.passes
-            if k in done:
-                merge(done.pop(k))
-            elif k in out and out[k].status == "finished":
-                merge(out.pop(k).result())
-            else:
-                break
-        client.cancel(list(out.values()))
+        try:
+            while True:                      # (without the callback, which may be what stopped)
+                k = renderer.film.passes
+                if k in done:
+                    merge(done.pop(k), call=False)
+                elif k in out and out[k].status == "finished":
+                    merge(out.pop(k).result(), call=False)
+                else:
+                    break
+        finally:
+            client.cancel(list(out.values()))
         raise
     finally:
         renderer.cluster_seconds["elapsed"] = (renderer.cluster_seconds.get("elapsed", 0.0)

@@ -29,7 +29,8 @@ def compiled():
 
 def warm_up():
     """Compile (or load from numba's cache) the compiled parts of the host pipeline: the
-    refinement, the row sampler, the BVH builder and the scene's convexity test. The first
+    refinement, the row sampler, the BVH builder, the scene's convexity test and the film's
+    accumulation. The first
     compile takes about a minute on 2 cores; ``./vrl`` runs this once right after installing,
     so that no render waits for it."""
     import time
@@ -45,6 +46,9 @@ def warm_up():
     from ..scene.convex import _all_separated
     _all_separated(np.zeros((1, 3, 3)), np.eye(3)[:1], np.zeros(1), 0.0)
     bvh_warm_up()
+    from ..film import Film
+    for dtype in (np.float32, np.float64):
+        Film(2, 1, layers=("vrl",)).add_pass({"vrl": np.zeros((1, 2, 3), dtype)})
     return time.perf_counter() - t0
 
 
