@@ -365,6 +365,26 @@ def test_include_and_forward_refs(tmp_path):
     assert len(s.media) == 1 and len(s.bsdfs) == 1
 
 
+def test_conductors_and_thin_dielectric(tmp_path):
+    from vrlcl.scene.xml.plugins.conductor_table import CONDUCTORS
+    s = load(tmp_path, """
+  <shape type="rectangle"><bsdf type="conductor"><string name="material" value="au"/></bsdf></shape>
+  <shape type="rectangle"><bsdf type="conductor"><rgb name="eta" value="0.2, 0.9, 1.1"/>
+    <rgb name="k" value="3.9, 2.4, 1.9"/><rgb name="specular_reflectance" value="0.8"/></bsdf></shape>
+  <shape type="rectangle"><bsdf type="twosided"><bsdf type="conductor">
+    <string name="material" value="Cu"/></bsdf></bsdf></shape>
+  <shape type="rectangle"><bsdf type="conductor"/></shape>
+  <shape type="rectangle"><bsdf type="thindielectric"><float name="int_ior" value="1.33"/></bsdf></shape>
+""")
+    au, rgb, cu, mirror, thin = (sh.bsdf for sh in s.shapes)
+    assert np.allclose(au.eta, CONDUCTORS["Au"][0]) and np.allclose(au.k, CONDUCTORS["Au"][1])
+    assert np.allclose(rgb.eta, [0.2, 0.9, 1.1]) and np.allclose(rgb.k, [3.9, 2.4, 1.9])
+    assert np.allclose(rgb.reflectance, 0.8)
+    assert cu.twosided and np.allclose(cu.eta, CONDUCTORS["Cu"][0])
+    assert mirror.eta is None and mirror.k is None           # material "none": the mirror
+    assert thin.type == "thindielectric" and thin.int_ior == 1.33
+
+
 def test_twosided_and_null(tmp_path):
     s = load(tmp_path, """
   <bsdf type="conductor" id="m"/>
@@ -524,7 +544,8 @@ def test_error_structure(tmp_path, body, match):
 
 @pytest.mark.parametrize("body,match", [
     ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
-     "unknown bsdf type 'plastic' (supported: diffuse, dielectric, conductor, twosided, null)"),
+     "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
+     "twosided, null)"),
     ('<shape type="disk"/> <!--X-->', "unknown shape type 'disk'"),
     ('<emitter type="envmap"/> <!--X-->', "unknown emitter type 'envmap'"),
     ('<integrator type="aov"/> <!--X-->', "unknown integrator type 'aov'"),
@@ -644,8 +665,12 @@ def test_error_out_of_range(tmp_path, body, match):
 
 
 @pytest.mark.parametrize("body,match", [
+    ('<shape type="cube"><bsdf type="conductor">\n<string name="material" value="Xx"/> <!--X-->\n'
+     '</bsdf></shape>', "unknown conductor material 'Xx' (Mitsuba's names: "),
     ('<shape type="cube"><bsdf type="conductor">\n<string name="material" value="Au"/> <!--X-->\n'
-     '</bsdf></shape>', "conductor material 'Au' is not supported"),
+     '<float name="eta" value="2"/></bsdf></shape>', "either 'material' or 'eta' and 'k'"),
+    ('<shape type="cube"><bsdf type="conductor">\n<float name="k" value="-2"/> <!--X-->\n'
+     '</bsdf></shape>', "'k' of bsdf 'conductor' must not be negative"),
     ('<shape type="sphere"><bsdf type="dielectric">\n<string name="int_ior" value="polycarbonate"/>'
      ' <!--X-->\n</bsdf></shape>', "unknown int_ior 'polycarbonate' (Mitsuba's names: vacuum"),
     ('<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/> <!--X-->\n'

@@ -210,6 +210,7 @@ MEDIUM_SCENES = {
     "fog-ball": (128, 4, 1, 200),
     "glass-medium": (128, 8, 64, 150),
     "mirror-fog": (96, 8, 64, 150),
+    "metal-glass-fog": (96, 8, 64, 150),
     "fog-room": (128, 4, 16, 150),
     "spot-fog": (128, 8, 64, 150),
 }

@@ -2,8 +2,9 @@
  *
  * Inputs: the Bsdf struct (types.h), the unit geometric normal n of the hit (Mitsuba: the
  * exterior side), the unit propagation direction d of the arriving ray.
- * diffuse and conductor are one-sided (black from the back) unless `twosided`; dielectric and
- * null are two-sided by nature. Light tracing carries importance (no eta² radiance scaling);
+ * diffuse and conductor are one-sided (black from the back) unless `twosided`; dielectric,
+ * thindielectric and null are two-sided by nature. Light tracing carries importance (no eta²
+ * radiance scaling);
  * the eye pass carries radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3. */
 #pragma once
 #include "types.h"
@@ -47,6 +48,21 @@ inline float3 sample_cosine(float3 n, float u1, float u2)
 
 ALWAYS_INLINE float3 bsdf_reflectance(__global const Bsdf* b) { return (float3)(b->r, b->g, b->b); }
 
+/* Unpolarised Fresnel reflectance of a conductor with complex IOR eta + i k, per channel, at
+ * cos_i = |cos θ_i| (Mitsuba 3's fresnel_conductor, the same arithmetic). */
+inline float3 fresnel_conductor(float cos_i, float3 eta, float3 k)
+{
+    float c2 = cos_i * cos_i, s2 = 1.0f - c2, s4 = s2 * s2;
+    float3 t1 = eta * eta - k * k - s2;
+    float3 a2b2 = sqrt(fmax(t1 * t1 + 4.0f * k * k * eta * eta, 0.0f));
+    float3 a = sqrt(fmax(0.5f * (a2b2 + t1), 0.0f));
+    float3 term1 = a2b2 + c2, term2 = 2.0f * cos_i * a;
+    float3 rs = (term1 - term2) / (term1 + term2);
+    float3 term3 = a2b2 * c2 + s4, term4 = term2 * s2;
+    float3 rp = rs * (term3 - term4) / (term3 + term4);
+    return 0.5f * (rs + rp);
+}
+
 /* True for the delta/null events that the eye chain follows (Part A.1). */
 inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE; }
 
@@ -80,18 +96,30 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         }
         return 1;
     }
+    if (b->type == BSDF_THINDIELECTRIC) {
+        /* a thin slab (Mitsuba 3's thindielectric): reflection with the slab's total
+         * reflectance R + T²R/(1 − R²) of the interface's R, else straight through */
+        float cos_t;
+        float R = fresnel_dielectric(fabs(cos_d), b->eta, &cos_t);
+        if (R < 1.0f) R += (1.0f - R) * (1.0f - R) * R / (1.0f - R * R);
+        *d_out = u1 < R ? reflect_dir(d, cos_d < 0.0f ? n : -n) : d;
+        *weight = (float3)(1.0f);
+        return 1;
+    }
     /* diffuse and conductor: one-sided unless twosided */
     float3 nf = n;
     if (cos_d > 0.0f) {
         if (!b->twosided) return 0;
         nf = -n;
     }
+    *weight = bsdf_reflectance(b);
     if (b->type == BSDF_CONDUCTOR) {
         *d_out = reflect_dir(d, nf);
+        if (b->fresnel)
+            *weight *= fresnel_conductor(fabs(cos_d), vload3(0, b->cond_eta), vload3(0, b->cond_k));
     } else {
         *d_out = sample_cosine(nf, u1, u2);
     }
-    *weight = bsdf_reflectance(b);
     return 1;
 }
 

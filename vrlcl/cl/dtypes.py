@@ -24,6 +24,7 @@ def _struct(fields):
 # Enumerations shared with the kernels (emitted as #defines).
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
+    "BSDF_THINDIELECTRIC": 4,
     "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
@@ -53,9 +54,12 @@ CAMERA = struct("Camera", _xyz("o") + _xyz("d") + _xyz("r") + _xyz("u") + [
 SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior", I),
                          ("emitter", I), ("has_media", I), ("_pad0", I), ("_pad1", I)])
 
-# BSDF. reflectance: diffuse albedo / conductor specular reflectance; eta = int_ior / ext_ior.
-BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("_pad0", I), ("_pad1", I)] + [
-    ("r", F), ("g", F), ("b", F), ("eta", F)])
+# BSDF. reflectance: diffuse albedo / conductor specular reflectance; eta = int_ior / ext_ior
+# (dielectric, thindielectric). fresnel = 1: a conductor whose reflectance is also multiplied by
+# the complex Fresnel term of cond_eta + i cond_k (per RGB channel); 0: a perfect mirror.
+BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("fresnel", I), ("_pad1", I)] + [
+    ("r", F), ("g", F), ("b", F), ("eta", F), ("cond_eta", F, (3,)), ("cond_k", F, (3,)),
+    ("_pad2", F, (2,))])
 
 # Homogeneous medium. sigma_s = albedo·sigma_t, sigma_t already multiplied by `scale`.
 MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3,)), ("g", F)])

@@ -34,7 +34,8 @@ from .convex import clear_media
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
-              "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"]}
+              "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"],
+              "thindielectric": E["BSDF_THINDIELECTRIC"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = np.array([0.212671, 0.715160, 0.072169])
 RR_DEPTH = 5
@@ -162,7 +163,11 @@ class DeviceScene:
             t[i]["twosided"] = int(bool(b.twosided))
             r = _rgb(b.reflectance) if b.reflectance is not None else np.zeros(3)
             t[i]["r"], t[i]["g"], t[i]["b"] = r
-            t[i]["eta"] = float(b.int_ior) / float(b.ext_ior) if b.type == "dielectric" else 1.0
+            t[i]["eta"] = (float(b.int_ior) / float(b.ext_ior)
+                           if b.type in ("dielectric", "thindielectric") else 1.0)
+            if b.type == "conductor" and b.eta is not None:
+                t[i]["fresnel"] = 1
+                t[i]["cond_eta"], t[i]["cond_k"] = _rgb(b.eta), _rgb(b.k)
         return t
 
     def _medium_table(self):

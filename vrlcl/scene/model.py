@@ -31,12 +31,16 @@ class Medium:
 
 @dataclass(eq=False)
 class Bsdf:
-    """``diffuse`` | ``conductor`` (perfect mirror) | ``dielectric`` | ``null``."""
+    """``diffuse`` | ``conductor`` | ``dielectric`` | ``thindielectric`` | ``null``. A
+    conductor with ``eta`` and ``k`` (RGB) reflects ``reflectance`` × its Fresnel term; without
+    them it is a perfect mirror."""
     type: str
     reflectance: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
     int_ior: float = 1.5046
     ext_ior: float = 1.000277
     twosided: bool = False
+    eta: Optional[np.ndarray] = None     # conductor: real part of the complex IOR, (3,)
+    k: Optional[np.ndarray] = None       # conductor: imaginary part (extinction), (3,)
     id: Optional[str] = None
     source: tuple = (None, None)
 

@@ -22,7 +22,9 @@ lists these, and so is every property a plugin does not read):
 
 =========  ==================================================================================
 shape      obj, ply, rectangle, cube, sphere
-bsdf       diffuse, dielectric, conductor (material "none": a mirror), twosided, null
+bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
+           table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
+           or material "none", a mirror), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture)
 medium     homogeneous; phase isotropic, hg
@@ -31,8 +33,8 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
 =========  ==================================================================================
 
 Refused, among Mitsuba 3's own: the disk, cylinder and serialized shapes; roughconductor,
-roughdielectric, thindielectric, plastic, roughplastic and the textures; the directional,
-constant and envmap emitters; heterogeneous media.
+roughdielectric, plastic, roughplastic and the textures; the directional, constant and envmap
+emitters; heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

@@ -1,5 +1,6 @@
-"""BSDF plugins: ``diffuse``, ``dielectric`` (with Mitsuba's table of named IORs), ``conductor``
-(the perfect mirror only), ``twosided`` and ``null``; each builds a :class:`model.Bsdf`."""
+"""BSDF plugins: ``diffuse``, ``dielectric`` and ``thindielectric`` (with Mitsuba's table of
+named IORs), ``conductor`` (a named material from Mitsuba's table, explicit ``eta``/``k``, or the
+perfect mirror), ``twosided`` and ``null``; each builds a :class:`model.Bsdf`."""
 import numpy as np
 
 from ... import model
@@ -68,16 +69,39 @@ def dielectric(b, obj):
                  ext_ior=args["ext_ior"])
 
 
-CONDUCTOR = {"material": String(None), "specular_reflectance": Color(1.0)}
+def thindielectric(b, obj):
+    args = _args(b, obj, DIELECTRIC)
+    return _bsdf(args, "thindielectric", reflectance=np.ones(3), int_ior=args["int_ior"],
+                 ext_ior=args["ext_ior"])
+
+
+# eta and k are unbounded spectra (an <rgb> above 1 is fine, as for an emitter's)
+CONDUCTOR = {"material": String("none"), "eta": Color(0.0, emitter=True),
+             "k": Color(1.0, emitter=True), "specular_reflectance": Color(1.0)}
 
 
 def conductor(b, obj):
+    """Mitsuba 3's smooth conductor: ``specular_reflectance`` × the Fresnel reflectance of the
+    complex IOR eta + i·k, from ``material`` (Mitsuba's named spectra reduced to RGB by its RGB
+    mode: :mod:`.conductor_table`) or from ``eta`` and ``k``; material "none" (the default,
+    as in Mitsuba) is the perfect mirror."""
+    from .conductor_table import CONDUCTORS
     args = _args(b, obj, CONDUCTOR)
-    material = args["material"]
-    if material is not None and material.strip().lower() != "none":
-        raise err(f"conductor material '{material}' is not supported: vrlcl only renders the "
-                  "perfect mirror (material=\"none\")", args.where("material"))
-    return _bsdf(args, "conductor", reflectance=args["specular_reflectance"])
+    material = args["material"].strip()
+    explicit = args.has("eta") or args.has("k")
+    eta, k = args["eta"], args["k"]
+    if explicit and material.lower() != "none":
+        raise err("a conductor takes either 'material' or 'eta' and 'k', not both (as in "
+                  "Mitsuba 3)", args.where("material"))
+    if material.lower() != "none":
+        names = {n.lower(): n for n in CONDUCTORS}
+        if material.lower() not in names:
+            raise err(f"unknown conductor material '{material}' (Mitsuba's names: "
+                      f"{', '.join(CONDUCTORS)}, none)", args.where("material"))
+        eta, k = (np.array(v, np.float64) for v in CONDUCTORS[names[material.lower()]])
+        explicit = True
+    return _bsdf(args, "conductor", reflectance=args["specular_reflectance"],
+                 eta=eta if explicit else None, k=k if explicit else None)
 
 
 def null(b, obj):
@@ -98,4 +122,4 @@ def twosided(b, obj):
         raise err(f"a twosided bsdf can only wrap a diffuse or conductor bsdf, not "
                   f"'{inner.type}'", where)
     return _bsdf(args, base.type, reflectance=base.reflectance.copy(), int_ior=base.int_ior,
-                 ext_ior=base.ext_ior, twosided=True)
+                 ext_ior=base.ext_ior, eta=base.eta, k=base.k, twosided=True)

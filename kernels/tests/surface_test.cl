@@ -1,0 +1,17 @@
+/* Test entry point for surface/bsdf.h: one bsdf_sample per work-item.
+ * Inputs: a Bsdf table (types.h) and per work-item (bsdf index, normal xyz, direction xyz,
+ * u1, u2) as 9 floats, the index stored as a float. Outputs per work-item 8 floats: the sampled
+ * direction xyz, the weight rgb (f·|cos|/pdf), the return value (0 absorbed, 1 sampled), 0. */
+#include "surface/bsdf.h"
+
+__kernel void bsdf_samples(__global const Bsdf* bsdfs, __global const float* in, int n,
+                           __global float* out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    __global const float* q = in + 9 * i;
+    float3 nrm = (float3)(q[1], q[2], q[3]), d = (float3)(q[4], q[5], q[6]);
+    float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
+    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], 1, &d_out, &w);
+    vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
+}
