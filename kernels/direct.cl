@@ -13,7 +13,9 @@
  *   pdf(u) = D / ((θ_b − θ_a) |x(u) − y|²),
  * so the 1/|x − y|² cancels and the one-sample estimate is
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · Le cos_l/pdf_A · (θ_b − θ_a)/D     (area; cos_l one-sided)
- *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light).
+ *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light);
+ * a directional light (irradiance E, no distance falloff) takes u uniform on [0, U] instead:
+ *   β_seg · σs f_p(ω·wi) T(u) · T_sh · E/pdf_e       · U.
  * T_sh: shadow_transmittance from x(u) in the segment's medium (nulls crossed, any other surface
  * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, diffuse): lights/nee.h nee_surface times
  * the chain throughput β_s (which already holds T over the chain).
@@ -39,20 +41,29 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
     if (!(es.pdf_area > 0.0f) || !(U > 0.0f)) return (float3)(0.0f);
     Medium m = s->media[sg.medium];
     float3 e = (float3)(sg.ox, sg.oy, sg.oz), w = (float3)(sg.dx, sg.dy, sg.dz);
-    float3 ey = es.p - e;
-    float ty = dot(ey, w);
-    float D = length(ey - ty * w);
-    float scale = 1.0f + fabs(e.x) + fabs(e.y) + fabs(e.z) + U;
-    if (!(D > 1e-7f * scale)) return (float3)(0.0f);   /* light on the segment's line: measure 0 */
-    float ta = atan2(-ty, D), tb = atan2(U - ty, D);
-    float dth = tb - ta;
-    if (!(dth > 0.0f)) return (float3)(0.0f);
-    float u = clamp(ty + D * tan(ta + xi * dth), 0.0f, U);
+    float u, w_u;
+    NeeLight nl;
+    if (s->emitters[es.emitter].type == EMITTER_DIRECTIONAL) {
+        /* no 1/d² to cancel: u uniform on [0, U], weight 1/pdf(u) = U */
+        u = xi * U;
+        nl = nee_connect(s, es, e + u * w);
+        w_u = U;
+    } else {
+        float3 ey = es.p - e;
+        float ty = dot(ey, w);
+        float D = length(ey - ty * w);
+        float scale = 1.0f + fabs(e.x) + fabs(e.y) + fabs(e.z) + U;
+        if (!(D > 1e-7f * scale)) return (float3)(0.0f);   /* light on the segment's line */
+        float ta = atan2(-ty, D), tb = atan2(U - ty, D);
+        float dth = tb - ta;
+        if (!(dth > 0.0f)) return (float3)(0.0f);
+        u = clamp(ty + D * tan(ta + xi * dth), 0.0f, U);
+        nl = nee_connect(s, es, e + u * w);
+        /* le_g = Le cos_l / (d² pdf_A) and 1/(d² pdf(u)) = dth / D: multiply le_g by d² dth / D */
+        w_u = nl.dist * nl.dist * dth / D;
+    }
     float3 x = e + u * w;
-    NeeLight nl = nee_connect(s, es, x);
     if (!nee_nonzero(nl.le_g)) return (float3)(0.0f);
-    /* le_g = Le cos_l / (d² pdf_A) and 1/(d² pdf(u)) = dth / D: multiply le_g by d² dth / D */
-    float w_u = nl.dist * nl.dist * dth / D;
     float3 ss = medium_sigma_s(m);
     float3 T = hom_transmittance(medium_sigma_t(m), u);
     float fp = phase_eval(medium_g(m), dot(w, nl.wi));

@@ -211,6 +211,7 @@ MEDIUM_SCENES = {
     "glass-medium": (128, 8, 64, 150),
     "mirror-fog": (96, 8, 64, 150),
     "metal-glass-fog": (96, 8, 64, 150),
+    "sun-fog": (128, 4, 16, 150),
     "fog-room": (128, 4, 16, 150),
     "spot-fog": (128, 8, 64, 150),
 }

@@ -1,4 +1,6 @@
-/* Emitter sampling (area triangles, emitting spheres, point and spot lights), chosen by power.
+/* Emitter sampling (area triangles, emitting spheres, point, spot and directional lights),
+ * chosen by power. A directional light's sample is the centre p of the shapes' bounding sphere
+ * (its radius is sqrt(area/π)); nee.h and trace_lights.cl turn it into a direction or a disk.
  * Inputs: the Emitter/EmitTri tables of the Scene (types.h, filled by vrlcl/scene/device.py).
  * Units: radiance W/(m² sr), intensity W/sr, returned flux weights in W. */
 #pragma once
@@ -14,7 +16,7 @@ typedef struct {
     int medium;      /* medium on the emitting side */
 } EmitterSample;
 
-/* Point and spot lights: a delta in position (no area; no ray ever hits them). */
+/* Point, spot and directional lights: deltas (no area; no ray ever hits them). */
 ALWAYS_INLINE int emitter_is_delta(int type) { return type != EMITTER_AREA; }
 
 /* The intensity factor of emitter em in the unit direction d leaving it: 1 for a point light;

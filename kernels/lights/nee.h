@@ -7,6 +7,7 @@
  *       le_g = Le · G / pdf, the emitted radiance converted to a solid-angle estimate at x:
  *         area:  Le · cos_l / (dist² · pdf_area)   (cos_l = n_l·(−wi); one-sided: 0 from the back)
  *         point: I / (dist² · pdf_choice)
+ *         directional: E / pdf_choice (wi against its direction; p beyond the scene)
  *       so that  ∫ f(wi) L_direct(wi) dω ≈ f(wi) · le_g · T_shadow  (unbiased for any f).
  *       Three uniform numbers are drawn from rng. It is nee_connect(nee_pick(rng), x): D picks
  *       the point first and the shading point after it (equi-angular sampling towards it).
@@ -68,6 +69,16 @@ inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
     nl.pdf_sa = 0.0f;
     nl.p = es.p;
     if (!(es.pdf_area > 0.0f)) return nl;
+    __global const Emitter* em = &s->emitters[es.emitter];
+    if (em->type == EMITTER_DIRECTIONAL) {
+        /* from infinitely far along a: E / pdf_choice, no distance falloff; the shadow ray
+         * ends beyond the bounding sphere (centre es.p, radius sqrt(area/π)) */
+        nl.wi = -(float3)(em->ax, em->ay, em->az);
+        nl.dist = length(x - es.p) + 2.0f * sqrt(em->area * INV_PI_F);
+        nl.p = x + nl.dist * nl.wi;
+        nl.le_g = es.le / es.pdf_area;
+        return nl;
+    }
     float3 v = es.p - x;
     float d2 = dot(v, v);
     if (!(d2 > 0.0f)) return nl;
@@ -75,7 +86,6 @@ inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
     float3 wi = v / dist;
     nl.wi = wi;
     nl.dist = dist;
-    __global const Emitter* em = &s->emitters[es.emitter];
     if (emitter_is_delta(em->type)) {
         nl.le_g = es.le * (emitter_falloff(em, -wi) / (d2 * es.pdf_area));
     } else {

@@ -37,6 +37,7 @@ REFERENCES = {
     "glass-medium": ("glass-medium", 32768, {}),
     "mirror-fog": ("mirror-fog", 32768, {}),
     "metal-glass-fog": ("metal-glass-fog", 32768, {}),
+    "sun-fog": ("sun-fog", 32768, {}),
     "fog-room": ("fog-room", 16384, {}),
     "diffuse-room-depth3": ("diffuse-room", 16384, {"max_depth": 3}),
     "spot-fog": ("spot-fog", 262144, {}),   # llvm_ad_rgb, 14 min; 16384 spp were 3x low beside the cone

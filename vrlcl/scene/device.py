@@ -252,6 +252,24 @@ class DeviceScene:
                 e["inv_transition"] = 1.0 / (c - b) if c > b else 0.0
                 e["power"] = pe.solid_angle() * luminance(inten)
             em.append(e)
+        if self.scene.directional_emitters:
+            # light from infinitely far: its paths start on a disk of the radius of the shapes'
+            # bounding sphere, tangent to the sphere on the light's side (trace_lights.cl)
+            lo, hi = self.scene.bounds(shapes_only=True)
+            centre = 0.5 * (lo + hi)
+            radius = 1.01 * max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
+        for de in self.scene.directional_emitters:
+            e = np.zeros((), dtype=dtypes.EMITTER)
+            e["type"] = E["EMITTER_DIRECTIONAL"]
+            e["shape"] = e["first_tri"] = E["NO_INDEX"]
+            irr = _rgb(de.irradiance)
+            e["radiance"] = irr
+            e["px"], e["py"], e["pz"] = centre
+            e["ax"], e["ay"], e["az"] = np.asarray(de.direction, dtype=np.float64)
+            e["area"] = np.pi * radius * radius
+            e["power"] = luminance(irr) * float(e["area"])
+            e["medium"] = E["NO_MEDIUM"]
+            em.append(e)
         self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
         self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)
         p = self.emitters["power"].astype(np.float64)

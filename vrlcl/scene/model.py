@@ -135,10 +135,20 @@ class Camera:
 
 
 @dataclass(eq=False)
+class DirectionalEmitter:
+    """Mitsuba 3's ``directional``: light of ``irradiance`` (W/m², on a plane facing it) arriving
+    from infinitely far along the unit propagation ``direction``."""
+    direction: np.ndarray               # (3,) unit, the direction the light travels
+    irradiance: np.ndarray              # (3,)
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
 class Scene:
     shapes: list
     camera: Camera
     point_emitters: list = field(default_factory=list)
+    directional_emitters: list = field(default_factory=list)
     max_depth: int = -1                 # from the <integrator>, -1 = unlimited
     path: Optional[str] = None
 

@@ -26,15 +26,15 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
-           to_world; no texture)
+           to_world; no texture), directional (irradiance, direction or to_world)
 medium     homogeneous; phase isotropic, hg
 sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
 Refused, among Mitsuba 3's own: the disk, cylinder and serialized shapes; roughconductor,
-roughdielectric, plastic, roughplastic and the textures; the directional, constant and envmap
-emitters; heterogeneous media.
+roughdielectric, plastic, roughplastic and the textures; the constant and envmap emitters;
+heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

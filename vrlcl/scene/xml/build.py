@@ -74,7 +74,7 @@ class Builder:
 
     # -- the scene ------------------------------------------------------------------------------
     def scene(self, root, path):
-        shapes, points, camera, integ = [], [], None, None
+        shapes, points, suns, camera, integ = [], [], [], None, None
         for kid, _, where in self.kids(root):
             t = kid.tag
             if t == "emitter" and kid.type == "area":
@@ -86,6 +86,8 @@ class Builder:
             value = self.build(kid)        # bsdfs, media and phases: checked, used where named
             if t == "shape":
                 shapes.append(value)
+            elif t == "emitter" and isinstance(value, model.DirectionalEmitter):
+                suns.append(value)
             elif t == "emitter":
                 points.append(value)
             elif t == "sensor" and camera is None:
@@ -97,7 +99,7 @@ class Builder:
         cam, spp = camera
         max_depth, rr_depth = integ if integ else (-1, 5)
         scene = model.Scene(shapes=shapes, camera=cam, point_emitters=points,
-                            max_depth=max_depth, path=path)
+                            directional_emitters=suns, max_depth=max_depth, path=path)
         # extra, informative attributes (not dataclass fields): Mitsuba settings vrlcl ignores
         scene.rr_depth = rr_depth
         scene.sample_count = spp

@@ -1,6 +1,7 @@
 """Emitter plugins: ``area`` (nested in a shape; a :class:`model.AreaEmitter`), ``point`` (a
 :class:`model.PointEmitter`) and ``spot`` (a :class:`model.SpotEmitter`), the last two in the
-medium nested in them."""
+medium nested in them, and ``directional`` (a :class:`model.DirectionalEmitter`, outside every
+medium)."""
 import numpy as np
 
 from ... import model
@@ -79,3 +80,32 @@ def spot(b, obj):
                              medium=b.endpoint_medium(obj, kids), source=obj.source,
                              direction=axis / np.linalg.norm(axis), cutoff=np.radians(cutoff),
                              beam=np.radians(beam))
+
+
+DIRECTIONAL = {
+    "irradiance": Color(1.0, emitter=True),
+    "direction": Point((0.0, 0.0, 1.0)),    # a <vector>; instead: to_world's +Z
+    "to_world": Transform(),
+}
+
+
+def directional(b, obj):
+    """Mitsuba 3's directional light: ``irradiance`` arriving along ``direction`` (or the +Z axis
+    of ``to_world``, not both), from outside the scene: it cannot sit in a medium."""
+    b.no_kids(obj, "a directional emitter cannot contain nested objects (it lies outside every "
+                   "medium)")
+    args = Args(obj, DIRECTIONAL)
+    if args.has("direction") and args.has("to_world"):
+        raise err("a directional emitter takes 'direction' or 'to_world', not both (as in "
+                  "Mitsuba 3)", args.where("to_world"))
+    irradiance, direction, to_world = args["irradiance"], args["direction"], args["to_world"]
+    if not args.has("direction"):
+        direction = to_world[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    direction = np.asarray(direction, np.float64)
+    norm = float(np.linalg.norm(direction))
+    if not (norm > 0 and np.isfinite(norm)):
+        raise err(f"the direction of {obj.desc} must be a non-zero vector",
+                  args.where("direction" if args.has("direction") else "to_world"))
+    args.finish()
+    return model.DirectionalEmitter(direction=direction / norm, irradiance=irradiance,
+                                    source=obj.source)
