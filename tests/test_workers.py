@@ -17,12 +17,12 @@ SCENE = "scenes/cornell-fog.xml"
 LAYERS = ("beauty", "direct", "vrl", "residual")
 
 
-def _scene():
-    return vrlcl.load_scene(SCENE, {"res": "24"})
+def _scene(res=24):
+    return vrlcl.load_scene(SCENE, {"res": str(res)})
 
 
-def _single(passes, seed):
-    r = vrlcl.Renderer(_scene(), seed=seed)
+def _single(passes, seed, res=24):
+    r = vrlcl.Renderer(_scene(res), seed=seed)
     r.run(passes=passes, progress=False)
     return r
 
@@ -93,24 +93,48 @@ def test_interrupted_cluster_render_keeps_its_passes_and_resumes_on_one_worker(c
 
 
 def test_a_killed_worker_costs_its_pass_not_the_render(client):
-    seed, passes = 7, 8
+    seed, passes, res = 7, 10, 64      # passes long enough to find a worker busy with one
     killed = []
 
     def kill_a_busy_worker(renderer, st):
         if killed:
             return
-        busy = [w for w, keys in client.processing().items() if keys]
+        busy = [(w, keys) for w, keys in client.processing().items() if keys]
         if not busy:
             return
-        pids = client.run(os.getpid, workers=[busy[0]])
-        os.kill(pids[busy[0]], signal.SIGKILL)     # the nanny starts a new worker process
-        killed.append(client.processing()[busy[0]])
+        worker, keys = busy[0]
+        pids = client.run(os.getpid, workers=[worker])
+        os.kill(pids[worker], signal.SIGKILL)      # the nanny starts a new worker process
+        killed.append(keys)                        # the passes it held
 
-    r = vrlcl.Renderer(_scene(), seed=seed)
+    r = vrlcl.Renderer(_scene(res), seed=seed)
     r.run(passes=passes, progress=False, client=client, callback=kill_a_busy_worker)
     assert killed and killed[0], "no worker was busy to kill"
     assert r.film.passes == passes
-    assert _max_rel(_single(passes, seed), r) <= 1e-5
+    assert _max_rel(_single(passes, seed, res), r) <= 1e-5
+
+
+def test_a_pass_the_scheduler_cancels_is_rendered_again(client):
+    """A pass cancelled by the cluster, not by us (its scene's copies lost with workers), is
+    shipped and handed out again."""
+    from distributed import Future
+    seed, passes, res = 9, 6, 48
+    cancelled = []
+
+    def cancel_one(renderer, st):
+        if cancelled:
+            return
+        keys = [k for k, state in list(client.futures.items())
+                if str(k).startswith("vrlcl-pass-") and state.status == "pending"]
+        if keys:
+            client.cancel([Future(keys[0], client)])
+            cancelled.append(keys[0])
+
+    r = vrlcl.Renderer(_scene(res), seed=seed)
+    r.run(passes=passes, progress=False, client=client, callback=cancel_one)
+    assert cancelled, "no pass was out to cancel"
+    assert r.film.passes == passes
+    assert _max_rel(_single(passes, seed, res), r) <= 1e-5
 
 
 def test_cli_render_with_workers(tmp_path, capsys):
@@ -184,3 +208,42 @@ def test_mitsuba_batches_split_over_workers_give_the_same_reference(client, tmp_
     a, b = imageio.read_exr(tmp_path / "one.exr"), imageio.read_exr(tmp_path / "two.exr")
     for layer in ("beauty", "variance"):
         assert np.abs(a[layer] - b[layer]).max() <= 1e-5 * np.abs(a[layer]).max()
+
+
+def test_cli_render_on_a_running_scheduler(tmp_path):
+    """`dask scheduler` and `dask worker` started as users start them, on the loopback."""
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+    from vrlcl.cli import main
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).with_name("dask"))
+    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(1.0)
+        procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--name",
+                                       "box-0", "--no-dashboard"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(1, timeout=60)
+        out = tmp_path / "s.exr"
+        assert main(["render", SCENE, "-D", "res=24", "--passes", "3", "--seed", "4",
+                     "--scheduler", address, "-q", "-o", str(out)]) == 0
+        side = json.loads(out.with_suffix(".json").read_text())
+        assert side["passes_per_worker"] == {"box-0": 3}
+        from vrlcl import imageio
+        ref = _single(3, seed=4).film.mean("vrl")
+        assert np.abs(imageio.read_exr(out)["vrl"] - ref).max() <= 1e-5 * np.abs(ref).max()
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            p.wait(timeout=30)

@@ -23,8 +23,10 @@ order, on the same kind of device).
   ``passes`` are out and the time is not up; those already out are then waited for, as one
   process finishes its pass. At most ``workers' threads + half of them`` passes are out at once.
 * A worker that dies costs its pass, not the render: the scheduler gives the pass to another
-  worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), and a pass rendered
-  twice is the same pass, so the image stays unbiased and unchanged.
+  worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), or, where the
+  scheduler lost the scattered scene with the worker and cancels the pass, it is shipped again
+  and the pass handed out again. A pass rendered twice is the same pass, so the image stays
+  unbiased and unchanged.
 * Ctrl-C cancels the passes that are out and keeps every finished pass up to the first missing
   one; ``--resume`` then continues on any number of workers.
 * Direct and residual sample counts (``auto`` included) are chosen here when a pass is handed
@@ -44,6 +46,7 @@ entry; the index i is the number at the end of the worker's name (LocalCluster n
 """
 import contextlib
 import logging
+from concurrent.futures import CancelledError
 import re
 import time
 import uuid
@@ -147,6 +150,7 @@ def _worker_index(name):
     return int(m.group(1)) if m else 0
 
 
+MAX_TRIES = 4                   # renders of one pass lost with its workers before giving up
 _RENDERERS = OrderedDict()      # per worker process: job key -> Renderer (the last few renders)
 _KEEP = 2
 
@@ -182,14 +186,16 @@ def render_pass_task(job, k, counts):
             "setup": setup}
 
 
-def _shipped_job(renderer, client, device):
+def _shipped_job(renderer, client, device, again=False):
     """The renderer's RenderJob and its future on ``client``'s workers, scattered on the first
-    run with this client and device (later runs reuse the workers' renderers)."""
+    run with this client and device (later runs reuse the workers' renderers); ``again``
+    scatters the same job anew (its copies were lost with the workers that held them)."""
     cached = getattr(renderer, "_cluster_job", None)
-    if cached is not None and cached[0] == (client.id, device):
+    if cached is not None and cached[0] == (client.id, device) and not again:
         return cached[1], cached[2]
-    job = RenderJob(renderer.scene, renderer.settings, renderer.plan(), device,
-                    renderer.scene_info)
+    job = (cached[1] if again and cached is not None else
+           RenderJob(renderer.scene, renderer.settings, renderer.plan(), device,
+                     renderer.scene_info))
     t = time.perf_counter()
     [future] = client.scatter([job], broadcast=True, hash=False)
     renderer.cluster_seconds["scatter"] = (renderer.cluster_seconds.get("scatter", 0.0)
@@ -219,16 +225,21 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
     bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
                    enable=None if progress is None else bool(progress))
     nxt = start
+    counts_of, tries = {}, {}
+
+    def submit(k):
+        tries[k] = tries.get(k, 0) + 1
+        f = client.submit(render_pass_task, job_future, k, counts_of[k], pure=False,
+                          key=f"vrlcl-pass-{k}-{tries[k]}-{job.key}")
+        out[k] = f
+        pending.add(f)
 
     def hand_out():
         nonlocal nxt
         while (len(out) < window and (end is None or nxt < end)
                and (seconds is None or time.perf_counter() - t0 < seconds)):
-            counts = renderer.allocator.counts(nxt)
-            f = client.submit(render_pass_task, job_future, nxt, counts, pure=False,
-                              key=f"vrlcl-pass-{nxt}-{job.key}")
-            out[nxt] = f
-            pending.add(f)
+            counts_of[nxt] = renderer.allocator.counts(nxt)
+            submit(nxt)
             nxt += 1
 
     def merge(res, call=True):
@@ -258,6 +269,15 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
                 except distributed.KilledWorker:
                     raise VrlclError(f"pass {k}: the workers that took it died "
                                      "(distributed.scheduler.allowed-failures times)") from None
+                except CancelledError:
+                    # not by us: the scheduler lost the job's copies with dying workers; ship
+                    # it again and render the pass again (the same pass: same seed and index)
+                    if tries[k] >= MAX_TRIES:
+                        raise VrlclError(f"pass {k}: lost {MAX_TRIES} times with its workers")
+                    log.info("pass %d was lost with a worker; shipping the scene again", k)
+                    job, job_future = _shipped_job(renderer, client, device, again=True)
+                    submit(k)
+                    continue
                 del out[k]
                 done[k] = res
                 merge_ready()
