@@ -35,7 +35,7 @@ order, on the same kind of device).
 What a cluster needs: the same vrlcl version (and its dependencies) in every worker's Python,
 an OpenCL device per worker (PoCL comes with vrlcl). Start the workers with Dask's profiler off
 (``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``; the local cluster does this itself): it
-samples the worker threads every 10 ms and slowed a 128² pass by 20–25 %. A fresh machine
+samples the worker threads every 10 ms, in time taken from the passes. A fresh machine
 compiles the kernels once (about 50 s on 2 cores with PoCL's and vrlcl's caches empty). The scene does not need a shared folder:
 it travels as its loaded model. Only ``vrlcl reference --workers`` (Mitsuba) needs the scene
 file at the same path on every worker, since Mitsuba reads it there.
@@ -90,8 +90,8 @@ def connect(workers=None, scheduler=None, quiet=True):
         if n < 1:
             raise VrlclError("--workers must be at least 1")
         import dask
-        # Dask's statistical profiler samples every worker thread's stack every 10 ms; with a
-        # pass' host work in the task thread it made a 128² pass 20-25 % slower
+        # Dask's statistical profiler samples every worker thread's stack every 10 ms, taking
+        # time from the pass' host work in the task thread (BENCHMARKS.md)
         # and the scheduler sends a worker its next pass while it renders one (no queuing on
         # the scheduler, which cost a round trip per pass)
         with dask.config.set({"distributed.worker.profile.enabled": False,
