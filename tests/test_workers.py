@@ -117,24 +117,28 @@ def test_a_killed_worker_costs_its_pass_not_the_render(client):
 def test_a_pass_the_scheduler_cancels_is_rendered_again(client):
     """A pass cancelled by the cluster, not by us (its scene's copies lost with workers), is
     shipped and handed out again."""
-    from distributed import Future
-    seed, passes, res = 9, 6, 48
-    cancelled = []
 
-    def cancel_one(renderer, st):
-        if cancelled:
-            return
-        keys = [k for k, state in list(client.futures.items())
-                if str(k).startswith("vrlcl-pass-") and state.status == "pending"]
-        if keys:
-            client.cancel([Future(keys[0], client)])
-            cancelled.append(keys[0])
+    class CancelsPassTwo:                  # the client, but pass 2's first try is cancelled
+        def __init__(self, c):
+            self._c, self.cancelled = c, []
 
-    r = vrlcl.Renderer(_scene(res), seed=seed)
-    r.run(passes=passes, progress=False, client=client, callback=cancel_one)
-    assert cancelled, "no pass was out to cancel"
+        def __getattr__(self, name):
+            return getattr(self._c, name)
+
+        def submit(self, fn, *args, **kw):
+            f = self._c.submit(fn, *args, **kw)
+            if not self.cancelled and str(kw.get("key", "")).startswith("vrlcl-pass-2-1-"):
+                self._c.cancel([f])
+                self.cancelled.append(f.key)
+            return f
+
+    seed, passes = 9, 5
+    proxy = CancelsPassTwo(client)
+    r = vrlcl.Renderer(_scene(), seed=seed)
+    r.run(passes=passes, progress=False, client=proxy)
+    assert proxy.cancelled
     assert r.film.passes == passes
-    assert _max_rel(_single(passes, seed, res), r) <= 1e-5
+    assert _max_rel(_single(passes, seed), r) <= 1e-5
 
 
 def test_cli_render_with_workers(tmp_path, capsys):
