@@ -64,21 +64,29 @@ def place_mesh(vertices, faces, to_world, flip_normals=False):
     return v, f
 
 
-def load_mesh_file(path, kind, file=None, line=None, display=None):
+def load_mesh_file(path, kind, file=None, line=None, display=None, index=0):
     """Read an obj/ply file with trimesh, keeping vertex and face order (multiple OBJ groups are
-    concatenated). Returns (vertices (n,3) float64, faces (m,3) int64) in object space.
-    ``file``/``line`` locate the XML element for errors; ``display`` is the name shown."""
+    concatenated), or shape ``index`` of a Mitsuba serialized file (:mod:`.serialized`).
+    Returns (vertices (n,3) float64, faces (m,3) int64) in object space. ``file``/``line``
+    locate the XML element for errors; ``display`` is the name shown."""
     shown = display or path
     if not os.path.isfile(path):
         raise VrlclError(f"mesh file '{shown}' not found", file, line)
-    try:
-        import trimesh
-        kwargs = {"maintain_order": True} if kind == "obj" else {}
-        mesh = trimesh.load(path, file_type=kind, force="mesh", process=False, **kwargs)
-    except Exception as e:  # trimesh raises many different exception types
-        raise VrlclError(f"could not read {kind} mesh '{shown}': {e}", file, line) from None
-    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
-    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if kind == "serialized":
+        from .serialized import read_serialized
+        try:
+            vertices, faces = read_serialized(path, index, shown)
+        except VrlclError as e:
+            raise VrlclError(e.message, file, line) from None
+    else:
+        try:
+            import trimesh
+            kwargs = {"maintain_order": True} if kind == "obj" else {}
+            mesh = trimesh.load(path, file_type=kind, force="mesh", process=False, **kwargs)
+        except Exception as e:  # trimesh raises many different exception types
+            raise VrlclError(f"could not read {kind} mesh '{shown}': {e}", file, line) from None
+        vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
+        faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
     if faces.ndim != 2 or len(faces) == 0 or faces.shape[1] != 3:
         raise VrlclError(f"{kind} mesh '{shown}' contains no triangles", file, line)
     if faces.min() < 0 or faces.max() >= len(vertices):

@@ -21,7 +21,7 @@ The plugins read (:data:`.plugins.PLUGINS`; every other Mitsuba 3 plugin type is
 lists these, and so is every property a plugin does not read):
 
 =========  ==================================================================================
-shape      obj, ply, rectangle, cube, sphere
+shape      obj, ply, serialized (shape_index), rectangle, cube, sphere
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), twosided, null
@@ -32,9 +32,8 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Refused, among Mitsuba 3's own: the disk, cylinder and serialized shapes; roughconductor,
-roughdielectric, plastic, roughplastic and the textures; the constant and envmap emitters;
-heterogeneous media.
+Refused, among Mitsuba 3's own: the disk and cylinder shapes; roughconductor, roughdielectric,
+plastic, roughplastic and the textures; the constant and envmap emitters; heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

@@ -6,7 +6,8 @@ is nested in them through the :class:`..build.Builder` they get."""
 from . import bsdfs, emitters, integrators, media, sensors, shapes
 
 PLUGINS = {
-    "shape": {"obj": shapes.obj_file, "ply": shapes.ply_file, "rectangle": shapes.rectangle,
+    "shape": {"obj": shapes.obj_file, "ply": shapes.ply_file,
+              "serialized": shapes.serialized_file, "rectangle": shapes.rectangle,
               "cube": shapes.cube, "sphere": shapes.sphere},
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,

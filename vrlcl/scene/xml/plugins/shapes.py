@@ -1,4 +1,5 @@
-"""Shape plugins: meshes ``obj``, ``ply``, ``rectangle``, ``cube`` and the analytic ``sphere``.
+"""Shape plugins: meshes ``obj``, ``ply``, ``serialized``, ``rectangle``, ``cube`` and the
+analytic ``sphere``.
 Each is a geometry function under :func:`shape`, which reads the parameters every shape has and
 the nested bsdf, area emitter and interior/exterior media into a :class:`model.Shape`."""
 import os
@@ -7,7 +8,7 @@ import numpy as np
 
 from ... import model
 from ... import shapes as shp
-from ..params import Args, Bool, Float, Point, String, Transform
+from ..params import Args, Bool, Float, Int, Point, String, Transform
 from ..parse import Ref, find_file
 from ..report import err
 
@@ -77,7 +78,11 @@ def _mesh(vertices, faces, to_world, flip):
 
 
 def _mesh_file(b, obj, args, to_world, flip):
-    """An obj/ply file, found as Mitsuba finds files (see :func:`find_file`)."""
+    """An obj/ply/serialized file, found as Mitsuba finds files (see :func:`find_file`); of a
+    serialized file the shape ``shape_index``."""
+    index = args["shape_index"] if obj.type == "serialized" else 0
+    if index < 0:
+        raise err(f"shape_index must be >= 0 (got {index})", args.where("shape_index"))
     fn = args["filename"]
     if fn is None:
         raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
@@ -87,15 +92,17 @@ def _mesh_file(b, obj, args, to_world, flip):
         raise err(f"mesh file '{fn}' not found (looked next to {display})"
                   if not os.path.isabs(fn) else f"mesh file '{fn}' not found", p)
     args.ignore_rest()
-    v, f = shp.load_mesh_file(path, obj.type, p.file, p.line, fn)
+    v, f = shp.load_mesh_file(path, obj.type, p.file, p.line, fn, index=index)
     return _mesh(v, f, to_world, flip)
 
 
 PLY = {**SHAPE, "filename": String(None), "face_normals": Bool(False)}   # face_normals ignored
 OBJ = {**PLY, "flip_tex_coords": Bool(True)}                            # ignored
+SERIALIZED = {**PLY, "shape_index": Int(0)}
 
 obj_file = shape(OBJ)(_mesh_file)
 ply_file = shape(PLY)(_mesh_file)
+serialized_file = shape(SERIALIZED)(_mesh_file)
 
 
 @shape(SHAPE)
