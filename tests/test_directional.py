@@ -67,3 +67,34 @@ def test_directional_light_on_a_floor_is_the_closed_form(tmp_path, emitter):
 def test_directional_bad_input(tmp_path, emitter, match):
     with pytest.raises(VrlclError, match=match):
         _load(tmp_path, emitter)
+
+
+def test_directional_with_a_medium_outside_the_shapes_is_refused(tmp_path):
+    p = tmp_path / "s.xml"
+    p.write_text("""<scene version="3.0.0">
+  <medium type="homogeneous" id="fog"><float name="sigma_t" value="1"/></medium>
+  <sensor type="perspective"><ref name="medium" id="fog"/><film type="hdrfilm">
+    <integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
+  <emitter type="directional"><vector name="direction" value="0, -1, 0"/></emitter>
+  <shape type="rectangle"><bsdf type="diffuse"/></shape>
+</scene>""")
+    with pytest.raises(VrlclError, match="s.xml:5: a directional emitter in a scene with a medium"):
+        vrlcl.load_scene(str(p))
+
+
+@pytest.mark.parametrize("extra, match", [
+    ('<emitter type="directional"><vector name="direction" value="0, -1, 0"/></emitter>',
+     "thindielectric with point, spot or directional"),
+    ('<integrator type="volpath"><integer name="max_depth" value="4"/></integrator>',
+     "thindielectric with a finite max_depth"),
+])
+def test_thin_glass_where_vrlcl_would_differ_from_mitsuba_is_refused(tmp_path, extra, match):
+    p = tmp_path / "s.xml"
+    p.write_text(f"""<scene version="3.0.0">
+  <sensor type="perspective"><film type="hdrfilm">
+    <integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
+  {extra}
+  <shape type="rectangle"><bsdf type="thindielectric"/></shape>
+</scene>""")
+    with pytest.raises(VrlclError, match="s.xml:5: a " + match):
+        vrlcl.load_scene(str(p))

@@ -65,8 +65,8 @@ def test_time_limit_holds_across_the_cluster(client):
     took = time.perf_counter() - t0
     assert r.film.passes >= 1
     # the passes out at the deadline are finished, as one process finishes its pass: a few
-    # pass times at most (a 24² pass takes well under a second), never a second budget
-    assert took < 1.0 + 20.0
+    # pass times at most (a 24² pass takes well under 0.1 s)
+    assert took < 1.0 + 5.0
     assert _max_rel(_single(r.film.passes, 8), r) <= 1e-5
 
 

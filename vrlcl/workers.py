@@ -17,11 +17,14 @@ its first pass from a :class:`RenderJob`: the loaded scene model (triangles, mat
 the settings and the plan, scattered once to every worker. A task renders pass k with
 :meth:`Renderer.render_images` and returns its layer images; this process adds them to the film
 in pass order, so N workers give the image of one process (the same float64 sums in the same
-order, on the same kind of device).
+order, on the same kind of device). With ``auto`` sample counts the counts are chosen when a
+pass is handed out, from the passes merged by then, so they may differ from one process'
+(each pass stays unbiased).
 
 * ``passes`` and ``seconds`` hold for the whole cluster: passes are handed out while fewer than
   ``passes`` are out and the time is not up; those already out are then waited for, as one
-  process finishes its pass. At most ``workers' threads + half of them`` passes are out at once.
+  process finishes its pass. At most T + max(1, T // 2) passes (T: the workers' threads) are
+  out or waiting to be merged at once.
 * A worker that dies costs its pass, not the render: the scheduler gives the pass to another
   worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), or, where the
   scheduler lost the scattered scene with the worker and cancels the pass, it is shipped again
@@ -46,11 +49,13 @@ entry; the index i is the number at the end of the worker's name (LocalCluster n
 """
 import contextlib
 import logging
-from concurrent.futures import CancelledError
 import re
+import signal
+import threading
 import time
 import uuid
 from collections import OrderedDict
+from concurrent.futures import CancelledError
 
 from .errors import VrlclError
 
@@ -95,12 +100,15 @@ def connect(workers=None, scheduler=None, quiet=True):
         # and the scheduler sends a worker its next pass while it renders one (no queuing on
         # the scheduler, which cost a round trip per pass)
         with dask.config.set({"distributed.worker.profile.enabled": False,
-                              "distributed.scheduler.worker-saturation": "inf"}):
+                              "distributed.scheduler.worker-saturation": "inf"}), \
+                _sigint_ignored():
+            # the worker processes start with Ctrl-C ignored (inherited): a terminal's Ctrl-C
+            # reaches the whole process group, and only this process should stop
             cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1,
                                                processes=True, dashboard_address=":0",
                                                silence_logs=silence)
-        client = distributed.Client(cluster)
-        client.wait_for_workers(n)
+            client = distributed.Client(cluster)
+            client.wait_for_workers(n)
     try:
         yield client
     finally:
@@ -125,6 +133,19 @@ def this_worker_device(spec):
         return spec
     from .cl.device import worker_device
     return worker_device(spec, _worker_index(name))
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process (and so in the processes it starts) for the block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 class RenderJob:
@@ -197,7 +218,10 @@ def _shipped_job(renderer, client, device, again=False):
            RenderJob(renderer.scene, renderer.settings, renderer.plan(), device,
                      renderer.scene_info))
     t = time.perf_counter()
-    [future] = client.scatter([job], broadcast=True, hash=False)
+    try:
+        [future] = client.scatter([job], broadcast=True, hash=False)
+    except TimeoutError:
+        raise VrlclError("the Dask cluster has no workers left to send the scene to") from None
     renderer.cluster_seconds["scatter"] = (renderer.cluster_seconds.get("scatter", 0.0)
                                            + time.perf_counter() - t)
     renderer._cluster_job = ((client.id, device), job, future)
@@ -213,10 +237,11 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
     from .progress import Progress
     if passes is None and seconds is None:
         passes = 1
-    job, job_future = _shipped_job(renderer, client, device)
     threads = sum(client.nthreads().values())
     if threads == 0:
-        raise VrlclError("the Dask cluster has no workers")
+        raise VrlclError("the Dask cluster has no workers (start some with `dask worker "
+                         "ADDRESS`)")
+    job, job_future = _shipped_job(renderer, client, device)
     window = threads + max(1, threads // 2)
     start, end = renderer.film.passes, (None if passes is None else renderer.film.passes + passes)
     out, done = {}, {}                       # pass -> future handed out / result not yet merged
@@ -225,18 +250,20 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
     bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
                    enable=None if progress is None else bool(progress))
     nxt = start
-    counts_of, tries = {}, {}
+    counts_of, tries, shipped_with = {}, {}, {}
+    run_id = uuid.uuid4().hex[:8]            # task keys never repeat across runs
 
     def submit(k):
         tries[k] = tries.get(k, 0) + 1
         f = client.submit(render_pass_task, job_future, k, counts_of[k], pure=False,
-                          key=f"vrlcl-pass-{k}-{tries[k]}-{job.key}")
+                          key=f"vrlcl-pass-{k}-{tries[k]}-{run_id}-{job.key}")
         out[k] = f
+        shipped_with[k] = job_future
         pending.add(f)
 
     def hand_out():
         nonlocal nxt
-        while (len(out) < window and (end is None or nxt < end)
+        while (len(out) + len(done) < window and (end is None or nxt < end)
                and (seconds is None or time.perf_counter() - t0 < seconds)):
             counts_of[nxt] = renderer.allocator.counts(nxt)
             submit(nxt)
@@ -274,8 +301,9 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
                     # it again and render the pass again (the same pass: same seed and index)
                     if tries[k] >= MAX_TRIES:
                         raise VrlclError(f"pass {k}: lost {MAX_TRIES} times with its workers")
-                    log.info("pass %d was lost with a worker; shipping the scene again", k)
-                    job, job_future = _shipped_job(renderer, client, device, again=True)
+                    if shipped_with[k] is job_future:    # once per loss, not once per pass
+                        log.info("pass %d was lost with a worker; shipping the scene again", k)
+                        job, job_future = _shipped_job(renderer, client, device, again=True)
                     submit(k)
                     continue
                 del out[k]
@@ -289,11 +317,16 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
                 if k in done:
                     merge(done.pop(k), call=False)
                 elif k in out and out[k].status == "finished":
-                    merge(out.pop(k).result(), call=False)
+                    merge(out.pop(k).result(timeout=10), call=False)
                 else:
                     break
-        finally:
+        except Exception as e:               # workers gone too (a terminal's Ctrl-C reaches
+            log.warning("kept %d passes; the next finished one could not be fetched (%s)",
+                        renderer.film.passes, e)     # them as well): keep what is merged
+        try:
             client.cancel(list(out.values()))
+        except Exception:
+            pass
         raise
     finally:
         renderer.cluster_seconds["elapsed"] = (renderer.cluster_seconds.get("elapsed", 0.0)

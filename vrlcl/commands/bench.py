@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ..errors import VrlclError
 from ..experiments import convergence as cv, pairs, transport
-from .args import add_cluster_args, auto_or, positive, size
+from .args import add_cluster_args, auto_or, define, positive, size
 
 NAME = "bench"
 
@@ -41,7 +41,8 @@ def add_parser(sub):
     bs = b.add_subparsers(dest="bench", required=True, parser_class=type(b))
     c = bs.add_parser("convergence", help="convergence constant per method, speed-ups")
     c.add_argument("scene")
-    c.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    c.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE")
     c.add_argument("--size", type=size, metavar="WxH", help="film override")
     c.add_argument("--passes", type=int, default=8, help="passes per repeat (default 8)")
     c.add_argument("--repeats", type=int, default=3, help="seeds per method (default 3)")
@@ -63,7 +64,8 @@ def add_parser(sub):
     p = bs.add_parser("pairs", help="VRL pair evaluations per second, with visibility, on SCENE "
                       "and on a 20k-triangle fog scene beside Mitsuba 3's Embree ray rates")
     p.add_argument("scene", nargs="?")
-    p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE")
     p.add_argument("--size", type=size, metavar="WxH", help="film override")
     p.add_argument("--passes", type=int, default=3)
     p.add_argument("--rays", type=positive(int), default=1 << 21,
@@ -78,7 +80,8 @@ def add_parser(sub):
     o = bs.add_parser("roulette", help="the gather's visibility roulette: rays per pair and "
                       "wall x variance per threshold, renders interleaved pass by pass")
     o.add_argument("scene")
-    o.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    o.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE")
     o.add_argument("--size", type=size, metavar="WxH", help="film override")
     o.add_argument("--taus", default="0,0.5,1,2", help="thresholds, comma-separated; the first is "
                    "the baseline (default 0,0.5,1,2)")
@@ -95,7 +98,8 @@ def add_parser(sub):
     w = bs.add_parser("workers", help="passes/s in this process and on local Dask clusters of "
                       "N workers, with the scatter, worker setup and per-pass merge costs")
     w.add_argument("scene")
-    w.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE")
+    w.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE")
     w.add_argument("--size", type=size, metavar="WxH", help="film override")
     w.add_argument("--counts", default="1,2", help="worker counts, comma-separated (default 1,2)")
     w.add_argument("--passes", type=positive(int), default=8, help="timed passes per run (default 8)")
@@ -115,7 +119,7 @@ def _mitsuba_args(p):
 
 def _load(args):
     from ..scene import load_scene
-    defines = dict(d.split("=", 1) for d in args.defines)
+    defines = dict(args.defines)
     scene = load_scene(args.scene, defines)
     if args.size:
         scene.camera.width, scene.camera.height = args.size

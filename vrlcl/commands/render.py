@@ -95,6 +95,13 @@ def run(args):
                          worker_device=args.device)
     except KeyboardInterrupt:
         interrupted = True
+    except Exception:                   # a failed pass or a lost cluster: keep what is finished
+        if renderer.film.passes:
+            renderer.save(out, aux=args.aux, exposure=args.exposure)
+            renderer.save_state(state_path)
+            print(f"vrlcl: {renderer.film.passes} finished passes kept in {out} (continue with "
+                  "--resume)", file=sys.stderr)
+        raise
     written = renderer.save(out, aux=args.aux, exposure=args.exposure)
     if interrupted or renderer.film.passes:
         renderer.save_state(state_path)

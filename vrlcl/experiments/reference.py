@@ -209,6 +209,7 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
         max_depth = load_scene(xml, defines).max_depth
     job = {"xml": xml, "spp": spp, "batches": passes, "variant": variant, "defines": defines,
            "seed": int(seed), "max_depth": int(max_depth), "verbose": bool(verbose)}
+    t0 = time.perf_counter()
     if client is None:
         parts = [mitsuba_batches(job)]
     else:                               # contiguous batch ranges, one task per worker thread
@@ -220,8 +221,10 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
                                              pure=False) for a, b in zip(edges[:-1], edges[1:])])
     s1 = sum(p["s1"] for p in parts)
     s2 = sum(p["s2"] for p in parts)
-    info = dict(parts[0]["info"], seconds=sum(p["info"]["seconds"] for p in parts),
-                workers=len(parts))
+    info = dict(parts[0]["info"], workers=len(parts))
+    if client is not None:              # seconds: the wall time here; and the workers' sum
+        info.update(seconds=time.perf_counter() - t0,
+                    worker_seconds=sum(p["info"]["seconds"] for p in parts))
     mean = s1 / passes
     var = np.maximum(s2 - passes * mean * mean, 0.0) / max(1, passes - 1) / passes
     out_exr = Path(out_exr)

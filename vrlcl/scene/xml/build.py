@@ -4,6 +4,7 @@
 nested in what, and assembles the scene from its top-level objects."""
 import numpy as np
 
+from ... import errors
 from .. import model
 from .parse import NESTING, Ref
 from .plugins import PLUGINS
@@ -100,7 +101,32 @@ class Builder:
         max_depth, rr_depth = integ if integ else (-1, 5)
         scene = model.Scene(shapes=shapes, camera=cam, point_emitters=points,
                             directional_emitters=suns, max_depth=max_depth, path=path)
+        _check_exact(scene)
         # extra, informative attributes (not dataclass fields): Mitsuba settings vrlcl ignores
         scene.rr_depth = rr_depth
         scene.sample_count = spp
         return scene
+
+
+def _check_exact(scene):
+    """Refuse the plugin combinations vrlcl would render differently from Mitsuba 3 (a clear
+    error instead of a silent approximation)."""
+    fail = errors.VrlclError
+    thin = next((b for b in scene.bsdfs if b.type == "thindielectric"), None)
+    if thin is not None and (scene.point_emitters or scene.directional_emitters):
+        raise fail("a thindielectric with point, spot or directional emitters: Mitsuba 3 passes "
+                   "their shadow rays through the thin pane (weighted by its transmission), "
+                   "vrlcl does not, so light from them through the pane would be missing; use "
+                   "area emitters with thin glass", *thin.source)
+    if thin is not None and scene.max_depth >= 0:
+        raise fail("a thindielectric with a finite max_depth: Mitsuba 3 does not count crossing "
+                   "a thin pane as a bounce, vrlcl does; use max_depth -1", *thin.source)
+    if scene.directional_emitters:
+        inside = {id(s.interior) for s in scene.shapes if s.interior is not None}
+        outside = [m for m in [scene.camera.medium] + [s.exterior for s in scene.shapes]
+                   if m is not None and id(m) not in inside]
+        if outside:
+            raise fail("a directional emitter in a scene with a medium outside its shapes (the "
+                       "camera's or a shape's exterior medium that no shape encloses): its light "
+                       "would cross an unbounded medium; bound the medium by a shape",
+                       *scene.directional_emitters[0].source)
