@@ -141,6 +141,14 @@ def test_a_pass_the_scheduler_cancels_is_rendered_again(client):
     assert _max_rel(_single(passes, seed), r) <= 1e-5
 
 
+def test_a_worker_with_other_code_is_a_clear_error(client, monkeypatch):
+    monkeypatch.setattr(workers, "code_version", lambda: "0000000000000000")   # this side only
+    r = vrlcl.Renderer(_scene(), seed=1)
+    with pytest.raises(VrlclError, match="runs other vrlcl code .* than the client "
+                                         "\\(0000000000000000\\)"):
+        r.run(passes=2, progress=False, client=client)
+
+
 def test_cli_render_with_workers(tmp_path, capsys):
     from vrlcl.cli import main
     from vrlcl import imageio

@@ -148,6 +148,26 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, old)
 
 
+_CODE = None
+
+
+def code_version():
+    """A hash of this installation's vrlcl sources and kernels: a worker whose code differs
+    from the client's would unpickle the scene model and render the passes differently."""
+    global _CODE
+    if _CODE is None:
+        import hashlib
+        from pathlib import Path
+        from .cl.program import kernel_dir
+        h = hashlib.sha1()
+        for root in (Path(__file__).resolve().parent, kernel_dir()):
+            for p in sorted(root.rglob("*")):
+                if p.suffix in (".py", ".cl", ".h") and "__pycache__" not in p.parts:
+                    h.update(p.name.encode() + p.read_bytes())
+        _CODE = h.hexdigest()[:16]
+    return _CODE
+
+
 class RenderJob:
     """What a worker needs to render passes of one render; pickled and sent once per worker."""
 
@@ -155,6 +175,7 @@ class RenderJob:
         self.scene, self.settings, self.plan = scene, settings, plan
         self.device, self.scene_info = device, scene_info
         self.key = uuid.uuid4().hex             # names the render in task keys and worker caches
+        self.code = code_version()
 
 
 def worker_name():
@@ -183,6 +204,9 @@ def _renderer_for(job):
     if r is not None:
         _RENDERERS.move_to_end(job.key)
         return r, None
+    if job.code != code_version():
+        raise VrlclError(f"worker {worker_name()} runs other vrlcl code ({code_version()}) than "
+                         f"the client ({job.code}): install the same vrlcl on every worker")
     from .integrator import Renderer
     t0 = time.perf_counter()
     r = Renderer(job.scene, job.settings, device=this_worker_device(job.device),
