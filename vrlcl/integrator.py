@@ -197,7 +197,6 @@ class Renderer:
         self.width, self.height = self.eye.width, self.eye.height
         self.layers = tuple(c for c in COMPONENTS if c in comps)
         self.film = Film(self.width, self.height, layers=self.layers)
-
         self.history = []           # PassStats of the passes rendered by this object
         self.prior_totals = {}      # totals of the passes a resumed render started with
         self.worker_passes = {}     # passes rendered per worker ("this process" when local)

@@ -65,21 +65,12 @@ __all__ = ["connect", "client_from_args", "RenderJob", "run_on_cluster", "render
            "worker_name", "this_worker_device"]
 
 
-def _distributed():
-    try:
-        import distributed
-    except ImportError:                      # a dependency; only a broken install lacks it
-        raise VrlclError("--workers/--scheduler need Dask's distributed package "
-                         "(pip install distributed)") from None
-    return distributed
-
-
 @contextlib.contextmanager
 def connect(workers=None, scheduler=None, quiet=True):
     """A ``distributed.Client`` for the with-block: on the running scheduler at ``scheduler``
     (e.g. ``tcp://host:8786``), or on a local cluster of ``workers`` processes with one thread
     each (started here and stopped at the end of the block)."""
-    distributed = _distributed()
+    import distributed
     if scheduler and workers:
         raise VrlclError("give --workers N (a local cluster) or --scheduler ADDRESS, not both")
     silence = logging.ERROR if quiet else logging.INFO
@@ -181,7 +172,8 @@ class RenderJob:
 def worker_name():
     """This worker's name ("0", "1", ... in a LocalCluster), or "this process" outside Dask."""
     try:
-        w = _distributed().get_worker()
+        import distributed
+        w = distributed.get_worker()
     except ValueError:
         return "this process"
     return str(w.name) if w.name is not None else str(w.address)
@@ -257,7 +249,7 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
     """Render passes of ``renderer`` on the workers of ``client`` and add them to its film in
     pass order (see the module docstring); the arguments are :meth:`Renderer.run`'s.
     ``device`` is the ``--device`` spec of the workers (default: each worker's default device)."""
-    distributed = _distributed()
+    import distributed
     from .progress import Progress
     if passes is None and seconds is None:
         passes = 1

@@ -7,7 +7,7 @@ it to RGB (``spectrum_list_to_srgb``: the spectrum integrated against the CIE 19
 functions over 360–830 nm, then XYZ to linear sRGB, unbounded), and this script reads the
 result back through ``mi.traverse``. Run it in a Python with Mitsuba 3::
 
-    /work/mi-venv/bin/python tests/data/make_conductor_table.py
+    $VRLCL_MITSUBA_PYTHON tests/data/make_conductor_table.py
 """
 import glob
 import os

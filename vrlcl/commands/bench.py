@@ -40,10 +40,7 @@ def add_parser(sub):
     b = sub.add_parser(NAME, help="benchmarks (ratios measured side by side in one run)")
     bs = b.add_subparsers(dest="bench", required=True, parser_class=type(b))
     c = bs.add_parser("convergence", help="convergence constant per method, speed-ups")
-    c.add_argument("scene")
-    c.add_argument("-D", dest="defines", action="append", type=define, default=[],
-                   metavar="NAME=VALUE")
-    c.add_argument("--size", type=size, metavar="WxH", help="film override")
+    _scene_args(c)
     c.add_argument("--passes", type=int, default=8, help="passes per repeat (default 8)")
     c.add_argument("--repeats", type=int, default=3, help="seeds per method (default 3)")
     c.add_argument("--vrls", type=int, default=300)
@@ -63,10 +60,7 @@ def add_parser(sub):
     add_cluster_args(c, "renders (one task per method and seed)")
     p = bs.add_parser("pairs", help="VRL pair evaluations per second, with visibility, on SCENE "
                       "and on a 20k-triangle fog scene beside Mitsuba 3's Embree ray rates")
-    p.add_argument("scene", nargs="?")
-    p.add_argument("-D", dest="defines", action="append", type=define, default=[],
-                   metavar="NAME=VALUE")
-    p.add_argument("--size", type=size, metavar="WxH", help="film override")
+    _scene_args(p, optional=True)
     p.add_argument("--passes", type=int, default=3)
     p.add_argument("--rays", type=positive(int), default=1 << 21,
                    help="shadow rays Embree traces on the mesh (default 2^21)")
@@ -79,10 +73,7 @@ def add_parser(sub):
     p.add_argument("--device")
     o = bs.add_parser("roulette", help="the gather's visibility roulette: rays per pair and "
                       "wall x variance per threshold, renders interleaved pass by pass")
-    o.add_argument("scene")
-    o.add_argument("-D", dest="defines", action="append", type=define, default=[],
-                   metavar="NAME=VALUE")
-    o.add_argument("--size", type=size, metavar="WxH", help="film override")
+    _scene_args(o)
     o.add_argument("--taus", default="0,0.5,1,2", help="thresholds, comma-separated; the first is "
                    "the baseline (default 0,0.5,1,2)")
     o.add_argument("--passes", type=positive(int), default=12)
@@ -97,10 +88,7 @@ def add_parser(sub):
     t.add_argument("--device")
     w = bs.add_parser("workers", help="passes/s in this process and on local Dask clusters of "
                       "N workers, with the scatter, worker setup and per-pass merge costs")
-    w.add_argument("scene")
-    w.add_argument("-D", dest="defines", action="append", type=define, default=[],
-                   metavar="NAME=VALUE")
-    w.add_argument("--size", type=size, metavar="WxH", help="film override")
+    _scene_args(w)
     w.add_argument("--counts", default="1,2", help="worker counts, comma-separated (default 1,2)")
     w.add_argument("--passes", type=positive(int), default=8, help="timed passes per run (default 8)")
     w.add_argument("--repeats", type=positive(int), default=3)
@@ -111,6 +99,14 @@ def add_parser(sub):
     r.add_argument("--build-triangles", type=int, default=1_000_000)
     _mitsuba_args(r)
     r.add_argument("--device")
+
+
+def _scene_args(p, optional=False):
+    """SCENE, -D NAME=VALUE and --size, as every scene benchmark takes them."""
+    p.add_argument("scene", nargs="?" if optional else None)
+    p.add_argument("-D", dest="defines", action="append", type=define, default=[],
+                   metavar="NAME=VALUE")
+    p.add_argument("--size", type=size, metavar="WxH", help="film override")
 
 
 def _mitsuba_args(p):
