@@ -8,7 +8,11 @@
  * written as 0 and counted in counts[0]; counts[1] += 1 per row whose pixel has an eye segment in a
  * medium or a surface end (the rows that cost pair evaluations); counts[2] += the shadow rays
  * cast (every connection traced: no roulette, so ξ̂² is the estimator's own).
+ * NEAR[i*N + l] = the pair's nearness (vrl/near.h: (σt,max · distance)² to the pixel's closest
+ * anchor, INFINITY for none; near_geo: the VRLs' geometry for it, rows of near_stride floats);
+ * the host takes the near pairs out of the clustering.
  * RNG stream (seed, pass | pixel, STREAM_MATRIX, l). */
+#include "vrl/near.h"
 #include "vrl/pair.h"
 
 #define STREAM_MATRIX 3u
@@ -17,6 +21,7 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
                           __global const EyeSegment* segs, __global const EyeHit* hits, int max_seg,
                           __global const int* rows, int num_rows, uint seed, uint pass,
                           int kvv, int kvs, __global float* A, __global float* XI2,
+                          __global float* NEAR, __global const float* near_geo, int near_stride,
                           __global int* counts)
 {
     int chunks = (num_vrls + PAIR_LANES - 1) / PAIR_LANES;
@@ -38,9 +43,11 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
     }
     RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_MATRIX, as_uint8(c.v));
     VisBudget vb = vis_budget(0.0f);
-    PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, segs + (size_t)pix * max_seg, &eh,
-                                       kvv, kvs, &vb, &rng);
+    __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
+    PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, &rng);
     if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
+    LaneF nr;
+    nr.v = nearness_lanes(near_geo, near_stride, idx, mysegs, &eh);
     for (int k = 0; k < n; ++k) {
         float mean = pl.mean.a[k], xi2 = pl.xi2.a[k];
         if (!(isfinite(mean) && isfinite(xi2))) {
@@ -50,5 +57,6 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
         }
         A[(size_t)i * num_vrls + l0 + k] = mean;
         XI2[(size_t)i * num_vrls + l0 + k] = xi2;
+        NEAR[(size_t)i * num_vrls + l0 + k] = nr.a[k];
     }
 }

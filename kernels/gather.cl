@@ -9,17 +9,47 @@
  * evaluated (list entries of pixels with an eye segment in a medium or a surface end);
  * counts[2] += the shadow rays cast. rr_tau: the visibility roulette's threshold (vrl/pair.h
  * VisBudget; 0 = every connection traced), one budget per pixel over its list.
- * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl). */
+ * near2 > 0 (clustered passes with a near field, vrl/near.h): the list's entries whose VRL is near
+ * the pixel count 0, and the pixel adds every near VRL of the pass' num_vrls with weight 1;
+ * counts[1] counts both, counts[3] += the near pairs. near_geo: the VRLs' geometry for the test
+ * (vrl/near.h), rows of near_stride floats. near2 = 0: the list alone (unclustered lists hold every VRL already).
+ * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl): one pair per VRL and pixel either way. */
+#include "vrl/near.h"
 #include "vrl/pair.h"
 
 #define STREAM_GATHER 4u
+
+/* Σ weight · F̂ over the n ≤ PAIR_LANES pairs (idx, w) of pixel pix; idle lanes copy lane 0. */
+ALWAYS_INLINE float3 gather_lanes(const Scene* s, __global const Vrl* vrls, int* idx, float* w, int n,
+                                  __global const EyeSegment* segs, const EyeHit* eh, int kvv, int kvs,
+                                  VisBudget* vb, uint seed, uint pass, int pix, __global int* counts)
+{
+    LaneI c;
+    for (int i = 0; i < PAIR_LANES; ++i) {
+        if (i >= n) {
+            idx[i] = idx[0];
+            w[i] = w[0];
+        }
+        c.a[i] = idx[i];
+    }
+    RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_GATHER, as_uint8(c.v));
+    PairLanes pl = pair_estimate_lanes(s, vrls, idx, w, n, segs, eh, kvv, kvs, vb, &rng);
+    float3 L = (float3)(0.0f);
+    for (int i = 0; i < n; ++i) {
+        float3 rgb = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
+        if (isfinite(rgb.x) && isfinite(rgb.y) && isfinite(rgb.z)) L += rgb;
+        else atomic_inc(counts);
+    }
+    return L;
+}
 
 __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSegment* segs,
                      __global const EyeHit* hits, int max_seg, int num_pixels,
                      __global const int* pixel_list, __global const int* offsets,
                      __global const int* list_vrl, __global const float* list_weight,
-                     uint seed, uint pass, int kvv, int kvs, float rr_tau, __global float* rgb,
-                     __global int* counts)
+                     uint seed, uint pass, int kvv, int kvs, float rr_tau, float near2,
+                     int num_vrls, __global const float* near_geo, int near_stride,
+                     __global float* rgb, __global int* counts)
 {
     int pix = get_global_id(0);
     if (pix >= num_pixels) return;
@@ -28,29 +58,50 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
     float3 L = (float3)(0.0f);
     if (eh.nseg > 0 || eh.shape >= 0) {
         int list = pixel_list[pix];
-        int a = offsets[list], b = offsets[list + 1];
-        if (b > a) atomic_add(counts + 1, b - a);
+        int a = offsets[list], m = offsets[list + 1] - a;
         __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
         VisBudget vb = vis_budget(rr_tau);
-        for (int e = a; e < b; e += PAIR_LANES) {
-            int n = b - e < PAIR_LANES ? b - e : PAIR_LANES;
-            int idx[PAIR_LANES];
-            float w[PAIR_LANES];
-            LaneI c;
-            for (int i = 0; i < PAIR_LANES; ++i) {
-                int k = i < n ? e + i : e;
-                idx[i] = list_vrl[k];
-                w[i] = list_weight[k];
-                c.a[i] = idx[i];
-            }
-            RngLanes rng = rng_lanes_init(seed, pass, (uint)pix, STREAM_GATHER, as_uint8(c.v));
-            PairLanes pl = pair_estimate_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, &rng);
-            for (int i = 0; i < n; ++i) {
-                float3 rgb = (float3)(pl.r.a[i], pl.g.a[i], pl.b.a[i]) * w[i];
-                if (isfinite(rgb.x) && isfinite(rgb.y) && isfinite(rgb.z)) L += rgb;
-                else atomic_inc(counts);
+        int idx[PAIR_LANES], cand[PAIR_LANES];
+        float w[PAIR_LANES];
+        int n = 0, pairs = 0, near = 0;
+        LaneI nm;
+/* queue one pair for the lanes; evaluate the queue when it is full */
+#define TAKE(vrl_index, weight, is_near) do {                                                 \
+            idx[n] = (vrl_index); w[n] = (weight); near += (is_near);                        \
+            if (++n == PAIR_LANES) {                                                          \
+                L += gather_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, seed, pass,\
+                                  pix, counts);                                               \
+                pairs += n;                                                                   \
+                n = 0;                                                                        \
+            }                                                                                 \
+        } while (0)
+        /* the list's entries, tested PAIR_LANES at a time: the far ones (all when near2 = 0) */
+        for (int j0 = 0; j0 < m; j0 += PAIR_LANES) {
+            int c = m - j0 < PAIR_LANES ? m - j0 : PAIR_LANES;
+            for (int i = 0; i < PAIR_LANES; ++i) cand[i] = list_vrl[a + j0 + (i < c ? i : 0)];
+            nm.v = near2 > 0.0f ? near_lanes(near_geo, near_stride, cand, mysegs, &eh, near2)
+                                : (lint)(0);
+            for (int i = 0; i < c; ++i)
+                if (!nm.a[i]) TAKE(cand[i], list_weight[a + j0 + i], 0);
+        }
+        /* the near VRLs, weight 1: groups of PAIR_LANES whose bounding sphere may be near */
+        if (near2 > 0.0f) {
+            float r = sqrt(near2);
+            for (int g = 0; g * PAIR_LANES < num_vrls; ++g) {
+                if (!near_group_maybe(near_geo, near_stride, g, mysegs, &eh, r)) continue;
+                for (int i = 0; i < PAIR_LANES; ++i) cand[i] = g * PAIR_LANES + i;
+                nm.v = near_lanes(near_geo, near_stride, cand, mysegs, &eh, near2);
+                for (int i = 0; i < PAIR_LANES; ++i)
+                    if (nm.a[i] && cand[i] < num_vrls) TAKE(cand[i], 1.0f, 1);
             }
         }
+#undef TAKE
+        if (n > 0) {
+            L += gather_lanes(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, seed, pass, pix, counts);
+            pairs += n;
+        }
+        if (pairs > 0) atomic_add(counts + 1, pairs);
+        if (near > 0) atomic_add(counts + 3, near);
         if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     }
     rgb[3 * pix + 0] = L.x;

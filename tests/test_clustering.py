@@ -124,14 +124,16 @@ def test_predicted_variance_matches_simulated_estimator(kappa):
     assert abs(d.mean() - predicted) < Z5 * se, (d.mean(), predicted, se)
 
 
-def test_estimator_expectation_is_the_unclustered_sum_exactly():
+@pytest.mark.parametrize("eps", [0.0, 0.3])
+def test_estimator_expectation_is_the_unclustered_sum_exactly(eps):
+    """Enumerates every joint draw of the clusters' representatives (ε: the defensive mixture)."""
     rng = np.random.default_rng(6)
     A, xi2 = structured_matrix(rng, rows=4, groups=2, per_group=5)
     A[:, 0] = 0.0                                    # a locally zero VRL: only the floor keeps it
     xi2[:, 0] = 0.0
     local = LocalMatrix(A, xi2)
     res = refine_fixed(local, np.zeros(A.shape[1], bool), 3, np.random.default_rng(7))
-    tables = [(m, *representative_table(local.w, m)) for m in res.clusters]
+    tables = [(m, *representative_table(local.w, m, eps)) for m in res.clusters]
     expect = np.zeros(A.shape[0])
     total_p = 0.0
     for draw in itertools.product(*[range(len(m)) for m, _, _ in tables]):
@@ -143,26 +145,57 @@ def test_estimator_expectation_is_the_unclustered_sum_exactly():
     assert np.allclose(expect, A.sum(axis=1), rtol=1e-12, atol=0)
 
 
-def test_sampler_draws_with_the_table_probabilities():
+@pytest.mark.parametrize("eps", [0.0, 0.25])
+def test_sampler_draws_with_the_table_probabilities(eps):
     rng = np.random.default_rng(8)
     A, xi2 = structured_matrix(rng, rows=4, groups=2, per_group=4, n_zero=2)
     local = LocalMatrix(A, xi2)
     clusters = [np.array([0, 1, 2]), np.array([3]), np.array([4, 5, 6, 7, 8, 9])]
     M = 10_000
     counts = np.zeros(A.shape[1])
-    tables = [representative_table(local.w, c) for c in clusters]
+    tables = [representative_table(local.w, c, eps) for c in clusters]
     for it in range(M):
-        vrl, weight = sample_representatives(local.w, clusters, rng)
+        vrl, weight = sample_representatives(local.w, clusters, rng, eps)
         counts[vrl] += 1
         if it < 200:                       # the weight that goes with each drawn VRL
             for c, (_, tw), v, wt in zip(clusters, tables, vrl, weight):
                 assert v in c and np.isclose(wt, tw[list(c).index(v)], rtol=1e-12)
     for c in clusters:
-        p, _ = representative_table(local.w, c)
+        p, _ = representative_table(local.w, c, eps)
         f = counts[c] / M
         se = np.sqrt(p * (1 - p) / M) + 1e-300
         assert np.all(np.abs(f - p) <= Z5 * se)
         assert np.all(p > 0)
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.1, 0.5])
+def test_compiled_draw_uses_the_table_and_bounds_the_weights(eps):
+    """refine.draw_representatives (what a render uses) draws each member with the defensive
+    mixture's p (frequencies within 5 s.e.), returns the table's weight 1/p with it, and with
+    ε > 0 no weight exceeds |C|/ε, even for a member the rows gave the floor weight only."""
+    from vrlcl.clustering import refine as rf
+    from vrlcl.hostrng import stream
+    w = np.array([5.0, 1e-4, 0.3, 2.0, 1e-4, 7.0, 0.01])       # two members the rows barely saw
+    perm = np.array([3, 0, 1, 6, 2, 5, 4], np.int64)
+    bounds = np.array([0, 4, 5, 7], np.int64)                 # clusters {3,0,1,6}, {2}, {5,4}
+    clusters = [perm[bounds[t]:bounds[t + 1]] for t in range(3)]
+    tables = [representative_table(w, c, eps) for c in clusters]
+    M = 20_000
+    counts = np.zeros(w.size)
+    vrl, weight = np.zeros(3, np.int64), np.zeros(3)
+    state = stream(11, 3)
+    for _ in range(M):
+        rf.draw_representatives(w, perm, bounds, 3, state, vrl, weight, eps)
+        counts[vrl] += 1
+        for c, (_, tw), v, wt in zip(clusters, tables, vrl, weight):
+            assert np.isclose(wt, tw[list(c).index(v)], rtol=1e-12)
+            if eps > 0:
+                assert wt <= len(c) / eps * (1 + 1e-12)
+    for c, (p, _) in zip(clusters, tables):
+        se = np.sqrt(p * (1 - p) / M)
+        assert np.all(np.abs(counts[c] / M - p) <= Z5 * se + 1e-12)
+    if eps == 0:      # the floor-weighted member of the big cluster: W_C/w, 7,000 times its share
+        assert tables[0][1][list(clusters[0]).index(1)] > 7e4
 
 
 def test_debiased_cost_is_unbiased_and_plugin_bias_is_as_predicted():
@@ -439,9 +472,11 @@ def test_fallback_built_only_when_needed():
     assert np.array_equal(cl.entries(cl.num_slices - 1)[0], cl.entries(cl.num_slices)[0])
 
 
-def test_gather_of_the_csr_lists_is_unbiased_over_passes():
+@pytest.mark.parametrize("defensive", [0.0, 0.2])
+def test_gather_of_the_csr_lists_is_unbiased_over_passes(defensive):
     """Σ_entries weight · A[row, vrl], as the gather kernel computes it, averages to Σ_l A[row, l]
-    over passes (fresh clustering and draws each pass), for every slice and for the fallback."""
+    over passes (fresh clustering and draws each pass), for every slice and for the fallback,
+    with and without the defensive mixture."""
     rng = np.random.default_rng(30)
     N = 40
     A, xi2, rs, sizes = make_pass(rng, N=N, zero_vrls=(2, 9))
@@ -450,7 +485,8 @@ def test_gather_of_the_csr_lists_is_unbiased_over_passes():
     passes = 300
     est = np.zeros((passes, 2, len(rs)))               # [slice list, fallback list] per row
     for p in range(passes):
-        cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(1000 + p))
+        cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(1000 + p),
+                          defensive=defensive)
         for i, s in enumerate(rs):
             for j, entry in enumerate((s, cl.num_slices)):
                 vrl, wt = cl.entries(entry)
@@ -521,3 +557,41 @@ def test_benchmark_helper_runs():
     out = benchmark_cluster_pass(R=120, N=40, S=12, repeats=2, seed=1)
     assert len(out["wall"]) == 2 and out["wall_min"] <= max(out["wall"])
     assert 1 <= out["clusters_per_slice"] <= 40
+
+
+def test_draw_variance_formula_matches_enumeration_and_is_unbiased_in_noisy_entries():
+    """experiments.tails: V_draw(ε) of one entry's clusters equals the variance over every joint
+    draw (enumerated) with exact entries, and averaged over noisy entries Â (variance ξ², ξ̂² = ξ²)
+    it is the true variance with the gather's integration noise κξ² (within 5 s.e.)."""
+    from vrlcl.experiments.tails import _entry_variance
+    rng = np.random.default_rng(40)
+    rows, N, kappa = 3, 7, 2.0
+    A = rng.lognormal(0.0, 1.0, (rows, N)) * (rng.random((rows, N)) < 0.7)
+    xi2 = (0.4 * A) ** 2
+    w = rng.random(N) + 0.05
+    perm = rng.permutation(N).astype(np.int64)
+    bounds = np.array([0, 3, 4, 7], np.int64)
+    clusters = [perm[bounds[t]:bounds[t + 1]] for t in range(3)]
+    for eps in (0.0, 0.3):
+        tables = [representative_table(w, c, eps) for c in clusters]
+        mean, second = np.zeros(rows), np.zeros(rows)
+        for draw in itertools.product(*[range(len(c)) for c in clusters]):
+            prob = np.prod([p[j] for (p, _), j in zip(tables, draw)])
+            y = sum(wt[j] * A[:, c[j]] for c, (_, wt), j in zip(clusters, tables, draw))
+            noise = sum(wt[j] ** 2 * kappa * xi2[:, c[j]] for c, (_, wt), j in zip(clusters, tables, draw))
+            mean += prob * y
+            second += prob * (y * y + noise)
+        truth = second - mean ** 2
+        assert np.allclose(mean, A.sum(axis=1), rtol=1e-12)
+        # exact entries without noise: the formula with ξ = 0 is the enumerated draw variance
+        var0 = sum(
+            np.prod([p[j] for (p, _), j in zip(tables, d)]) *
+            sum(wt[j] * A[:, c[j]] for c, (_, wt), j in zip(clusters, tables, d)) ** 2
+            for d in itertools.product(*[range(len(c)) for c in clusters])) - mean ** 2
+        exact0 = _entry_variance(A, np.zeros_like(A), 1.0, perm, bounds, 3, w, [eps])[0]
+        assert np.allclose(exact0, var0, rtol=1e-10)
+        M = 20_000
+        est = np.array([_entry_variance(A + rng.normal(0.0, 1.0, A.shape) * np.sqrt(xi2), xi2,
+                                        kappa, perm, bounds, 3, w, [eps])[0] for _ in range(M)])
+        se = est.std(axis=0, ddof=1) / np.sqrt(M)
+        assert np.all(np.abs(est.mean(axis=0) - truth) <= Z5 * se)

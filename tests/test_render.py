@@ -112,7 +112,8 @@ def three_methods():
     out = {}
     for seed, (name, method, kw) in enumerate((
             ("unclustered", "unclustered", {}), ("adaptive", "adaptive", {"alpha": 16, "slices": 16}),
-            ("fixed", "fixed", {"beta": 10, "alpha": 16, "slices": 16}), ("auto", "adaptive", {}))):
+            ("fixed", "fixed", {"beta": 10, "alpha": 16, "slices": 16}), ("auto", "adaptive", {}),
+            ("near", "adaptive", {"alpha": 16, "slices": 16, "near_field": 0.5, "defensive": 0.0}))):
         r = _renderer(method, seed=11 + seed, res=24, **kw)
         r.pass_means = []
         r.run(passes=24, progress=False,
@@ -121,7 +122,7 @@ def three_methods():
     return out
 
 
-@pytest.mark.parametrize("method", ["adaptive", "fixed", "auto"])
+@pytest.mark.parametrize("method", ["adaptive", "fixed", "auto", "near"])
 def test_clustered_methods_converge_to_the_unclustered_image(three_methods, method):
     """Per-pixel Z test of the clustered image against the unclustered one (independent
     renders), with the variance of both means; Bonferroni-corrected over pixels and channels at
@@ -146,10 +147,29 @@ def test_auto_alpha_and_slices_show_in_the_sidecar(three_methods):
     assert info["alpha"] == "auto" and info["slices"] == "auto"
     assert info["clusters_per_pixel"] >= 1 and info["chosen_slices"] >= 1
     sc = three_methods["auto"].sidecar()
-    rows = sc["pair_evaluations"]["preprocessing"] / sc["vrls_total"]      # per pass
-    assert rows >= 8 * info["chosen_slices"] * 0.9       # R_MIN rows per slice (minus no-work rows)
+    # R_MIN = 8 rows per slice: each slice rounds P_s/α to a whole number of rows (≥ 2)
+    S = info["chosen_slices"]
+    assert all(abs(p["rows"] - 8 * S) <= S / 2 + 1 for p in sc["per_pass"]), [p["rows"] for p in sc["per_pass"]]
+    rows_with_work = sc["pair_evaluations"]["preprocessing"] / sc["vrls_total"]      # per pass
+    assert 0 < rows_with_work <= np.mean([p["rows"] for p in sc["per_pass"]])
     fixed = three_methods["adaptive"].sidecar()["slicing"]
     assert fixed["chosen_alpha"] == 16 and fixed["chosen_slices"] == 16
+
+
+def test_near_field_pairs_are_counted_and_only_where_asked(three_methods):
+    """The "near" render of the Z test above evaluated a real share of its gather pairs in the
+    near field (so that test covers both parts of the estimator); unclustered and fixed
+    renders have none."""
+    sc = three_methods["near"].sidecar()
+    assert sc["slicing"]["chosen_near_field"] == 0.5
+    pe = sc["pair_evaluations"]
+    assert 0.05 * pe["rendering"] < pe["near_field"] < 0.95 * pe["rendering"], pe
+    assert all(p["n_near"] <= p["n_rend"] for p in sc["per_pass"])
+    for name in ("unclustered", "adaptive", "fixed"):
+        r = three_methods[name]
+        assert r.sidecar()["pair_evaluations"]["near_field"] == (0 if name == "unclustered" else
+                                                                  r.totals()["n_near"])
+    assert three_methods["unclustered"].near_field == 0.0
 
 
 def test_adaptive_has_a_lower_convergence_constant_than_unclustered(three_methods):
@@ -186,12 +206,24 @@ def test_pixels_that_see_nothing_cost_no_pairs(dctx):
     assert st.n_rend == st.vrls * seen.sum()
     edge = ~seen.reshape(24, 24)
     assert np.all(r.film.mean("vrl")[edge] == 0)
-    a = Renderer(scene, Settings(method="adaptive", vrls=40, alpha=8, slices=6, components=("vrl",)),
-                 device=dctx)
+    a = Renderer(scene, Settings(method="adaptive", vrls=40, alpha=8, slices=6, near_field=0,
+                                 components=("vrl",)), device=dctx)
     st = a.render_pass()
     counts = np.diff(a.last_clustering.offsets)
     lst = np.where(a.slice_id >= 0, a.slice_id, a.last_clustering.num_slices)
     assert st.n_rend == counts[lst][a.eye.gather_mask()].sum() < counts[lst].sum()
+    assert st.n_near == 0
+    # with a near field, a pixel's near VRLs replace its list's draws of them: the pixels
+    # without work still cost nothing, and every pixel with work costs its far list entries
+    # plus its near VRLs (at most every VRL and the whole list)
+    b = Renderer(scene, Settings(method="adaptive", vrls=40, alpha=8, slices=6, near_field=1.0,
+                                 components=("vrl",)), device=dctx)
+    st = b.render_pass()
+    counts = np.diff(b.last_clustering.offsets)
+    lst = np.where(b.slice_id >= 0, b.slice_id, b.last_clustering.num_slices)
+    work = b.eye.gather_mask()
+    assert 0 < st.n_near <= st.n_rend <= (counts[lst][work] + st.vrls).sum()
+    assert np.all(b.film.mean("vrl")[~work.reshape(24, 24)] == 0)
 
 
 def test_dropped_eye_segments_are_counted_not_silent():

@@ -2,7 +2,7 @@
 
     vrlcl render SCENE.xml [-o OUT.exr] [-D k=v] [--passes N | --time S] [--size WxH] [--vrls N]
                  [--method adaptive|fixed|unclustered] [--beta B] [--slices auto|S] [--alpha auto|A]
-                 [--gather-k K] [--visibility-rr TAU]
+                 [--gather-k K] [--visibility-rr TAU] [--defensive EPS] [--near-field auto|MFP]
                  [--seed S] [--device D] [--resume] [--aux] [--exposure STOPS] [--quiet]
                  [--workers N | --scheduler ADDRESS]       (passes on Dask workers)
     vrlcl devices

@@ -29,7 +29,7 @@ from .errors import VrlclError
 from .eyepass import EyePass
 from .film import Film
 from .gather import Gather
-from .lighttrace import LightTracer
+from .lighttrace import LightTracer, near_geometry
 from .matrix import SampleMatrix
 from .progress import Progress
 from .residual import Residual
@@ -56,6 +56,11 @@ class Settings:
                                 # × the pixel's mean unoccluded contribution (vrl/pair.h; 0 = off)
     max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
+    defensive: float = 0.2      # ε of the representatives' defensive mixture (C.2): p_l =
+                                # (1 − ε) w_l/W_C + ε/|C|, every weight at most |C|/ε
+    near_field: object = "auto" # VRLs within this many mean free paths of a pixel's eye chain
+                                # are evaluated for it exactly, outside the clusters (vrl/near.h);
+                                # "auto": chosen with the slices by the pilot (C.3); 0: none
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
     direct_samples: object = 1          # light samples per pixel and pass in the direct layer,
     residual_samples: object = 4        # residual paths per pixel and pass (caustics are
@@ -73,16 +78,19 @@ class Settings:
                                  f"{2 if name in ('k_vv', 'k_vs') else 1}")
         if not (self.visibility_rr >= 0 and np.isfinite(self.visibility_rr)):
             raise VrlclError("--visibility-rr must be a finite number >= 0")
-        for name, low, kind in (("slices", 1, int), ("alpha", 1, float),
+        if not 0 <= self.defensive < 1:
+            raise VrlclError("--defensive must be in [0, 1)")
+        for name, low, kind in (("slices", 1, int), ("alpha", 1, float), ("near_field", 0, float),
                                 ("direct_samples", 1, int), ("residual_samples", 1, int)):
             v = getattr(self, name)
             if v != "auto":
                 try:
                     v = kind(v)
                 except (TypeError, ValueError):
-                    raise VrlclError(f"--{name} must be 'auto' or a number, not {v!r}") from None
-                if v < low:
-                    raise VrlclError(f"--{name} must be at least {low}")
+                    raise VrlclError(f"--{name.replace('_', '-')} must be 'auto' or a number, "
+                                     f"not {v!r}") from None
+                if not v >= low or not np.isfinite(v):
+                    raise VrlclError(f"--{name.replace('_', '-')} must be at least {low}")
                 setattr(self, name, v)
         self.components = tuple(self.components)
         bad = [c for c in self.components if c not in COMPONENTS]
@@ -99,6 +107,8 @@ class PassStats:
     n_rend: int = 0
     rays_prep: int = 0          # shadow rays cast by the sample matrix
     rays_rend: int = 0          # ... and by the gather
+    n_near: int = 0             # gather pairs of the near field (part of n_rend; vrl/near.h)
+    rows: int = 0               # representative rows of the sample matrix (with work or not)
     samples: dict = field(default_factory=dict)   # direct / residual samples of the pass
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
@@ -241,6 +251,8 @@ class Renderer:
     PILOT_PASSES = 2            # pilot passes that choose the slice count
     PILOT_SPLITS = 1            # fit/held-out splits of a pilot's rows per candidate slicing
     PILOT_TIE = 0.1             # predicted c this close to the lowest counts as a tie
+    NEAR_CANDIDATES = (0.0, 0.5, 1.0, 2.0, 3.0)   # near fields the pilot tries, mean free paths
+    NEAR_PILOT_SLICES = 16      # the slicing at which the pilot chooses the near field
 
     def _choose_slices(self):
         """Slices from the pixel-centre first hits (§6), once per render, and α. With
@@ -265,15 +277,19 @@ class Renderer:
         slices = None if s.slices == "auto" else int(s.slices)
         info = {"alpha": s.alpha, "slices": s.slices, "rows_per_slice": slicing.R_MIN,
                 "sliced_pixels": P}
+        near = None if s.near_field == "auto" else float(s.near_field)
+        info["near_field"] = s.near_field
         clustered = "vrl" in self.layers and s.method != "unclustered" and self.num_paths > 0
-        if slices is None and clustered and P > 0:
-            slices = self._pilot_slicing(pos, nrm, valid, diag, P, alpha, info)
-        slices = slices or 100
+        slice_id = None
+        if (slices is None or near is None) and clustered and P > 0:
+            slice_id, near = self._pilot_slicing(pos, nrm, valid, diag, P, alpha, info, slices, near)
+        if slice_id is None:
+            slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices or 100)
+        S = int(slice_id.max()) + 1 if (slice_id >= 0).any() else 0
         if alpha is None:               # R_MIN rows per slice on average
-            alpha = max(1.0, P / (slices * slicing.R_MIN)) if P else 64.0
-        slice_id = slicing.build_slices(pos, nrm, valid, diag, target=slices)
-        info.update(chosen_alpha=alpha, chosen_slices=int(slice_id.max()) + 1
-                    if (slice_id >= 0).any() else 0)
+            alpha = max(1.0, P / (max(S, 1) * slicing.R_MIN)) if P else 64.0
+        info.update(chosen_alpha=alpha, chosen_slices=S,
+                    chosen_near_field=float(near or 0.0) if clustered else 0.0)
         self._set_slicing(slice_id, alpha, info)
         log.info("slicing: %d slices, alpha %.3g (%s)", self.num_slices, alpha,
                  ", ".join(f"{k} {v}" for k, v in info.items()))
@@ -286,26 +302,33 @@ class Renderer:
         self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
         self._rows = slicing.RowSampler(self.slice_id, self.num_slices)
         self.slicing_info = dict(info)
+        # the near field (vrl/near.h) of clustered passes, in mean free paths; 0: none
+        self.near_field = float(info.get("chosen_near_field", 0.0)) if s.method != "unclustered" else 0.0
         self.eye.set_slices(self.slice_id)
         # each pixel's CSR list in the gather: its slice, S for the fallback; 0 when unclustered
         lists = (np.zeros(self.slice_id.size, np.int32) if s.method == "unclustered" else
                  np.where(self.slice_id >= 0, self.slice_id, self.num_slices).astype(np.int32))
         self._pixel_list = read_only_buffer(self.dctx.ctx, lists, np.int32)
 
-    def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info):
-        """The slice count whose convergence constant, as the variance model predicts it from
-        pilot passes, is lowest (C.3): candidate counts 1, 2, 4, …; per pilot pass one matrix of
-        its own light paths and eye rays on rows drawn uniformly (2·R_MIN per slice of the
-        finest candidate); each candidate clustered on as many rows as a render gives it and its
-        variance measured on the other rows (slicing.slicing_cost). A pass' VRLs and a split's
-        held-out rows are heavy-tailed, so the prediction is the median over PILOT_PASSES ×
-        PILOT_SPLITS. The pilots are never rendered."""
+    def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info, slices=None, near=None):
+        """The slice count and near field whose convergence constant, as the variance model
+        predicts it from pilot passes, is lowest (C.3): candidate counts 1, 2, 4, … (or the
+        given ``slices``) and near fields NEAR_CANDIDATES mean free paths (or the given
+        ``near``); per pilot pass one matrix of its own light paths and eye rays on rows drawn
+        uniformly (2·R_MIN per slice of the finest candidate); each candidate clustered on as
+        many rows as a render gives it, without its near pairs, and its variance measured on the
+        other rows (slicing.slicing_cost). The near field is chosen first, at the slicing
+        closest to NEAR_PILOT_SLICES, then the slice count at that near field. A pass' VRLs and
+        a split's held-out rows are heavy-tailed, so the prediction is the median over
+        PILOT_PASSES × PILOT_SPLITS. The pilots are never rendered. Returns (slice id per pixel,
+        near field)."""
         s = self.settings
-        candidates = slicing.slicing_candidates(P)
+        candidates = [slices] if slices else slicing.slicing_candidates(P)
+        nears = [near] if near is not None else list(self.NEAR_CANDIDATES)
         levels = slicing.build_slice_levels(pos, nrm, valid, diag, candidates)
-        sampler = slicing.RowSampler(levels[candidates[-1]])
-        trials = {S: [] for S in candidates}
-        rows = ()
+        sampler = slicing.RowSampler(levels[max(candidates)])
+        finest = int(levels[max(candidates)].max()) + 1
+        pilots = []
         for p in range(self.PILOT_PASSES):
             k = self.PILOT_PASS - p
             self.eye.trace(s.seed, k)
@@ -314,26 +337,43 @@ class Renderer:
                 continue
             buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
             rng = np.random.default_rng([s.seed, k, 0xC1])
-            rows, _, _ = sampler.pick(max(1.0, P / (candidates[-1] * 2 * slicing.R_MIN)), rng)
-            A, xi2 = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs)
-            for S in candidates:
-                trials[S] += [slicing.slicing_cost(
-                    A, xi2, rows, levels[S], len(vrls), rng, alpha=alpha, prep_cost=self.prep_cost,
-                    method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa)
-                    for _ in range(self.PILOT_SPLITS)]
+            rows, _, _ = sampler.pick(max(1.0, P / (finest * 2 * slicing.R_MIN)), rng)
+            A, xi2, nearness = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs,
+                                                    self._near_geometry(vrls))
+            pilots.append((A.astype(np.float64), xi2.astype(np.float64), nearness, rows, len(vrls), rng))
         self.matrix.nonfinite = 0
-        if not trials[candidates[0]]:
-            return None
-        costs = {S: tuple(np.median(np.array(t), axis=0)) for S, t in trials.items()}
+        if not pilots:
+            return None, (near or 0.0)
+        costs = {}
+
+        def predict(S, r):                  # median over the pilots of (c, clusters per pixel)
+            if (S, r) not in costs:
+                costs[S, r] = tuple(np.median(np.array([slicing.slicing_cost(
+                    A, xi2, rows, levels[S], n, rng, alpha=alpha, prep_cost=self.prep_cost,
+                    method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa,
+                    defensive=s.defensive, near=nearness < r * r if r > 0 else None)
+                    for A, xi2, nearness, rows, n, rng in pilots for _ in range(self.PILOT_SPLITS)]),
+                    axis=0))
+            return costs[S, r][0]
+        # near field first, at a middle slicing (the tails it removes dominate every slicing's
+        # prediction), then the slice count at that near field
+        mid = min(candidates, key=lambda S: abs(np.log2(S) - np.log2(self.NEAR_PILOT_SLICES)))
+        r_best = min(nears, key=lambda r: (predict(mid, r), r))
         # the coarsest slicing within PILOT_TIE of the lowest c: the predictions of neighbouring
         # counts differ by less than their spread between pilot seeds (~10 %), and a coarser
         # slicing has the cheaper matrix and rests on more rows
-        low = min(c for c, _ in costs.values())
-        best = min(S for S in candidates if costs[S][0] <= (1.0 + self.PILOT_TIE) * low)
-        info.update(pilot_rows=int(len(rows)), pilot_passes=self.PILOT_PASSES,
-                    predicted_c={S: float(c) for S, (c, _) in costs.items()},
+        low = min(predict(S, r_best) for S in candidates)
+        S_best = min(S for S in candidates if predict(S, r_best) <= (1.0 + self.PILOT_TIE) * low)
+        best = (S_best, r_best)
+        info.update(pilot_rows=int(len(pilots[-1][3])), pilot_passes=len(pilots),
+                    predicted_c={f"{S}@{r:g}": float(c) for (S, r), (c, _) in costs.items()},
                     clusters_per_pixel=float(costs[best][1]))
-        return int(levels[best].max()) + 1
+        return levels[best[0]], best[1]
+
+    def _near_geometry(self, vrls):
+        """(device buffer, stride) of the VRLs' geometry for the near-field test (vrl/near.h)."""
+        geo, stride = near_geometry(vrls, [m.sigma_t.max() for m in self.scene.media])
+        return read_only_buffer(self.dctx.ctx, geo, np.float32), stride
 
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
@@ -370,6 +410,7 @@ class Renderer:
             images[name], nonfinite[name] = pending[name].result(), pending[name].nonfinite
         if "vrl" in pending and st.vrls:
             st.n_rend, st.rays_rend = pending["vrl"].work, pending["vrl"].rays
+            st.n_near = pending["vrl"].near
         st.seconds = clock.finish()
         st.wall = time.perf_counter() - t_pass
         st.samples = dict(counts)
@@ -399,6 +440,7 @@ class Renderer:
             N = len(vrls)
             if N:
                 self._vrl_buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
+                self._near_geo = self._near_geometry(vrls)
         st.vrls = N
         if N == 0 or s.method == "unclustered":
             return N, None, None
@@ -411,7 +453,8 @@ class Renderer:
                 rows, row_slice, sizes = slicing.pick_representatives(
                     np.zeros(P, np.int32), self.alpha, rng, num_slices=1)
                 row_slice[:] = -1
-        pm = self.matrix.enqueue(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs)
+        st.rows = len(rows)
+        pm = self.matrix.enqueue(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs, self._near_geo)
         clock.device("matrix", pm.event)
         return N, pm, (rng, row_slice, sizes)
 
@@ -428,12 +471,17 @@ class Renderer:
             st.mean_clusters = float(N)
         else:
             rng, row_slice, sizes = prep
-            A, xi2 = pm.result()
+            A, xi2, nearness = pm.result()
+            if self.near_field > 0:         # the gather evaluates the near pairs exactly
+                near = nearness < self.near_field ** 2
+                A[near] = 0.0
+                xi2[near] = 0.0
             need_fallback = self.eye.unsliced_work() > 0
             with clock.host("clustering"):
                 c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
                                  rng=rng, debiased=s.debiased_cost, need_fallback=need_fallback,
-                                 kappa=self.kappa, prep_cost=self.prep_cost)
+                                 kappa=self.kappa, prep_cost=self.prep_cost,
+                                 defensive=s.defensive)
             S = len(sizes)
             offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
             # pairs counted on the device: pixels without an eye segment in a medium or a
@@ -444,7 +492,9 @@ class Renderer:
             st.c_estimate = float(np.sum(c.c[:S] * sizes)) if S else 0.0
             self.last_clustering = c
         p = self.gather.enqueue(self._vrl_buf, self._pixel_list, offsets, list_vrl, list_weight,
-                                seed, k, s.gather_k, s.gather_k, s.visibility_rr)
+                                seed, k, s.gather_k, s.gather_k, s.visibility_rr,
+                                near_field=self.near_field if pm is not None else 0.0, num_vrls=N,
+                                near_geo=self._near_geo)
         clock.device("gather", p.event)
         return p
 
@@ -519,6 +569,7 @@ class Renderer:
                 "n_rend": int(prior.get("n_rend", 0) + sum(h.n_rend for h in self.history)),
                 "rays_prep": int(prior.get("rays_prep", 0) + sum(h.rays_prep for h in self.history)),
                 "rays_rend": int(prior.get("rays_rend", 0) + sum(h.rays_rend for h in self.history)),
+                "n_near": int(prior.get("n_near", 0) + sum(h.n_near for h in self.history)),
                 "vrls": int(prior.get("vrls", 0) + sum(h.vrls for h in self.history)),
                 "wall": float(prior.get("wall", 0.0) + sum(h.wall for h in self.history)),
                 "seconds": secs, "worker_passes": workers}
@@ -536,7 +587,7 @@ class Renderer:
             "light_paths_per_pass": self.num_paths,
             "vrls_total": t["vrls"],
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],
-                                 "total": t["n_prep"] + t["n_rend"]},
+                                 "near_field": t["n_near"], "total": t["n_prep"] + t["n_rend"]},
             "shadow_rays": {"preprocessing": t["rays_prep"], "rendering": t["rays_rend"],
                             "per_pair_preprocessing": t["rays_prep"] / max(t["n_prep"], 1),
                             "per_pair_rendering": t["rays_rend"] / max(t["n_rend"], 1),
@@ -552,6 +603,7 @@ class Renderer:
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
                           "gather_pairs": self.gather.nonfinite if self.gather else 0},
             "per_pass": [{"vrls": h.vrls, "n_prep": h.n_prep, "n_rend": h.n_rend,
+                          "n_near": h.n_near, "rows": h.rows,
                           "rays_prep": h.rays_prep, "rays_rend": h.rays_rend,
                           "mean_clusters_per_slice": h.mean_clusters, "c_estimate": h.c_estimate,
                           "samples": h.samples, "seconds": h.seconds, "wall": h.wall,

@@ -10,8 +10,7 @@ import numpy as np
 import pyopencl as cl
 
 from .cl.device import launch
-
-from .cl.dtypes import VRL
+from .cl.dtypes import PAIR_LANES, VRL
 
 log = logging.getLogger("vrlcl")
 PILOT_SEED_OFFSET = 0x9E3779B9
@@ -27,7 +26,8 @@ class LightTracer:
 
     def trace(self, seed, pass_index, num_paths):
         """Trace ``num_paths`` light paths of pass ``pass_index``; return the VRLs (numpy
-        structured array of dtype VRL, powers already divided by ``num_paths``)."""
+        structured array of dtype VRL, powers already divided by ``num_paths``) in
+        :func:`spatial_order`."""
         q, ctx = self.dctx.queue, self.dctx.ctx
         while True:
             n = int(num_paths) * self.max_vrls
@@ -49,7 +49,7 @@ class LightTracer:
         cl.enqueue_copy(q, nf, self._nonfinite)
         self.nonfinite_paths += int(nf[0])
         slots = (np.arange(self.max_vrls)[None, :] < counts[:, None]).reshape(-1)
-        return allv[slots]
+        return spatial_order(allv[slots])
 
     def calibrate(self, seed, target_vrls, pilot_paths=2048):
         """N_p such that a pass gives about ``target_vrls`` VRLs, from a pilot pass."""
@@ -58,3 +58,60 @@ class LightTracer:
         if per_path == 0:
             return 0
         return max(1, int(round(target_vrls / per_path)))
+
+
+def spatial_order(vrls):
+    """The VRLs sorted along a Morton curve of their midpoints (deterministic), so that groups of
+    PAIR_LANES consecutive VRLs are compact for the near-field test (kernels/vrl/near.h). The
+    order changes which random numbers a VRL gets, not what a pass estimates."""
+    if len(vrls) < 2:
+        return vrls
+    mid = np.stack([vrls[a] + 0.5 * vrls["length"] * vrls[d]
+                    for a, d in (("sx", "dx"), ("sy", "dy"), ("sz", "dz"))], 1).astype(np.float64)
+    lo, hi = mid.min(0), mid.max(0)
+    q = np.clip(((mid - lo) / np.maximum(hi - lo, 1e-30) * 1023.0).astype(np.int64), 0, 1023)
+    code = np.zeros(len(vrls), np.int64)
+    for bit in range(10):
+        for axis in range(3):
+            code |= ((q[:, axis] >> bit) & 1) << (3 * bit + axis)
+    return vrls[np.argsort(code, kind="stable")]
+
+
+def near_geometry(vrls, sigma_t_max):
+    """The VRLs' geometry for the near-field test (kernels/vrl/near.h), structure of arrays:
+    (14, stride) float32; rows 0–8 per VRL: sx, sy, sz, dx, dy, dz, length, σt,max² of its
+    medium, medium (as a float), stride = len(vrls) rounded up to PAIR_LANES (padding: medium -1,
+    never near); rows 9–13 per group g of PAIR_LANES consecutive VRLs (columns 0 … stride/8 − 1):
+    the centre and radius of a sphere around the group's segments (radius with a rounding
+    margin) and the group's largest 1/σt,max. ``sigma_t_max``: per medium index, the largest
+    channel of its σt."""
+    n = len(vrls)
+    stride = max(PAIR_LANES, -(-n // PAIR_LANES) * PAIR_LANES)
+    geo = np.zeros((14, stride), np.float32)
+    geo[8] = -1.0
+    if n:
+        for k, f in enumerate(("sx", "sy", "sz", "dx", "dy", "dz", "length")):
+            geo[k, :n] = vrls[f]
+        med = vrls["medium"]
+        st = np.asarray(sigma_t_max, np.float64)[np.maximum(med, 0)]
+        geo[7, :n] = np.where(med >= 0, st ** 2, 0.0)
+        geo[8, :n] = med
+        a = np.stack([vrls["sx"], vrls["sy"], vrls["sz"]], 1).astype(np.float64)
+        b = a + vrls["length"][:, None] * np.stack([vrls["dx"], vrls["dy"], vrls["dz"]], 1)
+        G = -(-n // PAIR_LANES)
+        ends = np.concatenate([a, b])                                   # (2n, 3)
+        group = np.concatenate([np.arange(n), np.arange(n)]) // PAIR_LANES
+        lo = np.full((G, 3), np.inf)
+        hi = np.full((G, 3), -np.inf)
+        np.minimum.at(lo, group, ends)
+        np.maximum.at(hi, group, ends)
+        centre = 0.5 * (lo + hi)
+        radius = np.zeros(G)
+        np.maximum.at(radius, group, np.linalg.norm(ends - centre[group], axis=1))
+        inv = np.where((med >= 0) & (st > 0), 1.0 / np.where(st > 0, st, 1.0), 0.0)
+        inv_g = np.zeros(G)
+        np.maximum.at(inv_g, np.arange(n) // PAIR_LANES, inv)
+        geo[9:12, :G] = centre.T
+        geo[12, :G] = radius * (1.0 + 1e-4) + 1e-6 * (1.0 + np.abs(centre).max(axis=1))
+        geo[13, :G] = inv_g * (1.0 + 1e-4)
+    return geo, stride

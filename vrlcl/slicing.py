@@ -160,7 +160,7 @@ def slicing_candidates(pixels, r_min=R_MIN, max_slices=MAX_SLICES):
 
 
 def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN, prep_cost=1.0,
-                 kappa=1.0, **cluster_kw):
+                 kappa=1.0, near=None, **cluster_kw):
     """The convergence constant c = (N_prep·prep_cost + N_rend)·MSE [paper Eq. (1), §11] that
     rendering with the slicing ``slice_id`` would have, predicted from a pilot matrix (A, xi2) of
     the pixels ``rows`` (drawn uniformly). Each slice is clustered as a render would cluster it,
@@ -168,10 +168,20 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     clustering's variance [§8] is then measured on the slice's other pilot rows, which it did
     not see, by the debiased form of (3): E[Â²] = A² + ξ² and E[(ΣÂ)²] = (ΣA)² + Σξ². So a
     coarse slicing is not credited with the many rows the pilot happens to have, nor a fine
-    one with fitting its own rows. Returns (c, clusters per pixel)."""
+    one with fitting its own rows. The clusters cost as the render draws from them, with the
+    defensive mixture of ``defensive`` (a cluster_pass keyword). ``near`` (R, N) bool: the pairs
+    of a near field (vrl/near.h), which the clusters leave out and the gather evaluates exactly:
+    they add their integration variance κξ² and their count to the work, and stay in V_trace.
+    Returns (c, clusters per pixel)."""
     from .clustering import cluster_pass
     from .clustering.model import weights_from_g2
     S, N = int(slice_id.max()) + 1, int(num_vrls)
+    A_all, xi2_all = np.asarray(A, np.float64), np.asarray(xi2, np.float64)
+    near_xi2 = near_count = None
+    if near is not None and near.any():
+        near_xi2 = kappa * np.where(near, xi2, 0.0).sum(axis=1)
+        near_count = near.sum(axis=1).astype(np.float64)
+        A, xi2 = np.where(near, 0.0, A), np.where(near, 0.0, xi2)
     sizes = np.bincount(slice_id[slice_id >= 0], minlength=S)
     n = (np.minimum(sizes, r_min) if alpha is None else
          np.minimum(np.maximum(2, np.floor(sizes / alpha + 0.5)), sizes)).astype(np.int64)
@@ -227,12 +237,24 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
 
     def per_cluster(v):
         return np.bincount(flat, v.ravel(), S * Km).reshape(S, Km)
-    cost = per_cluster(w) * per_cluster(g2 / w) - s2 + per_cluster(Xi)
-    # V_trace (4) on the held-out rows
-    dev = Ae - Ae.mean(axis=1, keepdims=True)
-    row = (N / (N - 1.0) * (dev * dev).sum(axis=1) - Xe.sum(axis=1)) if N >= 2 else np.zeros(re.size)
+    # each VRL's draw probability in its cluster, the defensive mixture as the render draws
+    # [C.2]: p_l = (1 − ε) w_l/W_C + ε/|C| (1 for a singleton); a cluster costs Σ g²/p − ‖S‖²
+    eps = float(cluster_kw.get("defensive", 0.0))
+    W_c = np.take_along_axis(per_cluster(w), label, axis=1)
+    n_c = np.take_along_axis(per_cluster(np.ones((S, N))), label, axis=1)
+    p = np.where(n_c > 1, (1.0 - eps) * w / np.where(W_c > 0, W_c, 1.0) + eps / n_c, 1.0)
+    cost = per_cluster(g2 / p) - s2 + per_cluster(Xi)
+    # V_trace (4) on the held-out rows, of every VRL, near ones too
+    Aa = A_all[held]
+    dev = Aa - Aa.mean(axis=1, keepdims=True)
+    row = ((N / (N - 1.0) * (dev * dev).sum(axis=1) - xi2_all[held].sum(axis=1)) if N >= 2
+           else np.zeros(re.size))
     v_trace = np.maximum(np.bincount(re, row, S) * lam[:, 0], 0.0)
     V = np.where(me > 0, v_trace + cost.sum(axis=1), 0.0)
-    work = float(np.sum(sizes * (N * rho * prep_cost + K)))
+    per_pixel = N * rho * prep_cost + K
+    if near_xi2 is not None:          # the near pairs: exact, every pass (mean over the slice's rows)
+        V = V + np.where(me > 0, np.bincount(re, near_xi2[held], S) * lam[:, 0], 0.0)
+        per_pixel = per_pixel + np.bincount(rs, near_count, S) / np.maximum(m, 1)
+    work = float(np.sum(sizes * per_pixel))
     mse = float(np.sum(sizes * V) / max(sizes.sum(), 1))
     return work * mse, float(np.sum(sizes * K) / max(sizes.sum(), 1))

@@ -1,7 +1,8 @@
 """The common shape of the per-pixel image stages (gather, direct, residual): an entry kernel
-that takes the scene, its own arguments, an RGB output buffer of one float3 per pixel and three
+that takes the scene, its own arguments, an RGB output buffer of one float3 per pixel and four
 counters, counts[0] the NaN/Inf samples it left out, counts[1] what the kernel counts of its
-work (the gather: pair evaluations), counts[2] the shadow rays it cast (the gather; 0 elsewhere).
+work (the gather: pair evaluations), counts[2] the shadow rays it cast (the gather; 0 elsewhere),
+counts[3] the gather's near-field pairs (part of counts[1]; vrl/near.h).
 
 :meth:`PixelStage._launch` (each stage's ``enqueue``) returns at once with a :class:`Pending` result, so that the host can
 work (cluster) while the device renders; :meth:`Pending.result` waits for it."""
@@ -14,7 +15,7 @@ from .cl.device import launch
 class Pending:
     """A launched stage: ``result()`` waits for its copies and returns its value (a pixel
     stage's (H, W, 3) float32 image; the matrix's (A, xi2)), after ``finish(value)`` if given;
-    ``nonfinite``, ``work`` and ``rays`` are the kernel's counts[0], [1] and [2] (waiting too);
+    ``nonfinite``, ``work``, ``rays`` and ``near`` are the kernel's counts[0] … [3] (waiting too);
     ``event`` is the kernel's (for profiling). The owner's lifetime NaN/Inf count grows once."""
 
     def __init__(self, owner, event, copies, value, counts, finish=None):
@@ -46,23 +47,28 @@ class Pending:
         self.result()
         return int(self._counts[2])
 
+    @property
+    def near(self):
+        self.result()
+        return int(self._counts[3]) if len(self._counts) > 3 else 0
+
 
 class PixelStage:
     def __init__(self, dctx, dscene, eye, entry, kernel):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
         self.kernel = dctx.program(entry).kernel(kernel)
         self._out = cl.Buffer(dctx.ctx, cl.mem_flags.WRITE_ONLY, eye.num_pixels * 3 * 4)
-        self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 12)
+        self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 16)
         self.nonfinite = 0          # NaN/Inf samples left out, over the stage's lifetime
 
     def _launch(self, *args, finish=None):
         """Launch over every pixel with ``args`` between the scene and the outputs."""
         q = self.dctx.queue
-        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 12)
+        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 16)
         ev = launch(q, self.kernel, self.eye.num_pixels, *self.dscene.args(), *args, self._out,
                     self._counts)
         img = np.empty((self.eye.height, self.eye.width, 3), np.float32)
-        counts = np.zeros(3, np.int32)
+        counts = np.zeros(4, np.int32)
         copies = [cl.enqueue_copy(q, img, self._out, is_blocking=False),
                   cl.enqueue_copy(q, counts, self._counts, is_blocking=False)]
         return Pending(self, ev, copies, img, counts, finish)

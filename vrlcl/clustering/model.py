@@ -12,6 +12,8 @@ mean [§5]. For a cluster C: w_l column weights, W_C = Σ_{l∈C} w_l, S_i = Σ_
 (1) Clustered estimator [§8; paper §3]. Each cluster draws one representative r ~ p_l = w_l/W_C
     and the pixel sums Y_i = Σ_C (W_C / w_r) F̂_ir, F̂ a fresh estimate. E[Y_i] = Σ_l A_il:
     unbiased iff every w_l > 0, hence the 1 % floor on w [§9, §15.11]. A singleton has weight 1.
+    The defensive mixture p_l = (1 − ε) w_l/W_C + ε/|C| (C.2, Settings.defensive) draws with
+    weight 1/p_l ≤ |C|/ε; the cost model below is the ε = 0 one.
 
 (2) Variance of one cluster in one row [§8; the paper's V^und_i]. With E[F̂²] = A² + κξ²,
         Var = [W_C Σ A_il²/w_l − S_i²] + [W_C Σ κξ²_il/w_l] = U_C,i (V^clust) + I_C,i (V^int).
@@ -155,22 +157,24 @@ def best_split(local, order):
     return int(np.argmin(split_costs(local, order))) + 1
 
 
-def representative_table(w, members):
-    """(p, weight) for every member of one cluster: p_l = w_l/W_C, weight W_C/w_l (1 for a
-    singleton) [§9]. The sampler draws with exactly these."""
+def representative_table(w, members, eps=0.0):
+    """(p, weight) for every member of one cluster: the defensive mixture p_l = (1 − ε) w_l/W_C
+    + ε/|C| [C.2] (ε = 0: p_l = w_l/W_C, the paper's), weight 1/p_l (1 for a singleton) [§9].
+    The samplers draw with exactly these."""
     wm = np.asarray(w, dtype=np.float64)[members]
     if len(wm) == 1:
         return np.ones(1), np.ones(1)
     W = wm.sum()
-    return wm / W, W / wm
+    q = (1.0 - eps) * wm + eps * W / len(wm)
+    return q / W, W / q
 
 
-def sample_representatives(w, clusters, rng):
-    """One representative per cluster (a list of VRL index arrays), ∝ w, weight W_C/w_l,
-    singletons weight 1 [§9]. Returns (vrl int32, weight float64), one entry per cluster."""
+def sample_representatives(w, clusters, rng, eps=0.0):
+    """One representative per cluster (a list of VRL index arrays) from representative_table's
+    p, with its weight; singletons weight 1 [§9, C.2]. Returns (vrl int32, weight float64), one
+    entry per cluster."""
     if not clusters:
         return np.zeros(0, np.int32), np.zeros(0)
-    w = np.asarray(w, dtype=np.float64)
     vrl = np.empty(len(clusters), np.int32)
     weight = np.ones(len(clusters))
     for c, (m, u) in enumerate(zip(clusters, rng.random(len(clusters)))):
@@ -178,7 +182,7 @@ def sample_representatives(w, clusters, rng):
         if len(m) == 1:
             vrl[c] = m[0]
             continue
-        cw = np.cumsum(w[m])
-        j = min(int(np.searchsorted(cw, u * cw[-1], side="right")), len(m) - 1)
-        vrl[c], weight[c] = m[j], cw[-1] / w[m[j]]
+        p, wt = representative_table(w, m, eps)
+        j = min(int(np.searchsorted(np.cumsum(p), u, side="right")), len(m) - 1)
+        vrl[c], weight[c] = m[j], wt[j]
     return vrl, weight

@@ -86,6 +86,7 @@ class Clustering:
     method: str = "adaptive"
     n_nonfinite: int = 0            # non-finite matrix entries, set to 0 for the clustering only
     seconds: float = 0.0            # host time of cluster_pass
+    weights: np.ndarray = None      # (S+1, N) per entry the column weights its draw used [§9]
 
     @property
     def num_slices(self):
@@ -108,7 +109,8 @@ class Clustering:
 
 def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", beta=None,
                  rng=None, debiased=False, floor=FLOOR, fallback_undersampling=FALLBACK_UNDERSAMPLING,
-                 need_fallback=True, kappa=1.0, patience=PATIENCE, prep_cost=1.0, rho=None):
+                 need_fallback=True, kappa=1.0, patience=PATIENCE, prep_cost=1.0, rho=None,
+                 defensive=0.0):
     """Cluster the VRLs of one pass, per slice, and draw the representatives [§9–§12].
 
     A, xi2: (R, N) Â and ξ̂² of the representative rows (any float dtype; converted to float64).
@@ -121,12 +123,17 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     c = (N_prep·prep_cost + N_rend)·V counts what the passes spend [§11]. rho: (S,) the pixel
     undersampling ρ_s = n_s/P_s to cost the matrix with, where it differs from these rows'
     (the pilot that chooses the slicing costs each candidate at the rows it would use).
+    defensive: ε of the representatives' defensive mixture, p_l = (1 − ε) w_l/W_C + ε/|C| [C.2],
+    for every cluster of the pass (0: the paper's p_l = w_l/W_C).
     """
     t0 = time.perf_counter()
     if method not in ("adaptive", "fixed", "unclustered"):
         raise ValueError(f"cluster_pass: unknown method {method!r}")
     if method == "fixed" and (beta is None or beta <= 0):
         raise ValueError("cluster_pass: method 'fixed' needs beta > 0")
+    eps = float(defensive)
+    if not 0.0 <= eps <= 1.0:
+        raise ValueError("cluster_pass: defensive must be in [0, 1]")
     rng = np.random.default_rng() if rng is None else rng
     N = int(num_vrls)
     A = np.array(A, dtype=np.float64).reshape(-1, N)
@@ -160,7 +167,7 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     vrl, weight = np.zeros((E, N + 1), np.int64), np.zeros((E, N + 1))
     used_fb = np.zeros(S, dtype=bool)
     args = (A, xi2, order, starts, rho, zero_mask, float(kappa), bool(debiased), float(floor))
-    outs = (perm, bounds, K, U, I, c, v_trace, v_unc, w_all, vrl, weight)
+    outs = (perm, bounds, K, U, I, c, v_trace, v_unc, w_all, vrl, weight, eps)
 
     if method == "unclustered":
         todo = n_rows_all > 0
@@ -201,16 +208,19 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
                 perm[s] = np.arange(N)
                 bounds[s, :2] = one
                 K[s] = 1
-                rf.draw_representatives(fb_w, perm[s], bounds[s], 1, state, vrl[s], weight[s])
+                rf.draw_representatives(fb_w, perm[s], bounds[s], 1, state, vrl[s], weight[s], eps)
+                w_all[s] = fb_w
                 U[s] = I[s] = c[s] = 0.0
         if fallback and R == 0:
             # no rows at all: one uniform cluster (weight N), still unbiased
             perm[S], bounds[S, :2], K[S] = np.arange(N), (0, N), 1
+            w_all[S] = 1.0
             rf.draw_representatives(np.ones(N), perm[S], bounds[S], 1, stream(_seed(rng), E + 1),
                                     vrl[S], weight[S])
         for s in np.flatnonzero(empty).tolist():     # copy the fallback's list and draw
             used_fb[s] = True
             perm[s], bounds[s], K[s], vrl[s], weight[s] = perm[S], bounds[S], K[S], vrl[S], weight[S]
+            w_all[s] = w_all[S]
             U[s] = I[s] = c[s] = v_trace[s] = v_unc[s] = 0.0
     if method != "unclustered":
         c[:] = np.where(K > 0, (N * rho + K) * (v_trace + U + I), 0.0)
@@ -225,7 +235,7 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
         n_prep=N * n_rows_all.astype(np.int64), n_rend_per_pixel=counts.astype(np.int32),
         used_fallback=used_fb, zero_vrls=np.flatnonzero(zero_mask).astype(np.int32),
         perm=perm, bounds=bounds, method=method, n_nonfinite=n_bad,
-        seconds=time.perf_counter() - t0)
+        seconds=time.perf_counter() - t0, weights=w_all)
 
 
 def _fallback_weights(A, xi2, kappa, debiased, floor):

@@ -292,30 +292,41 @@ def refine(B, w, q, x, e, inv, Xi, zero, base, v_trace, mode, target, early_exit
 
 
 @njit(cache=True)
-def draw_representatives(w, perm, bounds, K, state, vrl, weight):
-    """One representative per cluster perm[bounds[t]:bounds[t+1]], drawn ∝ w, with weight
-    W_C / w_rep (1 for a singleton) [§9]."""
+def draw_representatives(w, perm, bounds, K, state, vrl, weight, eps=0.0):
+    """One representative per cluster C = perm[bounds[t]:bounds[t+1]] and its weight 1/p_rep
+    (1 for a singleton) [§9, C.2]. The draw is the defensive mixture
+        p_l = (1 − ε) w_l / W_C + ε / |C|,
+    unbiased for every ε in [0, 1]; ε = 0 is the paper's p_l = w_l / W_C (weight W_C / w_l), and
+    ε > 0 bounds every weight by |C| / ε, whatever the rows saw. One uniform per cluster: below ε
+    it picks a member uniformly, above it (rescaled) ∝ w, so ε = 0 draws as before."""
     for t in range(K):
         a, b = bounds[t], bounds[t + 1]
-        if b - a == 1:
+        n = b - a
+        if n == 1:
             vrl[t], weight[t] = perm[a], 1.0
             continue
         W = 0.0
         for j in range(a, b):
             W += w[perm[j]]
-        u = uniform(state) * W
-        acc, pick = 0.0, perm[b - 1]
-        for j in range(a, b):
-            acc += w[perm[j]]
-            if u < acc:
-                pick = perm[j]
-                break
-        vrl[t], weight[t] = pick, W / w[pick]
+        u = uniform(state)
+        pick = perm[b - 1]
+        if u < eps:
+            pick = perm[a + min(int(u / eps * n), n - 1)]
+        else:
+            u = (u - eps) / (1.0 - eps) * W
+            acc = 0.0
+            for j in range(a, b):
+                acc += w[perm[j]]
+                if u < acc:
+                    pick = perm[j]
+                    break
+        vrl[t], weight[t] = pick, W / ((1.0 - eps) * w[pick] + eps * W / n)
 
 
 @njit(cache=True, parallel=True)
 def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode, target,
-                  patience, todo, seed, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight):
+                  patience, todo, seed, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight,
+                  eps=0.0):
     """Refine and draw every slice s with todo[s] (its rows order[starts[s]:starts[s+1]],
     λ = 1/n_s, base Nρ_s), the slices in parallel on the host's cores (each writes only its
     own rows of the outputs and draws from its own stream, so the result does not depend on
@@ -326,12 +337,12 @@ def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode
         if todo[s]:
             _refine_slice(A, xi2, order[starts[s]:starts[s + 1]], rho[s], zero, kappa, debiased,
                           floor, mode, target, patience, seed, s, perm[s], bounds[s], K, U, I, c,
-                          v_trace, v_unc, w_out[s], vrl[s], weight[s])
+                          v_trace, v_unc, w_out[s], vrl[s], weight[s], eps)
 
 
 @njit(cache=True)
 def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target, patience, seed,
-                  s, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight):
+                  s, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight, eps):
     N = A.shape[1]
     lam = np.full(rows.size, 1.0 / rows.size)
     B, w, q, x, e, inv, Xi, vt = local_table(A, xi2, rows, lam, kappa, debiased, floor)
@@ -347,4 +358,4 @@ def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target,
     k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho, vt, mode, target,
                                True, patience, state, perm, bounds, cost_out, I_out, trace)
     K[s], U[s], I[s], c[s] = k, u, i, cb
-    draw_representatives(w, perm, bounds, k, state, vrl, weight)
+    draw_representatives(w, perm, bounds, k, state, vrl, weight, eps)

@@ -13,6 +13,8 @@
     vrlcl bench rays                 BVH closest-hit and shadow-ray rates beside Embree's on the
                                      same incoherent rays, BVH build time
     vrlcl bench roulette SCENE       the gather's visibility roulette: rays per pair, wall x var
+    vrlcl bench defensive SCENE      the representatives' draw variance per defensive epsilon,
+                                     computed from a matrix of every pixel (heavy tails included)
     vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
     vrlcl bench workers SCENE        passes/s here and on local Dask clusters of 1, 2, ... workers,
                                      with the scatter, worker setup and per-pass merge costs
@@ -21,7 +23,7 @@ Without a reference, c falls back to the per-pixel variance of one pass: passes 
 random numbers, so for an unbiased estimator the sample variance over P passes estimates the MSE
 of one pass (the tests check separately that all methods converge to the same image). The
 measurements are in :mod:`vrlcl.experiments` (``convergence``, ``pairs``, ``geometry``,
-``transport``, ``scaling``); this module parses the arguments and prints the results. The Mitsuba 3 comparisons
+``transport``, ``scaling``, ``tails``); this module parses the arguments and prints the results. The Mitsuba 3 comparisons
 run in ``$VRLCL_MITSUBA_PYTHON`` (see :mod:`vrlcl.experiments.pairs`); without Mitsuba they are
 skipped with a one-line note.
 """
@@ -50,8 +52,14 @@ def add_parser(sub):
     c.add_argument("--slices", type=auto_or(int), default="auto")
     c.add_argument("--gather-k", type=positive(int), default=1,
                    help="samples per pair and part in the gather (default 1, the renderer's)")
+    c.add_argument("--defensive", type=float, default=None, metavar="EPS",
+                   help="the representatives' defensive mixture (default: the renderer's)")
+    c.add_argument("--near-field", type=auto_or(float), default=None, metavar="MFP",
+                   help="the gather's near field (default: the renderer's, auto)")
     c.add_argument("--methods", default="adaptive,unclustered",
-                   help="comma list of adaptive, unclustered, fixed:BETA")
+                   help="comma list of adaptive, unclustered, fixed:BETA, each optionally with "
+                        "@NAME=VALUE settings, e.g. adaptive@defensive=0 (names: "
+                        + ", ".join(cv.SPEC_SETTINGS) + ")")
     c.add_argument("--betas", help="comma list of fixed betas to sweep (Fig. 2), e.g. 5,10,20,50")
     c.add_argument("--reference", metavar="REF.exr",
                    help="converged VRL reference (`vrlcl reference SCENE --vrl`): c = pairs x MSE")
@@ -78,6 +86,17 @@ def add_parser(sub):
                    "the baseline (default 0,0.5,1,2)")
     o.add_argument("--passes", type=positive(int), default=12)
     o.add_argument("--method", default="adaptive", choices=["adaptive", "fixed", "unclustered"])
+    d = bs.add_parser("defensive", help="the representatives' draw variance per defensive "
+                      "epsilon, computed from a sample matrix of every pixel per pass")
+    _scene_args(d)
+    d.add_argument("--eps", default="0,0.05,0.1,0.2,0.3", help="epsilons, comma-separated; the "
+                   "first is the baseline (default 0,0.05,0.1,0.2,0.3)")
+    d.add_argument("--passes", type=positive(int), default=3, help="passes per seed (default 3)")
+    d.add_argument("--seeds", type=positive(int), default=2, help="renders (default 2)")
+    d.add_argument("--method", default="adaptive", choices=["adaptive", "fixed"])
+    d.add_argument("--beta", type=positive(float), help="VRL undersampling for --method fixed")
+    d.add_argument("--json")
+    d.add_argument("--device")
     t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
                       "and equal-time efficiency against Mitsuba 3 volpath")
     t.add_argument("scenes", nargs="*", help="names in scenes/tests (default: all with references)")
@@ -137,7 +156,9 @@ def _cmd_convergence(args):
         res = cv.convergence(scene, methods, passes=args.passes, repeats=args.repeats,
                              reference=ref, device=args.device, progress=False, client=client,
                              vrls=args.vrls, alpha=alpha, slices=args.slices,
-                             gather_k=args.gather_k)
+                             gather_k=args.gather_k,
+                             **{k: v for k, v in (("defensive", args.defensive),
+                                                  ("near_field", args.near_field)) if v is not None})
     rows = cv.speedups(res)
     w, h = scene.camera.width, scene.camera.height
     chosen = res["adaptive"]["slicing"][0] if res.get("adaptive", {}).get("slicing") else {}
@@ -293,6 +314,41 @@ def _cmd_roulette(args):
     return 0
 
 
+def _cmd_defensive(args):
+    import numpy as np
+    from ..experiments import tails
+    from ..integrator import Renderer, Settings
+    try:
+        eps = [float(x) for x in args.eps.split(",") if x.strip()]
+    except ValueError:
+        raise VrlclError(f"--eps: not a list of numbers: '{args.eps}'") from None
+    if not eps or not all(0 <= e < 1 for e in eps):
+        raise VrlclError("--eps: every epsilon must be in [0, 1)")
+    runs = []
+    for k in range(args.seeds):
+        r = Renderer(_load(args), Settings(method=args.method, beta=args.beta, seed=k,
+                                           components=("vrl",)), device=args.device)
+        runs.append(tails.draw_variance(r, eps, passes=args.passes))
+    v_draw = np.concatenate([x["v_draw"] for x in runs])
+    v_trace = np.concatenate([x["v_trace"] for x in runs])
+    v_int = np.concatenate([x["v_int_unclustered"] for x in runs])
+    total = v_draw + v_trace[:, None]
+    print(f"{args.scene}, {args.method}, VRL layer, {args.seeds} seed(s) x {args.passes} passes; "
+          f"per pass and pixel (image mean): V_trace {v_trace.mean():.4g}, unclustered V_int "
+          f"{v_int.mean():.4g}")
+    print(f"{'eps':>6} {'V_draw':>11} {'V_pass':>11} {'gain':>6}  per pass (gain = V_pass at "
+          f"eps = {eps[0]:g} / here; the draw costs the same)")
+    for j, e in enumerate(eps):
+        per = total[:, 0] / total[:, j]
+        print(f"{e:6g} {v_draw[:, j].mean():11.4g} {total[:, j].mean():11.4g} "
+              f"{total[:, 0].sum() / total[:, j].sum():6.2f}  {' '.join(f'{x:.2f}' for x in per)}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"scene": args.scene, "eps": eps, "v_draw": v_draw.tolist(),
+                       "v_trace": v_trace.tolist(), "v_int_unclustered": v_int.tolist()}, f, indent=1)
+    return 0
+
+
 def _cmd_transport(args):
     names = args.scenes or transport.reference_scene_names()
     res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats)
@@ -335,5 +391,5 @@ def _cmd_workers(args):
 
 def run(args):
     return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
-            "roulette": _cmd_roulette, "transport": _cmd_transport,
+            "roulette": _cmd_roulette, "transport": _cmd_transport, "defensive": _cmd_defensive,
             "workers": _cmd_workers}[args.bench](args)

@@ -39,6 +39,14 @@ def add_parser(sub):
                    help="gather: Russian roulette on the shadow ray of a connection whose "
                         "unoccluded contribution is below TAU x the pixel's mean (default 0.5; "
                         "0 traces every one; unbiased either way)")
+    r.add_argument("--defensive", type=float, default=0.2, metavar="EPS",
+                   help="draw each cluster's representative from the defensive mixture (1 - EPS) x "
+                        "column weights + EPS x uniform, so that no weight exceeds cluster size / "
+                        "EPS (default %(default)s; 0: the paper's draw; unbiased either way)")
+    r.add_argument("--near-field", type=auto_or(float), default="auto", metavar="MFP",
+                   help="evaluate the VRLs within MFP mean free paths of a pixel's eye chain "
+                        "exactly, outside the clusters (default auto: chosen with the slices by "
+                        "the pilot; 0: none; unbiased either way)")
     r.add_argument("--direct-samples", type=auto_or(int), default=1,
                    help="light samples per pixel and pass in the direct layer (default 1), or "
                         "auto: chosen per pass from the measured variance and time of each layer")
@@ -73,6 +81,7 @@ def run(args):
     settings = integrator.Settings(method=args.method, vrls=args.vrls, slices=args.slices,
                                    alpha=args.alpha, beta=args.beta, seed=args.seed,
                                    gather_k=args.gather_k, visibility_rr=args.visibility_rr,
+                                   defensive=args.defensive, near_field=args.near_field,
                                    direct_samples=args.direct_samples,
                                    residual_samples=args.residual_samples,
                                    components=tuple(c.strip() for c in args.components.split(",") if c.strip()))

@@ -37,17 +37,38 @@ REFERENCE_SEED = 900_001        # seeds of references and of measured renders ne
 METRICS = ("c", "c_var", "wall", "wall_var")
 
 
+# settings a method spec may change with "@NAME=VALUE" (the ones a comparison varies per method)
+SPEC_SETTINGS = {"defensive": float, "near_field": lambda v: v if v == "auto" else float(v),
+                 "visibility_rr": float, "gather_k": int,
+                 "debiased_cost": lambda v: {"1": True, "true": True, "0": False, "false": False}[v.lower()]}
+
+
 def parse_method(spec):
-    """'adaptive' | 'unclustered' | 'fixed:BETA' -> (method, beta)."""
-    if spec.startswith("fixed:"):
+    """'adaptive' | 'unclustered' | 'fixed:BETA', each optionally followed by '@NAME=VALUE'
+    settings (e.g. 'adaptive@defensive=0.1', names from SPEC_SETTINGS) ->
+    (method, beta, {name: value})."""
+    base, *extra = spec.split("@")
+    overrides = {}
+    for item in extra:
+        name, _, value = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if name not in SPEC_SETTINGS:
+            raise VrlclError(f"method '{spec}': unknown setting '{name}' (choose from "
+                             f"{', '.join(SPEC_SETTINGS)})")
         try:
-            beta = float(spec.split(":", 1)[1])
+            overrides[name] = SPEC_SETTINGS[name](value.strip())
+        except (KeyError, ValueError):
+            raise VrlclError(f"method '{spec}': bad value for {name}: '{value}'") from None
+    if base.startswith("fixed:"):
+        try:
+            beta = float(base.split(":", 1)[1])
         except ValueError:
             raise VrlclError(f"method '{spec}': fixed:BETA wants a number") from None
-        return "fixed", beta
-    if spec in ("adaptive", "unclustered"):
-        return spec, None
-    raise VrlclError(f"unknown method '{spec}' (adaptive, unclustered or fixed:BETA)")
+        return "fixed", beta, overrides
+    if base in ("adaptive", "unclustered"):
+        return base, None, overrides
+    raise VrlclError(f"unknown method '{spec}' (adaptive, unclustered or fixed:BETA, "
+                     f"optionally with @NAME=VALUE)")
 
 
 def paper_alpha(scene_path):
@@ -149,22 +170,22 @@ def convergence(scene, methods, passes=8, repeats=3, reference=None, device=None
     pass first, so the first render's seconds do not include kernel compiles (only its seconds
     depend on it)."""
     parsed = [(spec, *parse_method(spec)) for spec in methods]
-    runs = [(spec, method, beta, seed + rep) for spec, method, beta in parsed
-            for rep in range(repeats)]
+    runs = [(spec, method, beta, seed + rep, {**settings, **extra})
+            for spec, method, beta, extra in parsed for rep in range(repeats)]
     if client is not None:
         if callback is not None:
             raise VrlclError("convergence: a callback needs the renders in this process (no client)")
         scene_f, ref_f = client.scatter([scene, reference], broadcast=True, hash=False)
         futures = [client.submit(measure_render, scene_f, method, beta, s, passes, ref_f, device,
-                                 warmup, settings, pure=False) for _, method, beta, s in runs]
+                                 warmup, st, pure=False) for _, method, beta, s, st in runs]
         measured = client.gather(futures)
     else:
         from ..cl import DeviceContext
         dctx = device if isinstance(device, DeviceContext) else DeviceContext.shared(device)
         measured = []
-        for spec, method, beta, s in runs:
+        for spec, method, beta, s, st in runs:
             m, r = measure_render(scene, method, beta, s, passes, reference, dctx, warmup,
-                                  settings, progress=progress, keep=True)
+                                  st, progress=progress, keep=True)
             measured.append(m)
             if callback is not None:
                 callback(spec, s - seed, r)
@@ -309,8 +330,9 @@ def render_to_work(scene, method, works, device=None, progress=None, seed=2000, 
     preprocessing"). A budget ends at the first pass that reaches it, so the work used can
     exceed it by up to one pass; the returned counts are exact."""
     from ..integrator import Renderer, Settings
-    m, beta = parse_method(method)
-    r = Renderer(scene, Settings(method=m, beta=beta, seed=seed, components=("vrl",), **settings),
+    m, beta, extra = parse_method(method)
+    r = Renderer(scene, Settings(method=m, beta=beta, seed=seed, components=("vrl",),
+                                 **{**settings, **extra}),
                  device=device)
     out, done = [], 0
     for w in sorted(works):

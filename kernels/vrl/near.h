@@ -1,0 +1,84 @@
+/* The near field of a pixel (issue 11; ALGORITHM.md C.2's heavy tails).
+ *
+ * A VRL that passes close to where a pixel's eye chain enters a medium (an eye segment's origin)
+ * or to its surface end x_s can carry most of that pixel's light, while the slice's
+ * representative rows, elsewhere, barely see it: the clustered draw then picks it rarely with a
+ * weight ~W_C/w_l, and the pass' images are heavy-tailed. Such pairs are taken out of the
+ * clusters and evaluated exactly, every pass, with weight 1: a pixel sums its near VRLs (a
+ * deterministic set) plus the clustered estimate over the others, whose draws of a near VRL count
+ * 0. Both parts are unbiased, so the sum is.
+ *
+ * nearness = (σt,max · d)², d the distance from VRL l's segment to the pixel's closest anchor in
+ * the VRL's medium (its eye segments' origins, x_s), σt,max the largest channel of that medium's
+ * σt (1/scene unit): d in mean free paths, squared; INFINITY when no anchor lies in the medium.
+ * A pair is near when nearness < near2 = (near_field)².
+ *
+ * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/lighttrace.py near_geometry):
+ * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float), then per
+ * group of PAIR_LANES consecutive VRLs (sorted along a space-filling curve) a bounding sphere
+ * cx, cy, cz, radius and the group's largest 1/σt,max. Lanes: PAIR_LANES VRLs at once
+ * (common/lanes.h); the gather's list entries and its sweep over every VRL both go through
+ * near_lanes, so a pair gets the same answer in both; the sphere test only skips groups that
+ * cannot be near (its radius has a margin for rounding). */
+#pragma once
+#include "common/lanes.h"
+#include "common/scene.h"
+
+/* Squared distance per lane from point p to the segments o + t·d, t ∈ [0, len]. */
+ALWAYS_INLINE lfloat near_dist2(float3 p, LVec o, LVec d, lfloat len)
+{
+    lfloat rx = (lfloat)(p.x) - o.x, ry = (lfloat)(p.y) - o.y, rz = (lfloat)(p.z) - o.z;
+    lfloat t = rx * d.x + ry * d.y + rz * d.z;
+    t = lane_min(lane_max(t, lane_f(0.0f)), len);
+    rx = rx - t * d.x;
+    ry = ry - t * d.y;
+    rz = rz - t * d.z;
+    return rx * rx + ry * ry + rz * rz;
+}
+
+/* The nearness of VRL idx[i] to the pixel (segs, eh), per lane. */
+ALWAYS_INLINE lfloat nearness_lanes(__global const float* geo, int stride, const int* idx,
+                                    __global const EyeSegment* segs, const EyeHit* eh)
+{
+    LaneF f[9];
+    for (int k = 0; k < 9; ++k)
+        for (int i = 0; i < PAIR_LANES; ++i) f[k].a[i] = geo[k * stride + idx[i]];
+    LVec o = {f[0].v, f[1].v, f[2].v}, d = {f[3].v, f[4].v, f[5].v};
+    lfloat best = lane_f(INFINITY);
+    for (int j = 0; j < eh->nseg; ++j) {
+        EyeSegment sg = segs[j];
+        lfloat d2 = near_dist2((float3)(sg.ox, sg.oy, sg.oz), o, d, f[6].v);
+        best = lane_sel((f[8].v == lane_f((float)sg.medium)) & (d2 < best), d2, best);
+    }
+    if (eh->shape >= 0 && eh->medium >= 0) {
+        lfloat d2 = near_dist2((float3)(eh->px, eh->py, eh->pz), o, d, f[6].v);
+        best = lane_sel((f[8].v == lane_f((float)eh->medium)) & (d2 < best), d2, best);
+    }
+    return best * f[7].v;
+}
+
+/* Mask (-1 / 0) per lane: is VRL idx[i] near the pixel? */
+ALWAYS_INLINE lint near_lanes(__global const float* geo, int stride, const int* idx,
+                              __global const EyeSegment* segs, const EyeHit* eh, float near2)
+{
+    return nearness_lanes(geo, stride, idx, segs, eh) < lane_f(near2);
+}
+
+/* Can any VRL of group g be near the pixel? (its sphere against every anchor, any medium) */
+ALWAYS_INLINE int near_group_maybe(__global const float* geo, int stride, int g,
+                                   __global const EyeSegment* segs, const EyeHit* eh, float r)
+{
+    float3 c = (float3)(geo[9 * stride + g], geo[10 * stride + g], geo[11 * stride + g]);
+    float reach = geo[12 * stride + g] + r * geo[13 * stride + g];
+    float reach2 = reach * reach;
+    for (int j = 0; j < eh->nseg; ++j) {
+        float3 q = (float3)(segs[j].ox, segs[j].oy, segs[j].oz) - c;
+        if (q.x * q.x + q.y * q.y + q.z * q.z < reach2) return 1;
+    }
+    if (eh->shape >= 0 && eh->medium >= 0) {
+        float3 q = (float3)(eh->px, eh->py, eh->pz) - c;
+        if (q.x * q.x + q.y * q.y + q.z * q.z < reach2) return 1;
+    }
+    return 0;
+}
+
