@@ -102,14 +102,37 @@ def test_cli_reference_then_bench_against_it(tmp_path):
     out = tmp_path / "bench"
     p = _cli("bench", "convergence", SCENE, *common, "--vrls", "60", "--slices", "12",
              "--passes", "2", "--repeats", "2", "--betas", "4", "--reference", str(ref),
-             "--out", str(out))
+             "--methods", "adaptive,adaptive@defensive=0@near_field=0", "--out", str(out))
     assert p.returncode == 0, p.stderr
     assert "fixed:4" in p.stdout and "(5 passes)" in p.stdout
     data = json.loads((out / "results.json").read_text())
-    assert set(data["speedups"]) == {"adaptive", "unclustered", "fixed:4"}
+    assert set(data["speedups"]) == {"adaptive", "adaptive@defensive=0@near_field=0", "unclustered",
+                                     "fixed:4"}
     for spec, raw in data["raw"].items():
         assert len(raw["c"]) == len(raw["c_var"]) == 2 and all(np.isfinite(raw["c"]))
     assert (out / "table.md").is_file() and (out / "speedups.png").stat().st_size > 5000
+
+
+def test_method_specs_carry_settings_into_the_renders():
+    assert cv.parse_method("adaptive@defensive=0.1@near_field=auto") == (
+        "adaptive", None, {"defensive": 0.1, "near_field": "auto"})
+    assert cv.parse_method("fixed:8@gather_k=2") == ("fixed", 8.0, {"gather_k": 2})
+    res = cv.convergence(_scene(), ["adaptive@near_field=0"], passes=1, repeats=1, vrls=40)
+    assert list(res) == ["adaptive@near_field=0"]
+
+
+def test_cli_bench_variance_reports_the_expected_speed_up(tmp_path):
+    """vrlcl bench variance on a small scene: one row per ε, finite expected convergence
+    constants, and the unclustered baseline; the JSON has every pass' terms."""
+    out = tmp_path / "v.json"
+    p = _cli("bench", "variance", SCENE, "-D", "res=16", "--eps", "0,0.2", "--passes", "1",
+             "--seeds", "1", "--json", str(out))
+    assert p.returncode == 0, p.stderr
+    assert "speed-up pairs" in p.stdout and "unclustered V" in p.stdout
+    data = json.loads(out.read_text())
+    assert [r["eps"] for r in data["rows"]] == [0.0, 0.2]
+    assert all(np.isfinite(r["c_pairs"]) and r["c_pairs"] > 0 for r in data["rows"])
+    assert data["unclustered"]["work"] > 0
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -118,6 +141,9 @@ def test_cli_reference_then_bench_against_it(tmp_path):
     (["reference", SCENE, "--vrl", "-o", "x.png"], ".exr"),
     (["bench", "convergence", SCENE, "--reference", "nope.exr"], "nope.exr"),
     (["bench", "convergence", SCENE, "--betas", "five"], "fixed:five"),
+    (["bench", "convergence", SCENE, "--methods", "adaptive@bogus=1"], "unknown setting 'bogus'"),
+    (["bench", "convergence", SCENE, "--methods", "adaptive@defensive=x"], "bad value"),
+    (["bench", "variance", SCENE, "--eps", "0,1.5"], "--eps"),
 ])
 def test_bad_experiment_input_is_one_line_exit_2(args, needle):
     p = _cli(*args)

@@ -13,8 +13,9 @@
     vrlcl bench rays                 BVH closest-hit and shadow-ray rates beside Embree's on the
                                      same incoherent rays, BVH build time
     vrlcl bench roulette SCENE       the gather's visibility roulette: rays per pair, wall x var
-    vrlcl bench defensive SCENE      the representatives' draw variance per defensive epsilon,
-                                     computed from a matrix of every pixel (heavy tails included)
+    vrlcl bench variance SCENE       the clustered pass' expected variance per defensive epsilon,
+                                     computed from a matrix of every pixel (heavy tails included),
+                                     and its convergence constant against unclustered
     vrlcl bench transport [NAMES]    test scenes vs Mitsuba 3: mean difference, efficiency
     vrlcl bench workers SCENE        passes/s here and on local Dask clusters of 1, 2, ... workers,
                                      with the scatter, worker setup and per-pass merge costs
@@ -86,11 +87,13 @@ def add_parser(sub):
                    "the baseline (default 0,0.5,1,2)")
     o.add_argument("--passes", type=positive(int), default=12)
     o.add_argument("--method", default="adaptive", choices=["adaptive", "fixed", "unclustered"])
-    d = bs.add_parser("defensive", help="the representatives' draw variance per defensive "
-                      "epsilon, computed from a sample matrix of every pixel per pass")
+    d = bs.add_parser("variance", help="the clustered pass' expected variance per defensive "
+                      "epsilon (a sample matrix of every pixel per pass) and its convergence "
+                      "constant against unclustered")
     _scene_args(d)
     d.add_argument("--eps", default="0,0.05,0.1,0.2,0.3", help="epsilons, comma-separated; the "
                    "first is the baseline (default 0,0.05,0.1,0.2,0.3)")
+    d.add_argument("--near-field", type=auto_or(float), default="auto", metavar="MFP")
     d.add_argument("--passes", type=positive(int), default=3, help="passes per seed (default 3)")
     d.add_argument("--seeds", type=positive(int), default=2, help="renders (default 2)")
     d.add_argument("--method", default="adaptive", choices=["adaptive", "fixed"])
@@ -314,39 +317,38 @@ def _cmd_roulette(args):
     return 0
 
 
-def _cmd_defensive(args):
-    import numpy as np
+def _cmd_variance(args):
     from ..experiments import tails
-    from ..integrator import Renderer, Settings
     try:
         eps = [float(x) for x in args.eps.split(",") if x.strip()]
     except ValueError:
         raise VrlclError(f"--eps: not a list of numbers: '{args.eps}'") from None
     if not eps or not all(0 <= e < 1 for e in eps):
         raise VrlclError("--eps: every epsilon must be in [0, 1)")
-    runs = []
-    for k in range(args.seeds):
-        r = Renderer(_load(args), Settings(method=args.method, beta=args.beta, seed=k,
-                                           components=("vrl",)), device=args.device)
-        runs.append(tails.draw_variance(r, eps, passes=args.passes))
-    v_draw = np.concatenate([x["v_draw"] for x in runs])
-    v_trace = np.concatenate([x["v_trace"] for x in runs])
-    v_int = np.concatenate([x["v_int_unclustered"] for x in runs])
-    total = v_draw + v_trace[:, None]
-    print(f"{args.scene}, {args.method}, VRL layer, {args.seeds} seed(s) x {args.passes} passes; "
-          f"per pass and pixel (image mean): V_trace {v_trace.mean():.4g}, unclustered V_int "
-          f"{v_int.mean():.4g}")
-    print(f"{'eps':>6} {'V_draw':>11} {'V_pass':>11} {'gain':>6}  per pass (gain = V_pass at "
-          f"eps = {eps[0]:g} / here; the draw costs the same)")
-    for j, e in enumerate(eps):
-        per = total[:, 0] / total[:, j]
-        print(f"{e:6g} {v_draw[:, j].mean():11.4g} {total[:, j].mean():11.4g} "
-              f"{total[:, 0].sum() / total[:, j].sum():6.2f}  {' '.join(f'{x:.2f}' for x in per)}")
+    res = tails.expected_efficiency(lambda: _load(args), eps, passes=args.passes, seeds=args.seeds,
+                                    device=args.device, method=args.method, beta=args.beta,
+                                    near_field=args.near_field)
+    u = res["unclustered"]
+    sl = ", ".join(f"{i['chosen_slices']} slices / near {i['chosen_near_field']:g}" for i in res["slicing"])
+    print(f"{args.scene}, {args.method}, VRL layer, {args.seeds} seed(s) x {args.passes} passes "
+          f"({sl}); expected per-pass variance, image mean: V_trace {res['v_trace']:.4g}; "
+          f"unclustered V {u['v_pass']:.4g}, {u['work'] / 1e6:.3f} M pairs, {u['wall']:.3f} s")
+    print(f"{'eps':>6} {'V_draw':>11} {'V_pass':>11} {'gain':>6} {'pairs x V':>11} {'wall x V':>11} "
+          f"{'speed-up pairs':>15} {'speed-up wall':>14}   (gain: V_pass at eps = {eps[0]:g} / "
+          "here; speed-ups over unclustered)")
+    for row in res["rows"]:
+        print(f"{row['eps']:6g} {row['v_draw']:11.4g} {row['v_pass']:11.4g} "
+              f"{res['rows'][0]['v_pass'] / row['v_pass']:6.2f} {row['c_pairs']:11.4g} "
+              f"{row['c_wall']:11.4g} {row['speedup_pairs']:15.2f} {row['speedup_wall']:14.2f}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"scene": args.scene, "eps": eps, "v_draw": v_draw.tolist(),
-                       "v_trace": v_trace.tolist(), "v_int_unclustered": v_int.tolist()}, f, indent=1)
+            json.dump({"scene": args.scene, **res}, f, indent=1, default=_jsonable)
     return 0
+
+
+def _jsonable(x):
+    import numpy as np
+    return x.tolist() if isinstance(x, np.ndarray) else float(x)
 
 
 def _cmd_transport(args):
@@ -391,5 +393,5 @@ def _cmd_workers(args):
 
 def run(args):
     return {"convergence": _cmd_convergence, "pairs": _cmd_pairs, "rays": _cmd_rays,
-            "roulette": _cmd_roulette, "transport": _cmd_transport, "defensive": _cmd_defensive,
+            "roulette": _cmd_roulette, "transport": _cmd_transport, "variance": _cmd_variance,
             "workers": _cmd_workers}[args.bench](args)

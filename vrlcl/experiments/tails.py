@@ -1,4 +1,4 @@
-"""The representatives' draw variance, computed rather than sampled (``vrlcl bench defensive``).
+"""The representatives' draw variance, computed rather than sampled (``vrlcl bench variance``).
 
 A clustered pixel i sums, over the clusters C of its slice, one representative r ~ p_l with
 weight 1/p_r times a fresh estimate F̂_ir [§9, C.2]. Given the pass' VRLs and clusters, the
@@ -59,13 +59,14 @@ def draw_variance(renderer, eps_list, passes=4):
     Returns {"eps", "v_draw" (passes × ε), "v_trace" (passes,), "v_int_unclustered" (passes,),
     "peak_share" (passes × ε: the largest pixel's share of the image's V_draw), "work" (passes,:
     the pass' pairs, a matrix pair counted as prep_cost gather pairs), "wall" (passes,: its
-    seconds)}. The full matrices are not part of a pass and are in neither."""
+    seconds), "unclustered_work" (passes,: N × the pixels with work)}. The full matrices are not
+    part of a pass and are in neither."""
     r = renderer
     s = r.settings
     P = r.width * r.height
     pixels = np.arange(P, dtype=np.int32)
     entry = np.where(r.slice_id.reshape(-1) >= 0, r.slice_id.reshape(-1), r.num_slices)
-    v_draw, v_trace, v_unc, peak, work, wall = [], [], [], [], [], []
+    v_draw, v_trace, v_unc, peak, work, wall, work_unc = [], [], [], [], [], [], []
     for _ in range(passes):
         k = r.film.passes
         st = r.render_pass()
@@ -92,9 +93,47 @@ def draw_variance(renderer, eps_list, passes=4):
         v_draw.append(per_pixel.mean(axis=1))
         work.append(st.n_prep * r.prep_cost + st.n_rend)
         wall.append(st.wall)
+        work_unc.append(N * int(r.eye.gather_mask().sum()))
         peak.append(per_pixel.max(axis=1) / np.maximum(per_pixel.sum(axis=1), 1e-300))
         v_trace.append(float(np.maximum(pixel_trace_variance(A, xi2), 0.0).mean()))
         v_unc.append(float(r.kappa * xi2.sum(axis=1).mean()))
     return {"eps": list(map(float, eps_list)), "v_draw": np.array(v_draw), "v_trace": np.array(v_trace),
             "v_int_unclustered": np.array(v_unc), "peak_share": np.array(peak),
-            "work": np.array(work), "wall": np.array(wall)}
+            "work": np.array(work), "wall": np.array(wall), "unclustered_work": np.array(work_unc)}
+
+
+def expected_efficiency(scene_factory, eps_list, passes=3, seeds=2, device=None, **settings):
+    """Per ε, the expected per-pass variance V_pass = V_draw + V_trace (image mean, from
+    :func:`draw_variance`, ``seeds`` renders × ``passes`` passes, default settings otherwise)
+    and the expected convergence constants c = pairs × V_pass and wall × V_pass, beside an
+    unclustered render's (V_trace + κΣξ², N pairs per pixel with work, its pass seconds timed
+    in the same run): ``vrlcl bench variance``. ``scene_factory()`` makes a fresh scene. Returns
+    {"rows": [{eps, v_draw, v_pass, c_pairs, c_wall, speedup_pairs, speedup_wall}], "unclustered":
+    {...}, "runs": [draw_variance results], "slicing": [each render's slicing_info]}."""
+    from ..integrator import Renderer, Settings
+    runs, slicings = [], []
+    for k in range(seeds):
+        r = Renderer(scene_factory(), Settings(seed=k, components=("vrl",), **settings), device=device)
+        runs.append(draw_variance(r, eps_list, passes=passes))
+        slicings.append(r.slicing_info)
+    cat = {key: np.concatenate([x[key] for x in runs]) for key in
+           ("v_draw", "v_trace", "v_int_unclustered", "work", "wall", "unclustered_work")}
+    u = Renderer(scene_factory(), Settings(seed=0, method="unclustered", components=("vrl",)),
+                 device=device)
+    u.render_pass()                                     # warm-up: first-launch compiles
+    u_wall = float(np.median([u.render_pass().wall for _ in range(2)]))
+    v_u = cat["v_trace"] + cat["v_int_unclustered"]
+    c_u_pairs = float(np.mean(cat["unclustered_work"] * v_u))
+    c_u_wall = float(u_wall * np.mean(v_u))
+    rows = []
+    for j, e in enumerate(eps_list):
+        v = cat["v_draw"][:, j] + cat["v_trace"]
+        c_pairs, c_wall = float(np.mean(cat["work"] * v)), float(np.mean(cat["wall"] * v))
+        rows.append({"eps": float(e), "v_draw": float(cat["v_draw"][:, j].mean()),
+                     "v_pass": float(v.mean()), "c_pairs": c_pairs, "c_wall": c_wall,
+                     "speedup_pairs": c_u_pairs / c_pairs, "speedup_wall": c_u_wall / c_wall,
+                     "per_pass_gain": (cat["v_draw"][:, 0] + cat["v_trace"]) / v})
+    return {"rows": rows, "runs": runs, "slicing": slicings,
+            "unclustered": {"v_pass": float(v_u.mean()), "c_pairs": c_u_pairs, "c_wall": c_u_wall,
+                            "wall": u_wall, "work": float(cat["unclustered_work"].mean())},
+            "v_trace": float(cat["v_trace"].mean())}
