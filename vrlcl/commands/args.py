@@ -32,24 +32,25 @@ def define(text):
     return k.strip(), v
 
 
-def positive(kind):
+def positive(kind, zero=False):
+    """A number > 0 (``zero``: >= 0)."""
     def conv(text):
         try:
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not a number: '{text}'")
-        if v <= 0:
-            raise argparse.ArgumentTypeError(f"must be positive: '{text}'")
+        if not (v >= 0 if zero else v > 0) or v != v or v in (float("inf"), float("-inf")):
+            raise argparse.ArgumentTypeError(f"must be {'0 or more' if zero else 'positive'}: '{text}'")
         return v
     return conv
 
 
-def auto_or(kind):
-    """'auto' or a positive number."""
-    conv_positive = positive(kind)
+def auto_or(kind, zero=False):
+    """'auto' or a positive number (``zero``: or 0)."""
+    conv_number = positive(kind, zero)
 
     def conv(text):
-        return "auto" if text.strip().lower() == "auto" else conv_positive(text)
+        return "auto" if text.strip().lower() == "auto" else conv_number(text)
     return conv
 
 

@@ -55,7 +55,7 @@ def add_parser(sub):
                    help="samples per pair and part in the gather (default 1, the renderer's)")
     c.add_argument("--defensive", type=float, default=None, metavar="EPS",
                    help="the representatives' defensive mixture (default: the renderer's)")
-    c.add_argument("--near-field", type=auto_or(float), default=None, metavar="MFP",
+    c.add_argument("--near-field", type=auto_or(float, zero=True), default=None, metavar="MFP",
                    help="the gather's near field (default: the renderer's, auto)")
     c.add_argument("--methods", default="adaptive,unclustered",
                    help="comma list of adaptive, unclustered, fixed:BETA, each optionally with "
@@ -93,7 +93,10 @@ def add_parser(sub):
     _scene_args(d)
     d.add_argument("--eps", default="0,0.05,0.1,0.2,0.3", help="epsilons, comma-separated; the "
                    "first is the baseline (default 0,0.05,0.1,0.2,0.3)")
-    d.add_argument("--near-field", type=auto_or(float), default="auto", metavar="MFP")
+    d.add_argument("--near-field", type=auto_or(float, zero=True), default="auto", metavar="MFP")
+    d.add_argument("--alpha", default="auto", help="a number, auto (default) or paper")
+    d.add_argument("--slices", type=auto_or(int), default="auto")
+    d.add_argument("--gather-k", type=positive(int), default=1)
     d.add_argument("--passes", type=positive(int), default=3, help="passes per seed (default 3)")
     d.add_argument("--seeds", type=positive(int), default=2, help="renders (default 2)")
     d.add_argument("--method", default="adaptive", choices=["adaptive", "fixed"])
@@ -151,8 +154,7 @@ def _cmd_convergence(args):
     for m in methods:
         cv.parse_method(m)
     methods = list(dict.fromkeys(methods + ["unclustered"]))
-    alpha = (cv.paper_alpha(args.scene) if args.alpha == "paper" else
-             auto_or(float)(args.alpha) if isinstance(args.alpha, str) else args.alpha)
+    alpha = _alpha(args)
     ref = cv.read_reference(args.reference) if args.reference else None
     from ..workers import client_from_args
     with client_from_args(args) as client:
@@ -317,6 +319,12 @@ def _cmd_roulette(args):
     return 0
 
 
+def _alpha(args):
+    """--alpha: a number, auto, or paper (the paper's for its scenes)."""
+    return (cv.paper_alpha(args.scene) if args.alpha == "paper" else
+            auto_or(float)(args.alpha) if isinstance(args.alpha, str) else args.alpha)
+
+
 def _cmd_variance(args):
     from ..experiments import tails
     try:
@@ -327,7 +335,8 @@ def _cmd_variance(args):
         raise VrlclError("--eps: every epsilon must be in [0, 1)")
     res = tails.expected_efficiency(lambda: _load(args), eps, passes=args.passes, seeds=args.seeds,
                                     device=args.device, method=args.method, beta=args.beta,
-                                    near_field=args.near_field)
+                                    near_field=args.near_field, alpha=_alpha(args),
+                                    slices=args.slices, gather_k=args.gather_k)
     u = res["unclustered"]
     sl = ", ".join(f"{i['chosen_slices']} slices / near {i['chosen_near_field']:g}" for i in res["slicing"])
     print(f"{args.scene}, {args.method}, VRL layer, {args.seeds} seed(s) x {args.passes} passes "

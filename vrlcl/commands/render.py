@@ -43,7 +43,7 @@ def add_parser(sub):
                    help="draw each cluster's representative from the defensive mixture (1 - EPS) x "
                         "column weights + EPS x uniform, so that no weight exceeds cluster size / "
                         "EPS (default %(default)s; 0: the paper's draw; unbiased either way)")
-    r.add_argument("--near-field", type=auto_or(float), default="auto", metavar="MFP",
+    r.add_argument("--near-field", type=auto_or(float, zero=True), default="auto", metavar="MFP",
                    help="evaluate the VRLs within MFP mean free paths of a pixel's eye chain "
                         "exactly, outside the clusters (default auto: chosen with the slices by "
                         "the pilot; 0: none; unbiased either way)")

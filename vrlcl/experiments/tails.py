@@ -118,8 +118,8 @@ def expected_efficiency(scene_factory, eps_list, passes=3, seeds=2, device=None,
         slicings.append(r.slicing_info)
     cat = {key: np.concatenate([x[key] for x in runs]) for key in
            ("v_draw", "v_trace", "v_int_unclustered", "work", "wall", "unclustered_work")}
-    u = Renderer(scene_factory(), Settings(seed=0, method="unclustered", components=("vrl",)),
-                 device=device)
+    u = Renderer(scene_factory(), Settings(seed=0, method="unclustered", components=("vrl",),
+                                           gather_k=settings.get("gather_k", 1)), device=device)
     u.render_pass()                                     # warm-up: first-launch compiles
     u_wall = float(np.median([u.render_pass().wall for _ in range(2)]))
     v_u = cat["v_trace"] + cat["v_int_unclustered"]
