@@ -251,7 +251,7 @@ class Renderer:
     PILOT_PASSES = 2            # pilot passes that choose the slice count
     PILOT_SPLITS = 1            # fit/held-out splits of a pilot's rows per candidate slicing
     PILOT_TIE = 0.1             # predicted c this close to the lowest counts as a tie
-    NEAR_CANDIDATES = (0.0, 0.5, 1.0, 2.0, 3.0)   # near fields the pilot tries, mean free paths
+    NEAR_CANDIDATES = (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 3.0)  # near fields the pilot tries, in MFP
     NEAR_PILOT_SLICES = 16      # the slicing at which the pilot chooses the near field
 
     def _choose_slices(self):
@@ -356,12 +356,13 @@ class Renderer:
                     axis=0))
             return costs[S, r][0]
         # near field first, at a middle slicing (the tails it removes dominate every slicing's
-        # prediction), then the slice count at that near field
+        # prediction), then the slice count at that near field; within PILOT_TIE of the lowest
+        # c the smallest near field (the fewest exact pairs) and the coarsest slicing: the
+        # predictions of neighbours differ by less than their spread between pilot seeds
+        # (~10 %), and a coarser slicing has the cheaper matrix and rests on more rows
         mid = min(candidates, key=lambda S: abs(np.log2(S) - np.log2(self.NEAR_PILOT_SLICES)))
-        r_best = min(nears, key=lambda r: (predict(mid, r), r))
-        # the coarsest slicing within PILOT_TIE of the lowest c: the predictions of neighbouring
-        # counts differ by less than their spread between pilot seeds (~10 %), and a coarser
-        # slicing has the cheaper matrix and rests on more rows
+        low = min(predict(mid, r) for r in nears)
+        r_best = min(r for r in nears if predict(mid, r) <= (1.0 + self.PILOT_TIE) * low)
         low = min(predict(S, r_best) for S in candidates)
         S_best = min(S for S in candidates if predict(S, r_best) <= (1.0 + self.PILOT_TIE) * low)
         best = (S_best, r_best)
