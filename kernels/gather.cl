@@ -84,15 +84,24 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
             for (int i = 0; i < c; ++i)
                 if (!nm.a[i]) TAKE(cand[i], list_weight[a + j0 + i], 0);
         }
-        /* the near VRLs, weight 1: groups of PAIR_LANES whose bounding sphere may be near */
+        /* the near VRLs, weight 1: groups of PAIR_LANES, and groups of those, whose bounding
+         * spheres may be near */
         if (near2 > 0.0f) {
             float r = sqrt(near2);
-            for (int g = 0; g * PAIR_LANES < num_vrls; ++g) {
-                if (!near_group_maybe(near_geo, near_stride, g, mysegs, &eh, r)) continue;
-                for (int i = 0; i < PAIR_LANES; ++i) cand[i] = g * PAIR_LANES + i;
-                nm.v = near_lanes(near_geo, near_stride, cand, mysegs, &eh, near2);
-                for (int i = 0; i < PAIR_LANES; ++i)
-                    if (nm.a[i] && cand[i] < num_vrls) TAKE(cand[i], 1.0f, 1);
+            int groups = (num_vrls + PAIR_LANES - 1) / PAIR_LANES;
+            for (int sg = 0; sg * NEAR_SUPER < groups; ++sg) {
+                if (!near_sphere_maybe(near_geo, near_stride, NEAR_SUPER_ROW, sg, mysegs, &eh, r))
+                    continue;
+                int g1 = (sg + 1) * NEAR_SUPER < groups ? (sg + 1) * NEAR_SUPER : groups;
+                for (int g = sg * NEAR_SUPER; g < g1; ++g) {
+                    if (!near_sphere_maybe(near_geo, near_stride, NEAR_GROUP_ROW, g, mysegs, &eh, r))
+                        continue;
+                    for (int i = 0; i < PAIR_LANES; ++i) cand[i] = g * PAIR_LANES + i;
+                    nm.v = nearness_of(near_load(near_geo, near_stride, g * PAIR_LANES), mysegs,
+                                       &eh) < lane_f(near2);
+                    for (int i = 0; i < PAIR_LANES; ++i)
+                        if (nm.a[i] && cand[i] < num_vrls) TAKE(cand[i], 1.0f, 1);
+                }
             }
         }
 #undef TAKE

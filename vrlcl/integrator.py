@@ -356,13 +356,14 @@ class Renderer:
                     axis=0))
             return costs[S, r][0]
         # near field first, at a middle slicing (the tails it removes dominate every slicing's
-        # prediction), then the slice count at that near field; within PILOT_TIE of the lowest
-        # c the smallest near field (the fewest exact pairs) and the coarsest slicing: the
-        # predictions of neighbours differ by less than their spread between pilot seeds
-        # (~10 %), and a coarser slicing has the cheaper matrix and rests on more rows
+        # prediction), then the slice count at that near field: the coarsest slicing within
+        # PILOT_TIE of the lowest c (the predictions of neighbouring counts differ by less than
+        # their spread between pilot seeds, ~10 %, and a coarser slicing has the cheaper matrix
+        # and rests on more rows). A smaller near field within the tie was tried and not kept:
+        # on the glass it chose 0.5 where the lowest c was at 2–3 (bench variance 4.7 against
+        # 8.0 × unclustered).
         mid = min(candidates, key=lambda S: abs(np.log2(S) - np.log2(self.NEAR_PILOT_SLICES)))
-        low = min(predict(mid, r) for r in nears)
-        r_best = min(r for r in nears if predict(mid, r) <= (1.0 + self.PILOT_TIE) * low)
+        r_best = min(nears, key=lambda r: (predict(mid, r), r))
         low = min(predict(S, r_best) for S in candidates)
         S_best = min(S for S in candidates if predict(S, r_best) <= (1.0 + self.PILOT_TIE) * low)
         best = (S_best, r_best)

@@ -224,7 +224,7 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     held |= fit & (np.bincount(rs[held], minlength=S) == 0)[rs]
     me = np.bincount(rs[held], minlength=S)
     lam = 1.0 / np.maximum(me, 1)[:, None]
-    Ae, Xe, re = A[held], xi2[held], rs[held]
+    Ae, re = A[held], rs[held]
     g2 = (per_slice(held, A * A) + (kappa - 1.0) * per_slice(held, xi2)) * lam
     Xi = per_slice(held, xi2) * lam
     # ‖S_C‖²_λ per cluster: S_iC = Σ_{l∈C} Â_il for every held-out row i of the slice

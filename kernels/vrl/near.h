@@ -16,7 +16,8 @@
  * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/lighttrace.py near_geometry):
  * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float), then per
  * group of PAIR_LANES consecutive VRLs (sorted along a space-filling curve) a bounding sphere
- * cx, cy, cz, radius and the group's largest 1/σt,max. Lanes: PAIR_LANES VRLs at once
+ * cx, cy, cz, radius and the group's largest 1/σt,max, then the same per NEAR_SUPER groups.
+ * Lanes: PAIR_LANES VRLs at once
  * (common/lanes.h); the gather's list entries and its sweep over every VRL both go through
  * near_lanes, so a pair gets the same answer in both; the sphere test only skips groups that
  * cannot be near (its radius has a margin for rounding). */
@@ -36,25 +37,50 @@ ALWAYS_INLINE lfloat near_dist2(float3 p, LVec o, LVec d, lfloat len)
     return rx * rx + ry * ry + rz * rz;
 }
 
-/* The nearness of VRL idx[i] to the pixel (segs, eh), per lane. */
-ALWAYS_INLINE lfloat nearness_lanes(__global const float* geo, int stride, const int* idx,
-                                    __global const EyeSegment* segs, const EyeHit* eh)
+/* PAIR_LANES VRLs' near-field geometry: segment o + t·d, t ∈ [0, len]; σt,max²; medium. */
+typedef struct { LVec o, d; lfloat len, st2, medium; } NearLanes;
+
+/* The geometry of VRLs idx[i] (any indices) ... */
+ALWAYS_INLINE NearLanes near_gather(__global const float* geo, int stride, const int* idx)
 {
     LaneF f[9];
     for (int k = 0; k < 9; ++k)
         for (int i = 0; i < PAIR_LANES; ++i) f[k].a[i] = geo[k * stride + idx[i]];
-    LVec o = {f[0].v, f[1].v, f[2].v}, d = {f[3].v, f[4].v, f[5].v};
+    NearLanes v = {{f[0].v, f[1].v, f[2].v}, {f[3].v, f[4].v, f[5].v}, f[6].v, f[7].v, f[8].v};
+    return v;
+}
+
+/* ... and of VRLs l0 … l0 + PAIR_LANES − 1 (the same values, loaded as vectors). */
+ALWAYS_INLINE NearLanes near_load(__global const float* geo, int stride, int l0)
+{
+    __global const float* p = geo + l0;
+    NearLanes v = {{vload8(0, p), vload8(0, p + stride), vload8(0, p + 2 * stride)},
+                   {vload8(0, p + 3 * stride), vload8(0, p + 4 * stride), vload8(0, p + 5 * stride)},
+                   vload8(0, p + 6 * stride), vload8(0, p + 7 * stride), vload8(0, p + 8 * stride)};
+    return v;
+}
+
+/* The nearness of each lane's VRL to the pixel (segs, eh). */
+ALWAYS_INLINE lfloat nearness_of(NearLanes v, __global const EyeSegment* segs, const EyeHit* eh)
+{
     lfloat best = lane_f(INFINITY);
     for (int j = 0; j < eh->nseg; ++j) {
         EyeSegment sg = segs[j];
-        lfloat d2 = near_dist2((float3)(sg.ox, sg.oy, sg.oz), o, d, f[6].v);
-        best = lane_sel((f[8].v == lane_f((float)sg.medium)) & (d2 < best), d2, best);
+        lfloat d2 = near_dist2((float3)(sg.ox, sg.oy, sg.oz), v.o, v.d, v.len);
+        best = lane_sel((v.medium == lane_f((float)sg.medium)) & (d2 < best), d2, best);
     }
     if (eh->shape >= 0 && eh->medium >= 0) {
-        lfloat d2 = near_dist2((float3)(eh->px, eh->py, eh->pz), o, d, f[6].v);
-        best = lane_sel((f[8].v == lane_f((float)eh->medium)) & (d2 < best), d2, best);
+        lfloat d2 = near_dist2((float3)(eh->px, eh->py, eh->pz), v.o, v.d, v.len);
+        best = lane_sel((v.medium == lane_f((float)eh->medium)) & (d2 < best), d2, best);
     }
-    return best * f[7].v;
+    return best * v.st2;
+}
+
+/* The nearness of VRL idx[i] to the pixel, per lane. */
+ALWAYS_INLINE lfloat nearness_lanes(__global const float* geo, int stride, const int* idx,
+                                    __global const EyeSegment* segs, const EyeHit* eh)
+{
+    return nearness_of(near_gather(geo, stride, idx), segs, eh);
 }
 
 /* Mask (-1 / 0) per lane: is VRL idx[i] near the pixel? */
@@ -64,12 +90,12 @@ ALWAYS_INLINE lint near_lanes(__global const float* geo, int stride, const int* 
     return nearness_lanes(geo, stride, idx, segs, eh) < lane_f(near2);
 }
 
-/* Can any VRL of group g be near the pixel? (its sphere against every anchor, any medium) */
-ALWAYS_INLINE int near_group_maybe(__global const float* geo, int stride, int g,
-                                   __global const EyeSegment* segs, const EyeHit* eh, float r)
+/* Can any VRL of the sphere at row `row`, column g, be near the pixel? (every anchor, any medium) */
+ALWAYS_INLINE int near_sphere_maybe(__global const float* geo, int stride, int row, int g,
+                                    __global const EyeSegment* segs, const EyeHit* eh, float r)
 {
-    float3 c = (float3)(geo[9 * stride + g], geo[10 * stride + g], geo[11 * stride + g]);
-    float reach = geo[12 * stride + g] + r * geo[13 * stride + g];
+    float3 c = (float3)(geo[row * stride + g], geo[(row + 1) * stride + g], geo[(row + 2) * stride + g]);
+    float reach = geo[(row + 3) * stride + g] + r * geo[(row + 4) * stride + g];
     float reach2 = reach * reach;
     for (int j = 0; j < eh->nseg; ++j) {
         float3 q = (float3)(segs[j].ox, segs[j].oy, segs[j].oz) - c;
@@ -81,4 +107,3 @@ ALWAYS_INLINE int near_group_maybe(__global const float* geo, int stride, int g,
     }
     return 0;
 }
-
