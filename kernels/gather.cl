@@ -12,7 +12,8 @@
  * near2 > 0 (clustered passes with a near field, vrl/near.h): the list's entries whose VRL is near
  * the pixel count 0, and the pixel adds every near VRL of the pass' num_vrls with weight 1;
  * counts[1] counts both, counts[3] += the near pairs. near_geo: the VRLs' geometry for the test
- * (vrl/near.h), rows of near_stride floats. near2 = 0: the list alone (unclustered lists hold every VRL already).
+ * (vrl/near.h), rows of near_stride floats. near2 = 0: the list alone (unclustered lists hold
+ * every VRL already).
  * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl): one pair per VRL and pixel either way. */
 #include "vrl/near.h"
 #include "vrl/pair.h"

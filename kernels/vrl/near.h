@@ -17,10 +17,11 @@
  * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float), then per
  * group of PAIR_LANES consecutive VRLs (sorted along a space-filling curve) a bounding sphere
  * cx, cy, cz, radius and the group's largest 1/σt,max, then the same per NEAR_SUPER groups.
- * Lanes: PAIR_LANES VRLs at once
- * (common/lanes.h); the gather's list entries and its sweep over every VRL both go through
- * near_lanes, so a pair gets the same answer in both; the sphere test only skips groups that
- * cannot be near (its radius has a margin for rounding). */
+ *
+ * Lanes: PAIR_LANES VRLs at once (common/lanes.h). The gather's list entries (near_gather) and
+ * its sweep over every VRL (near_load) load the same values and go through the same
+ * nearness_of, with float contraction off, so a pair gets the same answer in both. The sphere
+ * test only skips groups that cannot be near (its radius has a margin for rounding). */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
@@ -28,6 +29,7 @@
 /* Squared distance per lane from point p to the segments o + t·d, t ∈ [0, len]. */
 ALWAYS_INLINE lfloat near_dist2(float3 p, LVec o, LVec d, lfloat len)
 {
+#pragma OPENCL FP_CONTRACT OFF
     lfloat rx = (lfloat)(p.x) - o.x, ry = (lfloat)(p.y) - o.y, rz = (lfloat)(p.z) - o.z;
     lfloat t = rx * d.x + ry * d.y + rz * d.z;
     t = lane_min(lane_max(t, lane_f(0.0f)), len);
@@ -63,6 +65,7 @@ ALWAYS_INLINE NearLanes near_load(__global const float* geo, int stride, int l0)
 /* The nearness of each lane's VRL to the pixel (segs, eh). */
 ALWAYS_INLINE lfloat nearness_of(NearLanes v, __global const EyeSegment* segs, const EyeHit* eh)
 {
+#pragma OPENCL FP_CONTRACT OFF
     lfloat best = lane_f(INFINITY);
     for (int j = 0; j < eh->nseg; ++j) {
         EyeSegment sg = segs[j];
