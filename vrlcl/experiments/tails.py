@@ -54,8 +54,9 @@ def pixel_trace_variance(A, xi2):
 
 
 def draw_variance(renderer, eps_list, passes=4):
-    """Render ``passes`` passes with ``renderer`` (adaptive or fixed, VRL layer) and measure, per
-    pass, the image-mean V_draw(ε) for every ε in ``eps_list`` and V_trace on that pass' clusters.
+    """Render ``passes`` passes with ``renderer`` (adaptive or fixed, VRL layer), after one
+    uncounted warm-up pass, and measure, per pass, the image-mean V_draw(ε) for every ε in
+    ``eps_list`` and V_trace on that pass' clusters.
     Returns {"eps", "v_draw" (passes × ε), "v_trace" (passes,), "v_int_unclustered" (passes,),
     "peak_share" (passes × ε: the largest pixel's share of the image's V_draw), "work" (passes,:
     the pass' pairs, a matrix pair counted as prep_cost gather pairs), "wall" (passes,: its
@@ -66,6 +67,7 @@ def draw_variance(renderer, eps_list, passes=4):
     P = r.width * r.height
     pixels = np.arange(P, dtype=np.int32)
     entry = np.where(r.slice_id.reshape(-1) >= 0, r.slice_id.reshape(-1), r.num_slices)
+    r.render_pass()                 # warm-up, not measured: a first launch may compile kernels
     v_draw, v_trace, v_unc, peak, work, wall, work_unc = [], [], [], [], [], [], []
     for _ in range(passes):
         k = r.film.passes
