@@ -12,8 +12,9 @@
  * near2 > 0 (clustered passes with a near field, vrl/near.h): the list's entries whose VRL is near
  * the pixel count 0, and the pixel adds every near VRL of the pass' num_vrls with weight 1;
  * counts[1] counts both, counts[3] += the near pairs. near_geo: the VRLs' geometry for the test
- * (vrl/near.h), rows of near_stride floats. near2 = 0: the list alone (unclustered lists hold
- * every VRL already).
+ * (vrl/near.h), rows of near_stride floats; near_mask: per NEAR_TILE² tile of the width-wide
+ * image, near_words words whose bits name the VRLs that may be near it (near_tiles.cl), the only
+ * ones the sweep tests. near2 = 0: the list alone (unclustered lists hold every VRL already).
  * RNG stream (seed, pass | pixel, STREAM_GATHER, vrl): one pair per VRL and pixel either way. */
 #include "vrl/near.h"
 #include "vrl/pair.h"
@@ -50,6 +51,7 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                      __global const int* list_vrl, __global const float* list_weight,
                      uint seed, uint pass, int kvv, int kvs, float rr_tau, float near2,
                      int num_vrls, __global const float* near_geo, int near_stride,
+                     __global const uint* near_mask, int near_words, int width,
                      __global float* rgb, __global int* counts)
 {
     int pix = get_global_id(0);
@@ -85,23 +87,19 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
             for (int i = 0; i < c; ++i)
                 if (!nm.a[i]) TAKE(cand[i], list_weight[a + j0 + i], 0);
         }
-        /* the near VRLs, weight 1: groups of PAIR_LANES, and groups of those, whose bounding
-         * spheres may be near */
+        /* the near VRLs, weight 1: the groups of PAIR_LANES VRLs that the pixel's tile may be
+         * near, tested exactly */
         if (near2 > 0.0f) {
-            float r = sqrt(near2);
-            int groups = (num_vrls + PAIR_LANES - 1) / PAIR_LANES;
-            for (int sg = 0; sg * NEAR_SUPER < groups; ++sg) {
-                if (!near_sphere_maybe(near_geo, near_stride, NEAR_SUPER_ROW, sg, mysegs, &eh, r))
-                    continue;
-                int g1 = (sg + 1) * NEAR_SUPER < groups ? (sg + 1) * NEAR_SUPER : groups;
-                for (int g = sg * NEAR_SUPER; g < g1; ++g) {
-                    if (!near_sphere_maybe(near_geo, near_stride, NEAR_GROUP_ROW, g, mysegs, &eh, r))
-                        continue;
-                    for (int i = 0; i < PAIR_LANES; ++i) cand[i] = g * PAIR_LANES + i;
-                    nm.v = nearness_of(near_load(near_geo, near_stride, g * PAIR_LANES), mysegs,
-                                       &eh) < lane_f(near2);
+            int tile = (pix / width) / NEAR_TILE * ((width + NEAR_TILE - 1) / NEAR_TILE)
+                       + (pix % width) / NEAR_TILE;
+            __global const uint* tm = near_mask + (size_t)tile * near_words;
+            for (int wd = 0; wd < near_words; ++wd) {
+                uint bits = tm[wd];
+                for (int l0 = wd * 32; bits != 0u; l0 += PAIR_LANES, bits >>= PAIR_LANES) {
+                    if (!(bits & ((1u << PAIR_LANES) - 1u))) continue;
+                    nm.v = nearness_of(near_load(near_geo, near_stride, l0), mysegs, &eh) < lane_f(near2);
                     for (int i = 0; i < PAIR_LANES; ++i)
-                        if (nm.a[i] && cand[i] < num_vrls) TAKE(cand[i], 1.0f, 1);
+                        if (nm.a[i] && l0 + i < num_vrls) TAKE(l0 + i, 1.0f, 1);
                 }
             }
         }

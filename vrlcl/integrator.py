@@ -29,7 +29,8 @@ from .errors import VrlclError
 from .eyepass import EyePass
 from .film import Film
 from .gather import Gather
-from .lighttrace import LightTracer, near_geometry
+from .lighttrace import LightTracer
+from .nearfield import NearField
 from .matrix import SampleMatrix
 from .progress import Progress
 from .residual import Residual
@@ -199,6 +200,8 @@ class Renderer:
         self.lights = LightTracer(self.dctx, self.dscene) if vrl else None
         self.matrix = SampleMatrix(self.dctx, self.dscene, self.eye) if vrl else None
         self.gather = Gather(self.dctx, self.dscene, self.eye) if vrl else None
+        self.near = (NearField(self.dctx, self.eye, [m.sigma_t.max() for m in scene.media])
+                     if vrl and settings.method != "unclustered" else None)
         self.direct = DirectLighting(self.dctx, self.dscene, self.eye) if "direct" in comps else None
         self.residual = Residual(self.dctx, self.dscene, self.eye) if "residual" in comps else None
         self.allocator = SampleAllocator({name: getattr(settings, f"{name}_samples")
@@ -338,8 +341,9 @@ class Renderer:
             buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
             rng = np.random.default_rng([s.seed, k, 0xC1])
             rows, _, _ = sampler.pick(max(1.0, P / (finest * 2 * slicing.R_MIN)), rng)
+            self.near.set_vrls(vrls)
             A, xi2, nearness = self.matrix.evaluate(buf, len(vrls), rows, s.seed, k, s.k_vv, s.k_vs,
-                                                    self._near_geometry(vrls))
+                                                    self.near.geometry)
             pilots.append((A.astype(np.float64), xi2.astype(np.float64), nearness, rows, len(vrls), rng))
         self.matrix.nonfinite = 0
         if not pilots:
@@ -371,11 +375,6 @@ class Renderer:
                     predicted_c={f"{S}@{r:g}": float(c) for (S, r), (c, _) in costs.items()},
                     clusters_per_pixel=float(costs[best][1]))
         return levels[best[0]], best[1]
-
-    def _near_geometry(self, vrls):
-        """(device buffer, stride) of the VRLs' geometry for the near-field test (vrl/near.h)."""
-        geo, stride = near_geometry(vrls, [m.sigma_t.max() for m in self.scene.media])
-        return read_only_buffer(self.dctx.ctx, geo, np.float32), stride
 
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
@@ -440,9 +439,11 @@ class Renderer:
         with clock.host("light_tracing"):
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
             N = len(vrls)
+            self.last_vrls = vrls           # this pass' VRLs (structured array of dtypes.VRL)
             if N:
                 self._vrl_buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
-                self._near_geo = self._near_geometry(vrls)
+                if self.near is not None:
+                    self.near.set_vrls(vrls)
         st.vrls = N
         if N == 0 or s.method == "unclustered":
             return N, None, None
@@ -456,8 +457,10 @@ class Renderer:
                     np.zeros(P, np.int32), self.alpha, rng, num_slices=1)
                 row_slice[:] = -1
         st.rows = len(rows)
-        pm = self.matrix.enqueue(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs, self._near_geo)
+        pm = self.matrix.enqueue(self._vrl_buf, N, rows, seed, k, s.k_vv, s.k_vs, self.near.geometry)
         clock.device("matrix", pm.event)
+        if self.near_field > 0:             # the tiles' near candidates, while the host clusters
+            clock.device("near_field", self.near.enqueue_tiles(self.near_field))
         return N, pm, (rng, row_slice, sizes)
 
     def _vrl_gather(self, seed, k, clock, st, N, pm, prep):
@@ -495,8 +498,7 @@ class Renderer:
             self.last_clustering = c
         p = self.gather.enqueue(self._vrl_buf, self._pixel_list, offsets, list_vrl, list_weight,
                                 seed, k, s.gather_k, s.gather_k, s.visibility_rr,
-                                near_field=self.near_field if pm is not None else 0.0, num_vrls=N,
-                                near_geo=self._near_geo)
+                                near=self.near if pm is not None and self.near_field > 0 else None)
         clock.device("gather", p.event)
         return p
 

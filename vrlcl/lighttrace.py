@@ -10,7 +10,7 @@ import numpy as np
 import pyopencl as cl
 
 from .cl.device import launch
-from .cl.dtypes import ENUMS, PAIR_LANES, VRL
+from .cl.dtypes import VRL
 
 log = logging.getLogger("vrlcl")
 PILOT_SEED_OFFSET = 0x9E3779B9
@@ -62,7 +62,7 @@ class LightTracer:
 
 def spatial_order(vrls):
     """The VRLs sorted along a Morton curve of their midpoints (deterministic), so that groups of
-    PAIR_LANES consecutive VRLs are compact for the near-field test (kernels/vrl/near.h). The
+    PAIR_LANES consecutive VRLs are compact for the near-field sweep (vrlcl/nearfield.py). The
     order changes which random numbers a VRL gets, not what a pass estimates."""
     if len(vrls) < 2:
         return vrls
@@ -75,45 +75,3 @@ def spatial_order(vrls):
         for axis in range(3):
             code |= ((q[:, axis] >> bit) & 1) << (3 * bit + axis)
     return vrls[np.argsort(code, kind="stable")]
-
-
-def near_geometry(vrls, sigma_t_max):
-    """The VRLs' geometry for the near-field test (kernels/vrl/near.h), structure of arrays:
-    (19, stride) float32; rows 0–8 per VRL: sx, sy, sz, dx, dy, dz, length, σt,max² of its
-    medium, medium (as a float), stride = len(vrls) rounded up to PAIR_LANES (padding: medium -1,
-    never near); rows 9–13 per group g of PAIR_LANES consecutive VRLs (columns 0 … stride/8 − 1):
-    the centre and radius of a sphere around the group's segments (radius with a rounding
-    margin) and the group's largest 1/σt,max; rows 14–18 the same per NEAR_SUPER groups.
-    ``sigma_t_max``: per medium index, the largest channel of its σt."""
-    n = len(vrls)
-    stride = max(PAIR_LANES, -(-n // PAIR_LANES) * PAIR_LANES)
-    geo = np.zeros((ENUMS["NEAR_ROWS"], stride), np.float32)
-    geo[8] = -1.0
-    if n:
-        for k, f in enumerate(("sx", "sy", "sz", "dx", "dy", "dz", "length")):
-            geo[k, :n] = vrls[f]
-        med = vrls["medium"]
-        st = np.asarray(sigma_t_max, np.float64)[np.maximum(med, 0)]
-        geo[7, :n] = np.where(med >= 0, st ** 2, 0.0)
-        geo[8, :n] = med
-        a = np.stack([vrls["sx"], vrls["sy"], vrls["sz"]], 1).astype(np.float64)
-        b = a + vrls["length"][:, None] * np.stack([vrls["dx"], vrls["dy"], vrls["dz"]], 1)
-        ends = np.concatenate([a, b])                                   # (2n, 3)
-        inv = np.where((med >= 0) & (st > 0), 1.0 / np.where(st > 0, st, 1.0), 0.0)
-        for row, size in ((ENUMS["NEAR_GROUP_ROW"], PAIR_LANES),
-                          (ENUMS["NEAR_SUPER_ROW"], PAIR_LANES * ENUMS["NEAR_SUPER"])):
-            group = np.concatenate([np.arange(n), np.arange(n)]) // size
-            G = -(-n // size)
-            lo = np.full((G, 3), np.inf)
-            hi = np.full((G, 3), -np.inf)
-            np.minimum.at(lo, group, ends)
-            np.maximum.at(hi, group, ends)
-            centre = 0.5 * (lo + hi)
-            radius = np.zeros(G)
-            np.maximum.at(radius, group, np.linalg.norm(ends - centre[group], axis=1))
-            inv_g = np.zeros(G)
-            np.maximum.at(inv_g, np.arange(n) // size, inv)
-            geo[row:row + 3, :G] = centre.T
-            geo[row + 3, :G] = radius * (1.0 + 1e-4) + 1e-6 * (1.0 + np.abs(centre).max(axis=1))
-            geo[row + 4, :G] = inv_g * (1.0 + 1e-4)
-    return geo, stride

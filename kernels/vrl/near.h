@@ -13,15 +13,14 @@
  * σt (1/scene unit): d in mean free paths, squared; INFINITY when no anchor lies in the medium.
  * A pair is near when nearness < near2 = (near_field)².
  *
- * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/lighttrace.py near_geometry):
- * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float), then per
- * group of PAIR_LANES consecutive VRLs (sorted along a space-filling curve) a bounding sphere
- * cx, cy, cz, radius and the group's largest 1/σt,max, then the same per NEAR_SUPER groups.
+ * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/nearfield.py near_geometry):
+ * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float).
  *
  * Lanes: PAIR_LANES VRLs at once (common/lanes.h). The gather's list entries (near_gather) and
  * its sweep over every VRL (near_load) load the same values and go through the same
- * nearness_of, with float contraction off, so a pair gets the same answer in both. The sphere
- * test only skips groups that cannot be near (its radius has a margin for rounding). */
+ * nearness_of, with float contraction off, so a pair gets the same answer in both. The sweep
+ * tests only the VRLs that near_tiles.cl found may be near the pixel's tile: a conservative
+ * filter, so that every near pair is found. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
@@ -91,22 +90,4 @@ ALWAYS_INLINE lint near_lanes(__global const float* geo, int stride, const int* 
                               __global const EyeSegment* segs, const EyeHit* eh, float near2)
 {
     return nearness_lanes(geo, stride, idx, segs, eh) < lane_f(near2);
-}
-
-/* Can any VRL of the sphere at row `row`, column g, be near the pixel? (every anchor, any medium) */
-ALWAYS_INLINE int near_sphere_maybe(__global const float* geo, int stride, int row, int g,
-                                    __global const EyeSegment* segs, const EyeHit* eh, float r)
-{
-    float3 c = (float3)(geo[row * stride + g], geo[(row + 1) * stride + g], geo[(row + 2) * stride + g]);
-    float reach = geo[(row + 3) * stride + g] + r * geo[(row + 4) * stride + g];
-    float reach2 = reach * reach;
-    for (int j = 0; j < eh->nseg; ++j) {
-        float3 q = (float3)(segs[j].ox, segs[j].oy, segs[j].oz) - c;
-        if (q.x * q.x + q.y * q.y + q.z * q.z < reach2) return 1;
-    }
-    if (eh->shape >= 0 && eh->medium >= 0) {
-        float3 q = (float3)(eh->px, eh->py, eh->pz) - c;
-        if (q.x * q.x + q.y * q.y + q.z * q.z < reach2) return 1;
-    }
-    return 0;
 }

@@ -31,9 +31,9 @@ ENUMS = {
     "NO_MEDIUM": -1, "NO_INDEX": -1,
     # VRLs one work-item evaluates at once in vector lanes (kernels/common/lanes.h, float8)
     "PAIR_LANES": 8,
-    # the near-field geometry (vrlcl/lighttrace.py near_geometry, kernels/vrl/near.h): its rows
-    # of group spheres (PAIR_LANES VRLs) and outer spheres (NEAR_SUPER groups), 5 rows each
-    "NEAR_GROUP_ROW": 9, "NEAR_SUPER_ROW": 14, "NEAR_SUPER": 8, "NEAR_ROWS": 19,
+    # the near field (vrlcl/nearfield.py, kernels/vrl/near.h): rows of its VRL geometry, and the
+    # side in pixels of the tiles whose anchors near_tiles.cl bounds
+    "NEAR_ROWS": 9, "NEAR_TILE": 8,
 }
 PAIR_LANES = ENUMS["PAIR_LANES"]
 

@@ -77,7 +77,7 @@ def draw_variance(renderer, eps_list, passes=4):
             continue
         N = st.vrls
         A, xi2, nearness = r.matrix.evaluate(r._vrl_buf, N, pixels, s.seed, FULL_MATRIX_PASS + k,
-                                             s.k_vv, s.k_vs, r._near_geo)
+                                             s.k_vv, s.k_vs, r.near.geometry)
         A, xi2 = A.astype(np.float64), xi2.astype(np.float64)
         bad = ~(np.isfinite(A) & np.isfinite(xi2))
         A[bad], xi2[bad] = 0.0, 0.0
