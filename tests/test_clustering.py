@@ -595,3 +595,71 @@ def test_draw_variance_formula_matches_enumeration_and_is_unbiased_in_noisy_entr
                                         kappa, perm, bounds, 3, w, [eps])[0] for _ in range(M)])
         se = est.std(axis=0, ddof=1) / np.sqrt(M)
         assert np.all(np.abs(est.mean(axis=0) - truth) <= Z5 * se)
+
+
+# ---------------------------------------------------------------------------------------------
+# §11's cost counted as the gather spends it: lane batches and near pairs
+# ---------------------------------------------------------------------------------------------
+
+def _work_direct(K, near, lane, L=8):
+    n = K + np.asarray(near, float)
+    return float(np.mean(n + lane * L * np.ceil(n / L)) / (1.0 + lane))
+
+
+def test_gather_work_counts_lane_batches_and_near_pairs():
+    from vrlcl.clustering.refine import gather_work
+    assert np.array_equal(gather_work(np.zeros(3), 0.0, 8, np.empty(20)), np.arange(20.0))
+    assert np.array_equal(gather_work(np.zeros(0), 0.0, 8, np.empty(5)), np.arange(5.0))
+    near = np.array([0.0, 2.0, 3.0, 7.0])
+    for lane in (0.0, 0.7, 1.0, 8.0):
+        w = gather_work(near, lane, 8, np.empty(30))
+        assert np.allclose(w, [_work_direct(k, near, lane) for k in range(30)], rtol=1e-12)
+        assert np.all(np.diff(w) >= 0)                  # non-decreasing: the exit bound holds
+    # full batches cost their pairs: K + n a multiple of 8 on every row
+    assert np.isclose(gather_work(np.array([0.0]), 1.0, 8, np.empty(17))[16], 16.0)
+    # a batch's lanes are paid whether full or not: 1 pair costs (1 + 8)/2 at lane 1
+    assert np.isclose(gather_work(np.array([0.0]), 1.0, 8, np.empty(2))[1], 4.5)
+
+
+def test_lane_cost_moves_the_stopping_rule_to_the_minimum_of_its_c():
+    """The split sequence does not depend on the cost; with work[K] the rule picks the arg-min
+    of (Nρ + work[K])·(V_trace + Σ U+I) along it, which lanes move to a full batch."""
+    from vrlcl.clustering.refine import gather_work
+    rng = np.random.default_rng(11)
+    A, xi2 = structured_matrix(rng, rows=8, groups=5, per_group=12, rel_noise=0.4)
+    zero = np.zeros(A.shape[1], bool)
+    local = LocalMatrix(A, xi2)
+    rho, N = 0.05, A.shape[1]
+    plain = refine_adaptive(local, zero, rho, np.random.default_rng(12), early_exit=False)
+    sig = np.array(plain.c_trace) / (N * rho + plain.K0 + np.arange(len(plain.c_trace)))
+    K_all = plain.K0 + np.arange(len(sig))
+    for lane in (0.0, 1.0, 4.0):
+        work = gather_work(np.array([0.0, 1.0]), lane, 8, np.empty(N + 2))
+        lanes = refine_adaptive(local, zero, rho, np.random.default_rng(12), early_exit=False,
+                                work=work)
+        c = (N * rho + work[K_all]) * sig
+        assert np.allclose(lanes.c_trace, c, rtol=1e-9)
+        assert lanes.K == K_all[int(np.argmin(c))]
+        if lane == 0.0:
+            assert lanes.K == plain.K or np.isclose(c.min(), c[K_all == plain.K][0])
+
+
+def test_cluster_pass_costs_near_pairs_and_lanes():
+    rng = np.random.default_rng(13)
+    N = 60
+    A, xi2, rs, sizes = make_pass(rng, N=N)
+    near = rng.integers(0, 4, len(rs)).astype(float)
+    for lane in (0.0, 1.0):
+        cl = cluster_pass(A, xi2, rs, sizes, N, rng=np.random.default_rng(14), near_counts=near,
+                          lane_cost=lane)
+        check_csr(cl, N)
+        for s in range(cl.num_slices):
+            rows = rs == s
+            rho = rows.sum() / sizes[s]
+            V = cl.v_trace[s] + cl.v_clust[s] + cl.v_int[s]
+            work = _work_direct(cl.clusters_per_slice[s], near[rows], lane)
+            assert np.isclose(cl.c[s], (N * rho + work) * V, rtol=1e-9)
+    with pytest.raises(ValueError):
+        cluster_pass(A, xi2, rs, sizes, N, near_counts=near[:-1])
+    with pytest.raises(ValueError):
+        cluster_pass(A, xi2, rs, sizes, N, lane_cost=-1.0)

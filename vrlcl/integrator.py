@@ -23,6 +23,7 @@ from . import imageio, slicing
 from .allocation import SampleAllocator
 from .cl import DeviceContext
 from .cl.device import read_only_buffer
+from .cl.dtypes import PAIR_LANES
 from .clustering import cluster_pass
 from .direct import DirectLighting
 from .errors import VrlclError
@@ -62,6 +63,10 @@ class Settings:
     near_field: object = "auto" # VRLs within this many mean free paths of a pixel's eye chain
                                 # are evaluated for it exactly, outside the clusters (vrl/near.h);
                                 # "auto": chosen with the slices by the pilot (C.3); 0: none
+    lane_cost: object = 0.5     # what a batch of PAIR_LANES gather lanes costs beyond its pairs'
+                                # own work, per PAIR_LANES pairs, in the stopping rule's cost
+                                # (§11; timed 0.4-1.0 on PoCL here); "auto": timed on the device
+                                # at setup (the image then depends on the timing); 0: pairs
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
     direct_samples: object = 1          # light samples per pixel and pass in the direct layer,
     residual_samples: object = 4        # residual paths per pixel and pass (caustics are
@@ -82,6 +87,7 @@ class Settings:
         if not 0 <= self.defensive < 1:
             raise VrlclError("--defensive must be in [0, 1)")
         for name, low, kind in (("slices", 1, int), ("alpha", 1, float), ("near_field", 0, float),
+                                ("lane_cost", 0, float),
                                 ("direct_samples", 1, int), ("residual_samples", 1, int)):
             v = getattr(self, name)
             if v != "auto":
@@ -239,7 +245,8 @@ class Renderer:
         if plan is not None:
             self._set_slicing(plan["slice_id"], plan["alpha"], plan["slicing"])
         else:
-            self._choose_slices()
+            self.lane_cost, lane_times = self._measure_lane_cost()
+            self._choose_slices(lane_times)
         self.setup_seconds["slices"] = time.perf_counter() - t0
 
     def plan(self):
@@ -257,7 +264,47 @@ class Renderer:
     NEAR_CANDIDATES = (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 3.0)  # near fields the pilot tries, in MFP
     NEAR_PILOT_SLICES = 16      # the slicing at which the pilot chooses the near field
 
-    def _choose_slices(self):
+    LANE_COST_MAX = 8.0         # the measured lane cost is clamped to [0, this]
+
+    def _measure_lane_cost(self):
+        """§11's cost in gather time: the gather evaluates a pixel's pairs PAIR_LANES at a time, and a batch costs
+        about the same whether its lanes are full or not, except for the per-pair work (shadow
+        rays). Timed here, on this scene and device: the gather of one pilot pass with lists of
+        0, 1 and L = PAIR_LANES VRLs on every 4th pixel (the others empty), the fastest of 3
+        launches each, T(n) − T(0) = a + b·n per pixel; lane = a / (L·b), the batch's own cost
+        per L pairs' work. Returns (lane, {"T0", "T1", "TL"} ms), or the setting and None."""
+        s = self.settings
+        if s.lane_cost != "auto":
+            return float(s.lane_cost), None
+        if "vrl" not in self.layers or s.method == "unclustered" or self.num_paths == 0:
+            return 0.0, None
+        L = PAIR_LANES
+        vrls = self.lights.trace(s.seed ^ 0x1A2E, self.PILOT_PASS, self.num_paths)
+        if len(vrls) < L:
+            return 0.0, None
+        ctx = self.dctx.ctx
+        self.eye.trace(s.seed ^ 0x1A2E, self.PILOT_PASS)
+        buf = read_only_buffer(ctx, vrls, vrls.dtype)
+        lists = np.ones(self.width * self.height, np.int32)
+        lists[::4] = 0
+        plist = read_only_buffer(ctx, lists, np.int32)
+        pick = np.linspace(0, len(vrls) - 1, L).astype(np.int32)   # spread (Morton order)
+        ms = {}
+        for _ in range(3):
+            for n in (0, 1, L):
+                p = self.gather.enqueue(buf, plist, np.array([0, n, n], np.int32), pick[:n],
+                                        np.ones(n, np.float32), s.seed, self.PILOT_PASS,
+                                        s.gather_k, s.gather_k, s.visibility_rr)
+                p.result()
+                t = 1e-6 * (p.event.profile.end - p.event.profile.start)
+                ms[n] = min(ms.get(n, np.inf), t)
+        self.gather.nonfinite = 0
+        b = (ms[L] - ms[1]) / (L - 1)
+        a = ms[1] - ms[0] - b
+        lane = self.LANE_COST_MAX if b <= 0 else float(np.clip(a / (L * b), 0.0, self.LANE_COST_MAX))
+        return lane, {"T0": ms[0], "T1": ms[1], f"T{L}": ms[L]}
+
+    def _choose_slices(self, lane_times=None):
         """Slices from the pixel-centre first hits (§6), once per render, and α. With
         ``slices`` "auto" the count is the one with the lowest convergence constant that the
         variance model predicts from a pilot pass (_pilot_slicing); with ``alpha`` "auto" every
@@ -279,7 +326,9 @@ class Renderer:
         alpha = None if s.alpha == "auto" else float(s.alpha)
         slices = None if s.slices == "auto" else int(s.slices)
         info = {"alpha": s.alpha, "slices": s.slices, "rows_per_slice": slicing.R_MIN,
-                "sliced_pixels": P}
+                "sliced_pixels": P, "lane_cost": self.lane_cost}
+        if lane_times is not None:
+            info["lane_cost_ms"] = lane_times
         near = None if s.near_field == "auto" else float(s.near_field)
         info["near_field"] = s.near_field
         clustered = "vrl" in self.layers and s.method != "unclustered" and self.num_paths > 0
@@ -305,6 +354,7 @@ class Renderer:
         self.num_slices = int(self.slice_id.max()) + 1 if (self.slice_id >= 0).any() else 0
         self._rows = slicing.RowSampler(self.slice_id, self.num_slices)
         self.slicing_info = dict(info)
+        self.lane_cost = float(info.get("lane_cost", 0.0))
         # the near field (vrl/near.h) of clustered passes, in mean free paths; 0: none
         self.near_field = float(info.get("chosen_near_field", 0.0)) if s.method != "unclustered" else 0.0
         self.eye.set_slices(self.slice_id)
@@ -355,7 +405,8 @@ class Renderer:
                 costs[S, r] = tuple(np.median(np.array([slicing.slicing_cost(
                     A, xi2, rows, levels[S], n, rng, alpha=alpha, prep_cost=self.prep_cost,
                     method=s.method, beta=s.beta, debiased=s.debiased_cost, kappa=self.kappa,
-                    defensive=s.defensive, near=nearness < r * r if r > 0 else None)
+                    defensive=s.defensive, near=nearness < r * r if r > 0 else None,
+                    lane_cost=self.lane_cost)
                     for A, xi2, nearness, rows, n, rng in pilots for _ in range(self.PILOT_SPLITS)]),
                     axis=0))
             return costs[S, r][0]
@@ -477,16 +528,19 @@ class Renderer:
         else:
             rng, row_slice, sizes = prep
             A, xi2, nearness = pm.result()
+            near_counts = None
             if self.near_field > 0:         # the gather evaluates the near pairs exactly
                 near = nearness < self.near_field ** 2
                 A[near] = 0.0
                 xi2[near] = 0.0
+                near_counts = near.sum(axis=1)
             need_fallback = self.eye.unsliced_work() > 0
             with clock.host("clustering"):
                 c = cluster_pass(A, xi2, row_slice, sizes, N, method=s.method, beta=s.beta,
                                  rng=rng, debiased=s.debiased_cost, need_fallback=need_fallback,
                                  kappa=self.kappa, prep_cost=self.prep_cost,
-                                 defensive=s.defensive)
+                                 defensive=s.defensive, near_counts=near_counts,
+                                 lane_cost=self.lane_cost)
             S = len(sizes)
             offsets, list_vrl, list_weight = c.offsets, c.vrl, c.weight
             # pairs counted on the device: pixels without an eye segment in a medium or a

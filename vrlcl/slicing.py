@@ -22,6 +22,7 @@ import heapq
 import numpy as np
 from numba import njit
 
+from .cl.dtypes import PAIR_LANES
 from .hostrng import next_u64
 
 __all__ = ["build_slices", "build_slice_levels", "slice_features", "RowSampler",
@@ -194,7 +195,8 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     fit = np.zeros(rs.size, bool)
     fit[order[rank < n_fit[rs[order]]]] = True
     c = cluster_pass(A[fit], xi2[fit], rs[fit], sizes, N, rng=rng, need_fallback=False,
-                     prep_cost=prep_cost, rho=rho, kappa=kappa, **cluster_kw)
+                     prep_cost=prep_cost, rho=rho, kappa=kappa,
+                     near_counts=None if near_count is None else near_count[fit], **cluster_kw)
     A, xi2 = np.asarray(A, np.float64), np.asarray(xi2, np.float64)
     debiased = cluster_kw.get("debiased", False)
     K = c.clusters_per_slice[:S].astype(np.int64)
@@ -251,10 +253,14 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
            else np.zeros(re.size))
     v_trace = np.maximum(np.bincount(re, row, S) * lam[:, 0], 0.0)
     V = np.where(me > 0, v_trace + cost.sum(axis=1), 0.0)
-    per_pixel = N * rho * prep_cost + K
+    # a pixel's gather work: its K draws and near pairs in lanes (refine.gather_work), the mean
+    # over the slice's rows
+    n_i = K[rs] + (0.0 if near_count is None else near_count)
+    lane = float(cluster_kw.get("lane_cost", 0.0))
+    gather = (n_i + lane * PAIR_LANES * np.ceil(n_i / PAIR_LANES)) / (1.0 + lane)
+    per_pixel = N * rho * prep_cost + np.where(m > 0, np.bincount(rs, gather, S) / np.maximum(m, 1), K)
     if near_xi2 is not None:          # the near pairs: exact, every pass (mean over the slice's rows)
         V = V + np.where(me > 0, np.bincount(re, near_xi2[held], S) * lam[:, 0], 0.0)
-        per_pixel = per_pixel + np.bincount(rs, near_count, S) / np.maximum(m, 1)
     work = float(np.sum(sizes * per_pixel))
     mse = float(np.sum(sizes * V) / max(sizes.sum(), 1))
     return work * mse, float(np.sum(sizes * K) / max(sizes.sum(), 1))

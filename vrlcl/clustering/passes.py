@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import refine as rf
+from ..cl.dtypes import PAIR_LANES
 from ..hostrng import stream
 from .model import FLOOR
 
@@ -31,25 +32,27 @@ class Refinement:
         return len(self.clusters)
 
 
-def _refine_local(local, zero_mask, rho, rng, mode, target, early_exit, patience=0):
+def _refine_local(local, zero_mask, rho, rng, mode, target, early_exit, patience=0, work=None):
     N = local.N
+    work = np.arange(N + 2, dtype=np.float64) if work is None else np.asarray(work, np.float64)
     perm, bounds = np.empty(N, np.int64), np.empty(N + 2, np.int64)
     cost, I, trace = np.empty(N + 1), np.empty(N + 1), np.empty(N + 2)
     K, _, _, _, K0, nt = rf.refine(
         local.B, local.w, local.q, local.x, local.e, local.inv, local.Xi,
-        np.asarray(zero_mask, bool), float(N * rho), float(local.v_trace), mode, int(target),
+        np.asarray(zero_mask, bool), float(N * rho), work, float(local.v_trace), mode, int(target),
         bool(early_exit), int(patience), stream(_seed(rng), 0), perm, bounds, cost, I, trace)
     return Refinement(clusters=[perm[a:b].astype(np.int32) for a, b in zip(bounds[:K], bounds[1:K + 1])],
                       U=cost[:K] - I[:K], I=I[:K].copy(),
                       c_trace=trace[:nt].tolist() if mode == rf.ADAPTIVE else [], K0=int(K0))
 
 
-def refine_adaptive(local, zero_mask, rho, rng, early_exit=True, patience=0):
-    """Split until the minimum of c = (Nρ + K)(V_trace + Σ U+I) is found [§11] and return the
-    best state (a LocalMatrix's clustering). `early_exit=False` splits to singletons;
-    `patience` > 0 also stops after that many splits without a better c (cluster_pass uses
-    PATIENCE)."""
-    return _refine_local(local, zero_mask, rho, rng, rf.ADAPTIVE, 0, early_exit, patience)
+def refine_adaptive(local, zero_mask, rho, rng, early_exit=True, patience=0, work=None):
+    """Split until the minimum of c = (Nρ + work[K])(V_trace + Σ U+I) is found [§11] and
+    return the best state (a LocalMatrix's clustering). `early_exit=False` splits to
+    singletons; `patience` > 0 also stops after that many splits without a better c
+    (cluster_pass uses PATIENCE); `work` (N + 2,): a pixel's gather cost per K
+    (refine.gather_work; default K)."""
+    return _refine_local(local, zero_mask, rho, rng, rf.ADAPTIVE, 0, early_exit, patience, work)
 
 
 def refine_fixed(local, zero_mask, target, rng):
@@ -110,7 +113,7 @@ class Clustering:
 def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", beta=None,
                  rng=None, debiased=False, floor=FLOOR, fallback_undersampling=FALLBACK_UNDERSAMPLING,
                  need_fallback=True, kappa=1.0, patience=PATIENCE, prep_cost=1.0, rho=None,
-                 defensive=0.0):
+                 defensive=0.0, near_counts=None, lane_cost=0.0):
     """Cluster the VRLs of one pass, per slice, and draw the representatives [§9–§12].
 
     A, xi2: (R, N) Â and ξ̂² of the representative rows (any float dtype; converted to float64).
@@ -125,6 +128,11 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     (the pilot that chooses the slicing costs each candidate at the rows it would use).
     defensive: ε of the representatives' defensive mixture, p_l = (1 − ε) w_l/W_C + ε/|C| [C.2],
     for every cluster of the pass (0: the paper's p_l = w_l/W_C).
+    near_counts: (R,) the near-field pairs of each row (vrl/near.h; their A and ξ² already
+    zero), which the gather evaluates beside the clusters' draws; lane_cost: what a batch of
+    PAIR_LANES gather lanes costs beyond its pairs' own work, per PAIR_LANES pairs. Both enter
+    the stopping rule's cost, c = (Nρ·prep_cost + work(K))·V, work from refine.gather_work
+    [§11, counted as the gather spends it]; 0 and None give work(K) = K, the paper's.
     """
     t0 = time.perf_counter()
     if method not in ("adaptive", "fixed", "unclustered"):
@@ -166,7 +174,14 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     w_all = np.zeros((E, N))
     vrl, weight = np.zeros((E, N + 1), np.int64), np.zeros((E, N + 1))
     used_fb = np.zeros(S, dtype=bool)
-    args = (A, xi2, order, starts, rho, zero_mask, float(kappa), bool(debiased), float(floor))
+    near = (np.zeros(R) if near_counts is None else
+            np.asarray(near_counts, np.float64).reshape(-1))
+    if near.size != R or not np.all(near >= 0):
+        raise ValueError("cluster_pass: near_counts must be one count >= 0 per row")
+    if not lane_cost >= 0:
+        raise ValueError("cluster_pass: lane_cost must be >= 0")
+    args = (A, xi2, order, starts, rho, zero_mask, float(kappa), bool(debiased), float(floor),
+            near, float(lane_cost))
     outs = (perm, bounds, K, U, I, c, v_trace, v_unc, w_all, vrl, weight, eps)
 
     if method == "unclustered":
@@ -223,7 +238,9 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
             w_all[s] = w_all[S]
             U[s] = I[s] = c[s] = v_trace[s] = v_unc[s] = 0.0
     if method != "unclustered":
-        c[:] = np.where(K > 0, (N * rho + K) * (v_trace + U + I), 0.0)
+        work = np.array([rf.gather_work(near[order[starts[s]:starts[s + 1]]], float(lane_cost),
+                                        PAIR_LANES, np.empty(K[s] + 1))[-1] for s in range(E)])
+        c[:] = np.where(K > 0, (N * rho + work) * (v_trace + U + I), 0.0)
         c[:S][n_rows == 0] = 0.0
     take = np.arange(N + 1)[None, :] < K[:, None]
     counts = K.astype(np.int64)

@@ -16,6 +16,7 @@ without snapshots: the clusters alive at step t are the nodes with born ≤ t < 
 import numpy as np
 from numba import njit, prange
 
+from ..cl.dtypes import PAIR_LANES
 from ..hostrng import stream, uniform
 
 ADAPTIVE, FIXED = 0, 1
@@ -179,14 +180,16 @@ def _initial_cost(B, w, q, x, e, Xi, perm, lo, hi):
 
 
 @njit(cache=True)
-def refine(B, w, q, x, e, inv, Xi, zero, base, v_trace, mode, target, early_exit, patience,
+def refine(B, w, q, x, e, inv, Xi, zero, base, work, v_trace, mode, target, early_exit, patience,
            state, perm, bounds, cost_out, I_out, trace):
     """Refine one local matrix [§11]. The initial clustering is {VRLs with a non-zero column
     somewhere} ∪ {the zero cluster, never split} [§9, §12].
 
     mode ADAPTIVE: pop the cluster with the largest U+I and split it, tracking
-    c(K) = (base + K)(V_trace + Σ U+I), base = Nρ; stop once no cluster can be split or, with
-    early_exit, once (base + K)·V_unc ≥ best (no later state can do better: K only grows and
+    c(K) = (base + work[K])(V_trace + Σ U+I), base = Nρ, work[K] a pixel's gather cost with K
+    clusters (K itself in pairs; gather_work() with lanes and a near field), non-decreasing;
+    stop once no cluster can be split or, with early_exit, once (base + work[K])·V_unc ≥ best
+    (no later state can do better: K only grows, work with it, and
     Σ U+I ≥ Σ κΞ = V_int^unc), or with patience > 0 once that many splits in a row found no
     better c; restore the best state. That bound alone splits about 2.4× past the optimum on
     real passes, where c(K) falls to one minimum and then rises: 4 splits of patience stop at
@@ -230,7 +233,7 @@ def refine(B, w, q, x, e, inv, Xi, zero, base, v_trace, mode, target, early_exit
     v_unc = v_trace
     for l in range(N):
         v_unc += Xi[l]
-    best = (base + K) * (v_trace + total)
+    best = (base + work[K]) * (v_trace + total)
     best_steps = 0
     trace[0] = best
     ntrace = 1
@@ -259,18 +262,18 @@ def refine(B, w, q, x, e, inv, Xi, zero, base, v_trace, mode, target, early_exit
         K += 1
         total += hc + tc - cost[j]
         if mode == ADAPTIVE:
-            c = (base + K) * (v_trace + total)
+            c = (base + work[K]) * (v_trace + total)
             trace[ntrace] = c
             ntrace += 1
             if c < best:
                 best, best_steps = c, steps
-            if early_exit and (base + K) * v_unc >= best:
+            if early_exit and (base + work[K]) * v_unc >= best:
                 break
             if patience > 0 and steps - best_steps >= patience:
                 break
     if mode == FIXED:
         best_steps = steps
-        best = (base + K) * (v_trace + total)
+        best = (base + work[K]) * (v_trace + total)
     # the clusters alive after best_steps splits, in perm order
     alive = np.empty(nodes, np.int64)
     na = 0
@@ -324,11 +327,12 @@ def draw_representatives(w, perm, bounds, K, state, vrl, weight, eps=0.0):
 
 
 @njit(cache=True, parallel=True)
-def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode, target,
-                  patience, todo, seed, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight,
-                  eps=0.0):
+def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, near, lane, mode,
+                  target, patience, todo, seed, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl,
+                  weight, eps=0.0):
     """Refine and draw every slice s with todo[s] (its rows order[starts[s]:starts[s+1]],
-    λ = 1/n_s, base Nρ_s), the slices in parallel on the host's cores (each writes only its
+    λ = 1/n_s, base Nρ_s, gather cost gather_work(near pairs of its rows, lane)), the slices in
+    parallel on the host's cores (each writes only its
     own rows of the outputs and draws from its own stream, so the result does not depend on
     the threads). A slice whose rows saw nothing (V_unc = 0) is left with K[s] = 0 for the
     caller (cluster_pass gives it one cluster). w_out gets each slice's column weights."""
@@ -336,13 +340,32 @@ def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, mode
     for s in prange(S):
         if todo[s]:
             _refine_slice(A, xi2, order[starts[s]:starts[s + 1]], rho[s], zero, kappa, debiased,
-                          floor, mode, target, patience, seed, s, perm[s], bounds[s], K, U, I, c,
-                          v_trace, v_unc, w_out[s], vrl[s], weight[s], eps)
+                          floor, near, lane, mode, target, patience, seed, s, perm[s], bounds[s], K,
+                          U, I, c, v_trace, v_unc, w_out[s], vrl[s], weight[s], eps)
 
 
 @njit(cache=True)
-def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target, patience, seed,
-                  s, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight, eps):
+def gather_work(near, lane, lanes, work):
+    """work[K], K = 0 … work.size − 1: a pixel's gather cost with K clusters, in pairs evaluated
+    at full lanes (§11's K counted as the gather spends it, our extension), the mean over rows of
+        (K + n_i + lane · L·⌈(K + n_i) / L⌉) / (1 + lane),
+    n_i the row's near pairs (vrl/near.h, evaluated beside its K draws), L = lanes: the gather
+    evaluates a pixel's pairs L at a time, and a batch costs lane × its L pairs' own work
+    whether its lanes are full or not. lane = 0 and no near pairs: work[K] = K, the paper's."""
+    m = max(near.size, 1)
+    for k in range(work.size):
+        acc = 0.0
+        for i in range(m):
+            n = k + (near[i] if near.size else 0.0)
+            acc += n + lane * lanes * np.ceil(n / lanes)
+        work[k] = acc / m / (1.0 + lane)
+    return work
+
+
+@njit(cache=True)
+def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, near, lane, mode, target,
+                  patience, seed, s, perm, bounds, K, U, I, c, v_trace, v_unc, w_out, vrl, weight,
+                  eps):
     N = A.shape[1]
     lam = np.full(rows.size, 1.0 / rows.size)
     B, w, q, x, e, inv, Xi, vt = local_table(A, xi2, rows, lam, kappa, debiased, floor)
@@ -355,7 +378,8 @@ def _refine_slice(A, xi2, rows, rho, zero, kappa, debiased, floor, mode, target,
     state = stream(seed, s)
     trace = np.empty(N + 2)
     cost_out, I_out = np.empty(N + 1), np.empty(N + 1)
-    k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho, vt, mode, target,
+    work = gather_work(near[rows], lane, PAIR_LANES, np.empty(N + 2))
+    k, u, i, cb, _, _ = refine(B, w, q, x, e, inv, Xi, zero, N * rho, work, vt, mode, target,
                                True, patience, state, perm, bounds, cost_out, I_out, trace)
     K[s], U[s], I[s], c[s] = k, u, i, cb
     draw_representatives(w, perm, bounds, k, state, vrl, weight, eps)

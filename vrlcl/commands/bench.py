@@ -94,6 +94,7 @@ def add_parser(sub):
     d.add_argument("--eps", default="0,0.05,0.1,0.2,0.3", help="epsilons, comma-separated; the "
                    "first is the baseline (default 0,0.05,0.1,0.2,0.3)")
     d.add_argument("--near-field", type=auto_or(float, zero=True), default="auto", metavar="MFP")
+    d.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.5, metavar="X")
     d.add_argument("--alpha", default="auto", help="a number, auto (default) or paper")
     d.add_argument("--slices", type=auto_or(int), default="auto")
     d.add_argument("--gather-k", type=positive(int), default=1)
@@ -335,7 +336,8 @@ def _cmd_variance(args):
         raise VrlclError("--eps: every epsilon must be in [0, 1)")
     res = tails.expected_efficiency(lambda: _load(args), eps, passes=args.passes, seeds=args.seeds,
                                     device=args.device, method=args.method, beta=args.beta,
-                                    near_field=args.near_field, alpha=_alpha(args),
+                                    near_field=args.near_field, lane_cost=args.lane_cost,
+                                    alpha=_alpha(args),
                                     slices=args.slices, gather_k=args.gather_k)
     u = res["unclustered"]
     sl = ", ".join(f"{i['chosen_slices']} slices / near {i['chosen_near_field']:g}" for i in res["slicing"])

@@ -47,6 +47,11 @@ def add_parser(sub):
                    help="evaluate the VRLs within MFP mean free paths of a pixel's eye chain "
                         "exactly, outside the clusters (default auto: chosen with the slices by "
                         "the pilot; 0: none; unbiased either way)")
+    r.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.5, metavar="X",
+                   help="the gather's cost of a batch of 8 lanes beyond its pairs' own work, per 8 "
+                        "pairs, in the clusters' stopping rule (default %(default)s; timed 0.4-1 on "
+                        "PoCL; auto: timed at setup, so that the image depends on the timing; 0: "
+                        "cost in pairs, the paper's)")
     r.add_argument("--direct-samples", type=auto_or(int), default=1,
                    help="light samples per pixel and pass in the direct layer (default 1), or "
                         "auto: chosen per pass from the measured variance and time of each layer")
@@ -82,6 +87,7 @@ def run(args):
                                    alpha=args.alpha, beta=args.beta, seed=args.seed,
                                    gather_k=args.gather_k, visibility_rr=args.visibility_rr,
                                    defensive=args.defensive, near_field=args.near_field,
+                                   lane_cost=args.lane_cost,
                                    direct_samples=args.direct_samples,
                                    residual_samples=args.residual_samples,
                                    components=tuple(c.strip() for c in args.components.split(",") if c.strip()))
