@@ -291,3 +291,21 @@ def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
     se = np.sqrt(var.sum()) / img.size
     assert abs(img.mean() - expected.mean()) < 4 * se + 1e-4 * expected.mean()
     assert np.all(img[~lit] == 0) and np.all(expected[~lit] < 1e-3 * expected.max())
+
+
+def test_lane_cost_is_timed_or_taken_as_given(dctx):
+    """--lane-cost auto times the gather's batches at setup (T(0) <= T(1) <= T(8) up to timing
+    noise, X clamped to [0, 8]) and the sidecar records it; a number is used as given."""
+    scene = vrlcl.load_scene(CORNELL, {"res": "24"})
+    r = Renderer(scene, Settings(method="adaptive", vrls=40, alpha=8, slices=6, lane_cost="auto",
+                                 components=("vrl",)), device=dctx)
+    info = r.sidecar()["slicing"]
+    assert 0.0 <= info["lane_cost"] <= Renderer.LANE_COST_MAX and info["lane_cost"] == r.lane_cost
+    assert set(info["lane_cost_ms"]) == {"T0", "T1", "T8"}
+    st = r.render_pass()
+    assert st.n_rend > 0 and np.isfinite(r.film.mean("vrl")).all()
+    g = Renderer(scene, Settings(method="adaptive", vrls=40, alpha=8, slices=6, lane_cost=2.5,
+                                 components=("vrl",)), device=dctx)
+    assert g.lane_cost == 2.5 and "lane_cost_ms" not in g.sidecar()["slicing"]
+    with pytest.raises(vrlcl.VrlclError):
+        Settings(lane_cost=-1).validate()

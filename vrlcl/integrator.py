@@ -63,10 +63,11 @@ class Settings:
     near_field: object = "auto" # VRLs within this many mean free paths of a pixel's eye chain
                                 # are evaluated for it exactly, outside the clusters (vrl/near.h);
                                 # "auto": chosen with the slices by the pilot (C.3); 0: none
-    lane_cost: object = 0.5     # what a batch of PAIR_LANES gather lanes costs beyond its pairs'
+    lane_cost: object = 0.0     # what a batch of PAIR_LANES gather lanes costs beyond its pairs'
                                 # own work, per PAIR_LANES pairs, in the stopping rule's cost
-                                # (§11; timed 0.4-1.0 on PoCL here); "auto": timed on the device
-                                # at setup (the image then depends on the timing); 0: pairs
+                                # (§11; timed 0.4-1.0 on PoCL here, where counting it did not
+                                # pay: BENCHMARKS.md); "auto": timed on the device at setup (the
+                                # image then depends on the timing); 0: pairs, the paper's
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
     direct_samples: object = 1          # light samples per pixel and pass in the direct layer,
     residual_samples: object = 4        # residual paths per pixel and pass (caustics are

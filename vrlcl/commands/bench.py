@@ -94,7 +94,7 @@ def add_parser(sub):
     d.add_argument("--eps", default="0,0.05,0.1,0.2,0.3", help="epsilons, comma-separated; the "
                    "first is the baseline (default 0,0.05,0.1,0.2,0.3)")
     d.add_argument("--near-field", type=auto_or(float, zero=True), default="auto", metavar="MFP")
-    d.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.5, metavar="X")
+    d.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.0, metavar="X")
     d.add_argument("--alpha", default="auto", help="a number, auto (default) or paper")
     d.add_argument("--slices", type=auto_or(int), default="auto")
     d.add_argument("--gather-k", type=positive(int), default=1)

@@ -47,11 +47,11 @@ def add_parser(sub):
                    help="evaluate the VRLs within MFP mean free paths of a pixel's eye chain "
                         "exactly, outside the clusters (default auto: chosen with the slices by "
                         "the pilot; 0: none; unbiased either way)")
-    r.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.5, metavar="X",
+    r.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.0, metavar="X",
                    help="the gather's cost of a batch of 8 lanes beyond its pairs' own work, per 8 "
-                        "pairs, in the clusters' stopping rule (default %(default)s; timed 0.4-1 on "
-                        "PoCL; auto: timed at setup, so that the image depends on the timing; 0: "
-                        "cost in pairs, the paper's)")
+                        "pairs, in the clusters' stopping rule (default 0: cost in pairs, the paper's; "
+                        "timed 0.4-1 on PoCL, where counting it did not pay; auto: timed at "
+                        "setup, so that the image depends on the timing)")
     r.add_argument("--direct-samples", type=auto_or(int), default=1,
                    help="light samples per pixel and pass in the direct layer (default 1), or "
                         "auto: chosen per pass from the measured variance and time of each layer")
