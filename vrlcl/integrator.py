@@ -432,9 +432,9 @@ class Renderer:
     def render_pass(self):
         """Render one pass and add it to the film; returns its :class:`PassStats`.
 
-        The device works through an in-order queue: eye pass, light tracing, the sample matrix,
-        then the direct and residual layers, which it renders while the host clusters the
-        matrix; then the gather. Only the light tracing, the matrix and the end of the pass
+        The device works through an in-order queue: light tracing, eye pass, the sample
+        matrix (and the near field's tiles), then the direct and residual layers, which it
+        renders while the host clusters the matrix; then the gather. Only the light tracing, the matrix and the end of the pass
         wait for the device."""
         images, nonfinite, st = self.render_images(self.film.passes, self.allocator.counts())
         return self.add_pass(images, nonfinite, st)
@@ -447,8 +447,11 @@ class Renderer:
         seed = self.settings.seed
         clock = _Clock()
         st = PassStats()
+        # light tracing first: its host part (read-back, ordering, uploads) then waits for its
+        # own kernel only, not for the eye pass queued before it
+        N = self._trace_vrls(seed, k, clock, st) if "vrl" in self.layers else 0
         clock.device("eye_pass", self.eye.trace(seed, k))
-        vrl = self._vrl_prepare(seed, k, clock, st) if "vrl" in self.layers else None
+        vrl = self._vrl_prepare(seed, k, clock, st, N) if "vrl" in self.layers else None
         pending = {}
         if self.direct is not None:
             pending["direct"] = self.direct.enqueue(seed, k, samples=counts["direct"])
@@ -484,19 +487,22 @@ class Renderer:
         self.worker_passes[worker] = self.worker_passes.get(worker, 0) + 1
         return st
 
-    def _vrl_prepare(self, seed, k, clock, st):
-        """The VRL term's first half (Part B §12): light tracing, representatives, and the
-        sample matrix enqueued. Returns what _vrl_gather needs."""
-        s = self.settings
+    def _trace_vrls(self, seed, k, clock, st):
+        """Light tracing (Part B §2): the pass' VRLs on the device; returns their number."""
         with clock.host("light_tracing"):
             vrls = self.lights.trace(seed, k, self.num_paths) if self.num_paths else np.zeros(0)
-            N = len(vrls)
             self.last_vrls = vrls           # this pass' VRLs (structured array of dtypes.VRL)
-            if N:
+            if len(vrls):
                 self._vrl_buf = read_only_buffer(self.dctx.ctx, vrls, vrls.dtype)
                 if self.near is not None:
                     self.near.set_vrls(vrls)
-        st.vrls = N
+        st.vrls = len(vrls)
+        return st.vrls
+
+    def _vrl_prepare(self, seed, k, clock, st, N):
+        """The VRL term's first half (Part B §12), after light tracing (N VRLs): the
+        representatives and the sample matrix enqueued. Returns what _vrl_gather needs."""
+        s = self.settings
         if N == 0 or s.method == "unclustered":
             return N, None, None
         P = self.width * self.height
