@@ -268,12 +268,13 @@ class Renderer:
     LANE_COST_MAX = 8.0         # the measured lane cost is clamped to [0, this]
 
     def _measure_lane_cost(self):
-        """§11's cost in gather time: the gather evaluates a pixel's pairs PAIR_LANES at a time, and a batch costs
-        about the same whether its lanes are full or not, except for the per-pair work (shadow
-        rays). Timed here, on this scene and device: the gather of one pilot pass with lists of
-        0, 1 and L = PAIR_LANES VRLs on every 4th pixel (the others empty), the fastest of 3
-        launches each, T(n) − T(0) = a + b·n per pixel; lane = a / (L·b), the batch's own cost
-        per L pairs' work. Returns (lane, {"T0", "T1", "TL"} ms), or the setting and None."""
+        """§11's cost in gather time. The gather evaluates a pixel's pairs PAIR_LANES at a time,
+        and a batch costs a fixed part whether its lanes are full or not, plus each pair's own
+        work (its shadow ray, mostly). With --lane-cost auto it is timed here, on this scene and
+        device: the gather of one pilot pass with lists of 0, 1 and L = PAIR_LANES VRLs on every
+        4th pixel (the others empty), the fastest of 3 launches each, T(n) − T(0) = a + b·n per
+        pixel; lane = a / (L·b), the batch's fixed part per L pairs' own work. Returns (lane,
+        {"T0", "T1", "T8"} ms), or (the setting, None)."""
         s = self.settings
         if s.lane_cost != "auto":
             return float(s.lane_cost), None
@@ -434,8 +435,8 @@ class Renderer:
 
         The device works through an in-order queue: light tracing, eye pass, the sample
         matrix (and the near field's tiles), then the direct and residual layers, which it
-        renders while the host clusters the matrix; then the gather. Only the light tracing, the matrix and the end of the pass
-        wait for the device."""
+        renders while the host clusters the matrix; then the gather. Only the light tracing,
+        the matrix and the end of the pass wait for the device."""
         images, nonfinite, st = self.render_images(self.film.passes, self.allocator.counts())
         return self.add_pass(images, nonfinite, st)
 

@@ -37,8 +37,8 @@ def near_geometry(vrls, sigma_t_max):
 class NearField:
     """One pass' near field on the device: ``set_vrls`` uploads the VRLs' geometry (``geometry``
     is then (buffer, stride) for the matrix), ``enqueue_tiles(r)`` marks the tiles' candidates
-    and returns the kernel's event; ``gather_args()`` are the gather kernel's near-field
-    arguments (near field off after ``off()``)."""
+    and returns the kernel's event; ``gather_args()`` are then the gather kernel's near-field
+    arguments (the near field off before any tiles of these VRLs)."""
 
     def __init__(self, dctx, eye, sigma_t_max):
         self.dctx, self.eye = dctx, eye
@@ -67,9 +67,6 @@ class NearField:
                       np.int32(eye.max_segments), np.int32(eye.width), np.int32(eye.height),
                       self.geometry[0], np.int32(self.geometry[1]), np.int32(self.num_vrls),
                       np.float32(self.radius), self._mask)
-
-    def off(self):
-        self.radius = 0.0
 
     def gather_args(self):
         """near2, num_vrls, geometry, stride, mask, words, width for gather.cl."""
