@@ -238,8 +238,16 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
             w_all[s] = w_all[S]
             U[s] = I[s] = c[s] = v_trace[s] = v_unc[s] = 0.0
     if method != "unclustered":
-        work = np.array([rf.gather_work(near[order[starts[s]:starts[s + 1]]], float(lane_cost),
-                                        PAIR_LANES, np.empty(K[s] + 1))[-1] for s in range(E)])
+        # each entry's gather work at its K, refine.gather_work's mean over its rows (the
+        # fallback's: all rows)
+        L, lane = PAIR_LANES, float(lane_cost)
+
+        def mean_work(k, n):
+            m = k + n
+            return (m + lane * L * np.ceil(m / L)) / (1.0 + lane)
+        own = rows_slice >= 0
+        work = np.append(np.bincount(rows_slice[own], mean_work(K[rows_slice[own]], near[own]), S)
+                         / np.maximum(n_rows, 1), mean_work(K[S], near).mean() if R else 0.0)
         c[:] = np.where(K > 0, (N * rho + work) * (v_trace + U + I), 0.0)
         c[:S][n_rows == 0] = 0.0
     take = np.arange(N + 1)[None, :] < K[:, None]
