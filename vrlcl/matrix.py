@@ -19,7 +19,8 @@ class SampleMatrix:
         result() is (A, xi2, nearness), float32 (R, N) (nearness: vrl/near.h, the pair's distance
         to the pixel in mean free paths, squared), whose ``work`` is the rows whose pixel has
         gather work (N_prep = N × work) and whose ``rays`` are the shadow rays it cast.
-        ``near_geo``: (buffer, stride) of lighttrace.near_geometry for the pass' VRLs."""
+        ``near_geo``: (buffer, stride) of nearfield.near_geometry for the pass' VRLs
+        (NearField.geometry)."""
         ctx, q = self.dctx.ctx, self.dctx.queue
         R, N = len(rows), int(num_vrls)
         A = np.zeros((R, N), np.float32)
