@@ -663,3 +663,10 @@ def test_cluster_pass_costs_near_pairs_and_lanes():
         cluster_pass(A, xi2, rs, sizes, N, near_counts=near[:-1])
     with pytest.raises(ValueError):
         cluster_pass(A, xi2, rs, sizes, N, lane_cost=-1.0)
+
+
+def test_the_clustering_counts_the_kernels_lanes():
+    """refine.PAIR_LANES is a copy (the clustering imports no OpenCL) of the kernels' lane count."""
+    from vrlcl.cl.dtypes import PAIR_LANES
+    from vrlcl.clustering import refine
+    assert refine.PAIR_LANES == PAIR_LANES

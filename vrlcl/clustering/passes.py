@@ -6,7 +6,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import refine as rf
-from ..cl.dtypes import PAIR_LANES
 from ..hostrng import stream
 from .model import FLOOR
 
@@ -240,7 +239,7 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     if method != "unclustered":
         # each entry's gather work at its K, refine.gather_work's mean over its rows (the
         # fallback's: all rows)
-        L, lane = PAIR_LANES, float(lane_cost)
+        L, lane = rf.PAIR_LANES, float(lane_cost)
 
         def mean_work(k, n):
             m = k + n

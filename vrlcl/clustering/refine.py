@@ -16,10 +16,12 @@ without snapshots: the clusters alive at step t are the nodes with born ≤ t < 
 import numpy as np
 from numba import njit, prange
 
-from ..cl.dtypes import PAIR_LANES
 from ..hostrng import stream, uniform
 
 ADAPTIVE, FIXED = 0, 1
+# pairs the gather evaluates at once: the kernels' PAIR_LANES (vrlcl/cl/dtypes.py; equal by
+# tests/test_clustering.py), not imported so that the clustering needs no OpenCL
+PAIR_LANES = 8
 
 
 @njit(cache=True)
