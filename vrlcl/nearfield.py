@@ -38,7 +38,7 @@ class NearField:
     """One pass' near field on the device: ``set_vrls`` uploads the VRLs' geometry (``geometry``
     is then (buffer, stride) for the matrix), ``enqueue_tiles(r)`` marks the tiles' candidates
     and returns the kernel's event; ``gather_args()`` are then the gather kernel's near-field
-    arguments (the near field off before any tiles of these VRLs)."""
+    arguments."""
 
     def __init__(self, dctx, eye, sigma_t_max):
         self.dctx, self.eye = dctx, eye
@@ -69,10 +69,8 @@ class NearField:
                       np.float32(self.radius), self._mask)
 
     def gather_args(self):
-        """near2, num_vrls, geometry, stride, mask, words, width for gather.cl."""
-        if self.radius <= 0.0:
-            return (np.float32(0.0), np.int32(0), self._none, np.int32(0), self._none, np.int32(0),
-                    np.int32(self.eye.width))
+        """near2, num_vrls, geometry, stride, mask, words, width for gather.cl (after
+        enqueue_tiles; with no near field the gather takes its own)."""
         return (np.float32(self.radius) ** 2, np.int32(self.num_vrls), self.geometry[0],
                 np.int32(self.geometry[1]), self._mask, np.int32(-(-self.num_vrls // 32)),
                 np.int32(self.eye.width))

@@ -174,7 +174,7 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     they add their integration variance κξ² and their count to the work, and stay in V_trace.
     Returns (c, clusters per pixel)."""
     from .clustering import cluster_pass
-    from .clustering.refine import PAIR_LANES
+    from .clustering.refine import PAIR_LANES, lane_work
     from .clustering.model import weights_from_g2
     S, N = int(slice_id.max()) + 1, int(num_vrls)
     A_all, xi2_all = np.asarray(A, np.float64), np.asarray(xi2, np.float64)
@@ -255,10 +255,8 @@ def slicing_cost(A, xi2, rows, slice_id, num_vrls, rng, alpha=None, r_min=R_MIN,
     V = np.where(me > 0, v_trace + cost.sum(axis=1), 0.0)
     # a pixel's gather work: its K draws and near pairs in lanes (refine.gather_work), the mean
     # over the slice's rows
-    n_i = K[rs] + (0.0 if near_count is None else near_count)
-    lane = float(cluster_kw.get("lane_cost", 0.0))
-    L = PAIR_LANES
-    gather = (n_i + lane * L * np.ceil(n_i / L)) / (1.0 + lane)
+    n_i = K[rs] + (np.zeros(rs.size) if near_count is None else near_count)
+    gather = lane_work(n_i, float(cluster_kw.get("lane_cost", 0.0)), PAIR_LANES)
     per_pixel = N * rho * prep_cost + np.where(m > 0, np.bincount(rs, gather, S) / np.maximum(m, 1), K)
     if near_xi2 is not None:          # the near pairs: exact, every pass (mean over the slice's rows)
         V = V + np.where(me > 0, np.bincount(re, near_xi2[held], S) * lam[:, 0], 0.0)

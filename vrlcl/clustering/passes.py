@@ -239,14 +239,10 @@ def cluster_pass(A, xi2, rows_slice, slice_sizes, num_vrls, method="adaptive", b
     if method != "unclustered":
         # each entry's gather work at its K, refine.gather_work's mean over its rows (the
         # fallback's: all rows)
-        L, lane = rf.PAIR_LANES, float(lane_cost)
-
-        def mean_work(k, n):
-            m = k + n
-            return (m + lane * L * np.ceil(m / L)) / (1.0 + lane)
-        own = rows_slice >= 0
-        work = np.append(np.bincount(rows_slice[own], mean_work(K[rows_slice[own]], near[own]), S)
-                         / np.maximum(n_rows, 1), mean_work(K[S], near).mean() if R else 0.0)
+        lane, own = float(lane_cost), rows_slice >= 0
+        per_row = rf.lane_work(K[rows_slice[own]] + near[own], lane, rf.PAIR_LANES)
+        work = np.append(np.bincount(rows_slice[own], per_row, S) / np.maximum(n_rows, 1),
+                         rf.lane_work(K[S] + near, lane, rf.PAIR_LANES).mean() if R else 0.0)
         c[:] = np.where(K > 0, (N * rho + work) * (v_trace + U + I), 0.0)
         c[:S][n_rows == 0] = 0.0
     take = np.arange(N + 1)[None, :] < K[:, None]

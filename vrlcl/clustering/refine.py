@@ -347,6 +347,13 @@ def refine_slices(A, xi2, order, starts, rho, zero, kappa, debiased, floor, near
 
 
 @njit(cache=True)
+def lane_work(m, lane, lanes):
+    """The gather's cost of m pairs of one pixel (a number or an array), in pairs evaluated at
+    full lanes: (m + lane · L·⌈m / L⌉) / (1 + lane), L = lanes (see gather_work)."""
+    return (m + lane * lanes * np.ceil(m / lanes)) / (1.0 + lane)
+
+
+@njit(cache=True)
 def gather_work(near, lane, lanes, work):
     """work[K], K = 0 … work.size − 1: a pixel's gather cost with K clusters, in pairs evaluated
     at full lanes (§11's K counted as the gather spends it, our extension), the mean over rows of
@@ -358,9 +365,8 @@ def gather_work(near, lane, lanes, work):
     for k in range(work.size):
         acc = 0.0
         for i in range(m):
-            n = k + (near[i] if near.size else 0.0)
-            acc += n + lane * lanes * np.ceil(n / lanes)
-        work[k] = acc / m / (1.0 + lane)
+            acc += lane_work(k + (near[i] if near.size else 0.0), lane, lanes)
+        work[k] = acc / m
     return work
 
 
