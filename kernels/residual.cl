@@ -165,7 +165,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         have_v1 = 1;
         delta = 0;
         if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
-        last_pdf = fabs(dot(hit.n, d)) * INV_PI_F;                    /* cosine sampling */
+        last_pdf = bsdf_pdf(b, hit.n, d, wo);                         /* bsdf_sample's pdf */
         last_x = x;
         if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;
     }

@@ -385,6 +385,29 @@ def test_conductors_and_thin_dielectric(tmp_path):
     assert thin.type == "thindielectric" and thin.int_ior == 1.33
 
 
+def test_roughconductor(tmp_path):
+    """Mitsuba 3's names and defaults: Beckmann, alpha 0.1, material "none", visible normals;
+    alpha_u = alpha_v reads as alpha, and a twosided one keeps its microfacets."""
+    from vrlcl.scene.xml.plugins.conductor_table import CONDUCTORS
+    s = load(tmp_path, """
+  <shape type="rectangle"><bsdf type="roughconductor"/></shape>
+  <shape type="rectangle"><bsdf type="roughconductor"><string name="distribution" value="ggx"/>
+    <float name="alpha" value="0.3"/><string name="material" value="Au"/>
+    <boolean name="sample_visible" value="false"/></bsdf></shape>
+  <shape type="rectangle"><bsdf type="twosided"><bsdf type="roughconductor">
+    <float name="alpha_u" value="0.2"/><float name="alpha_v" value="0.2"/>
+    <rgb name="specular_reflectance" value="0.5, 0.6, 0.7"/></bsdf></bsdf></shape>
+""")
+    d, au, two = (sh.bsdf for sh in s.shapes)
+    assert (d.type, d.distribution, d.alpha, d.sample_visible) == ("roughconductor", "beckmann",
+                                                                   0.1, True)
+    assert d.eta is None and np.allclose(d.reflectance, 1)
+    assert (au.distribution, au.alpha, au.sample_visible) == ("ggx", 0.3, False)
+    assert np.allclose(au.eta, CONDUCTORS["Au"][0]) and np.allclose(au.k, CONDUCTORS["Au"][1])
+    assert two.twosided and two.type == "roughconductor" and two.alpha == 0.2
+    assert np.allclose(two.reflectance, [0.5, 0.6, 0.7])
+
+
 def test_twosided_and_null(tmp_path):
     s = load(tmp_path, """
   <bsdf type="conductor" id="m"/>
@@ -545,7 +568,7 @@ def test_error_structure(tmp_path, body, match):
 @pytest.mark.parametrize("body,match", [
     ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
      "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
-     "twosided, null)"),
+     "roughconductor, twosided, null)"),
     ('<shape type="disk"/> <!--X-->', "unknown shape type 'disk'"),
     ('<emitter type="envmap"/> <!--X-->', "unknown emitter type 'envmap'"),
     ('<integrator type="aov"/> <!--X-->', "unknown integrator type 'aov'"),
@@ -674,7 +697,17 @@ def test_error_out_of_range(tmp_path, body, match):
     ('<shape type="sphere"><bsdf type="dielectric">\n<string name="int_ior" value="polycarbonate"/>'
      ' <!--X-->\n</bsdf></shape>', "unknown int_ior 'polycarbonate' (Mitsuba's names: vacuum"),
     ('<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/> <!--X-->\n'
-     '</bsdf></shape>', "can only wrap a diffuse or conductor"),
+     '</bsdf></shape>', "can only wrap a diffuse, conductor or roughconductor"),
+    ('<shape type="cube"><bsdf type="roughconductor">\n<string name="distribution" '
+     'value="phong"/> <!--X-->\n</bsdf></shape>', "unknown microfacet distribution 'phong'"),
+    ('<shape type="cube"><bsdf type="roughconductor">\n<float name="alpha_u" value="0.1"/> '
+     '<!--X-->\n<float name="alpha_v" value="0.3"/></bsdf></shape>',
+     "anisotropic roughness (alpha_u 0.1 != alpha_v 0.3) is not supported"),
+    ('<shape type="cube"><bsdf type="roughconductor">\n<float name="alpha" value="0"/> <!--X-->\n'
+     '</bsdf></shape>', "'alpha' of bsdf 'roughconductor' must be positive"),
+    ('<shape type="cube"><bsdf type="roughconductor">\n<string name="material" value="Au"/> '
+     '<!--X-->\n<rgb name="k" value="2"/></bsdf></shape>',
+     "a roughconductor takes either 'material' or 'eta' and 'k'"),
     ('<shape type="sphere"><bsdf type="twosided"><bsdf type="diffuse"/>\n<bsdf type="diffuse"/> '
      '<!--X-->\n</bsdf></shape>', "exactly one bsdf"),
     ('<shape type="sphere">\n<transform name="to_world"><scale x="2"/></transform> <!--X-->\n'

@@ -16,17 +16,19 @@
  *       direction d; σs is NOT included (the caller's free-flight event weight or its own
  *       equi-angular weight carries σs).
  *   float3 nee_surface(s, shape, x, n, wo, medium, mis, rng)
- *       f_s(wi, wo) · |n·wi| · le_g · T_shadow at a diffuse surface point x (geometric normal n,
- *       wo towards the viewer, `medium` the medium the path arrived in). The shadow ray starts at
- *       x offset to the side of wi, in the medium on that side (bsdf.h medium_after, Mitsuba's
- *       rule). Returns 0 for non-diffuse BSDFs (delta events cannot do NEE).
+ *       f_s(wi, wo) · |n·wi| · le_g · T_shadow at a non-delta surface point x (diffuse or
+ *       roughconductor; geometric normal n, wo towards the viewer, `medium` the medium the path
+ *       arrived in). The shadow ray starts at x offset to the side of wi, in the medium on that
+ *       side (bsdf.h medium_after, Mitsuba's rule). Returns 0 for delta BSDFs (they cannot do
+ *       NEE).
  *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above.
  *   float nee_pdf_sa(s, e, x, y, n_y): the solid-angle pdf with which NEE at x picks point y
  *       (normal n_y) of area emitter e; nee_mis(a, b) = a²/(a² + b²) (Mitsuba's power heuristic).
  *   mis != 0 multiplies both by the power-heuristic weight nee_mis(pdf_light, pdf_dir) against
- *   the caller's phase / cosine-BSDF sampling (pdf_dir = f_p, resp. |cos|/π), for a caller that
+ *   the caller's phase / BSDF sampling (pdf_dir = f_p, resp. bsdf.h bsdf_pdf), for a caller that
  *   also counts, with the complementary weight, the light its sampled direction hits straight
- *   (R at v_k, k ≥ 2). Point lights (a delta) always get weight 1.
+ *   (R at v_k, k ≥ 2; D at x_s, direct.cl direct_bsdf_hit). Point lights (a delta) always get
+ *   weight 1.
  * Shadow rays (geometry/visibility.h shadow_transmittance) cross null interfaces and multiply the
  * transmittance of every medium crossed; any other surface blocks them. Units: radiance
  * W/(m² sr) (le_g), f_p and f_s in 1/sr. */
@@ -143,11 +145,11 @@ inline float3 nee_surface(const Scene* s, int shape, float3 x, float3 n, float3 
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
     NeeLight nl = nee_sample_light(s, x, rng);      /* always draw: fixed RNG use per vertex */
-    if (b->type != BSDF_DIFFUSE || !nee_nonzero(nl.le_g)) return (float3)(0.0f);
-    float3 f = diffuse_eval(b, n, nl.wi, wo);
+    if (bsdf_is_delta(b->type) || !nee_nonzero(nl.le_g)) return (float3)(0.0f);
+    float3 f = bsdf_eval(b, n, nl.wi, wo);
     if (!nee_nonzero(f)) return (float3)(0.0f);
     float c = fabs(dot(n, nl.wi));
-    float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, c * INV_PI_F) : 1.0f;  /* cosine pdf */
+    float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, bsdf_pdf(b, n, nl.wi, wo)) : 1.0f;
     int m = medium_after(sh, n, nl.wi, medium);
     return f * (c * w) * nl.le_g * shadow_transmittance(s, offset_ray(x, n, nl.wi), nl.p, m);
 }

@@ -2,7 +2,9 @@
  *
  * Inputs: the Bsdf struct (types.h), the unit geometric normal n of the hit (Mitsuba: the
  * exterior side), the unit propagation direction d of the arriving ray.
- * diffuse and conductor are one-sided (black from the back) unless `twosided`; dielectric,
+ * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse and roughconductor
+ * (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside bsdf_sample.
+ * diffuse, conductor and roughconductor are one-sided (black from the back) unless `twosided`; dielectric,
  * thindielectric and null are two-sided by nature. Light tracing carries importance (no eta²
  * radiance scaling);
  * the eye pass carries radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3. */
@@ -10,6 +12,7 @@
 #include "types.h"
 #include "common/math.h"
 #include "common/rng.h"
+#include "surface/microfacet.h"
 
 /* Which side of the surface a direction points to: +1 the normal's (exterior), -1 the other. */
 inline float side_of(float3 n, float3 d) { return dot(n, d) >= 0.0f ? 1.0f : -1.0f; }
@@ -64,7 +67,16 @@ inline float3 fresnel_conductor(float cos_i, float3 eta, float3 k)
 }
 
 /* True for the delta/null events that the eye chain follows (Part A.1). */
-inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE; }
+inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR; }
+
+/* The conductor's colour at cos_i = |cos| of the incidence on the (micro)surface:
+ * specular_reflectance × its Fresnel term (1 without eta, k). */
+ALWAYS_INLINE float3 conductor_color(__global const Bsdf* b, float cos_i)
+{
+    float3 c = bsdf_reflectance(b);
+    if (b->fresnel) c *= fresnel_conductor(cos_i, vload3(0, b->cond_eta), vload3(0, b->cond_k));
+    return c;
+}
 
 /* Sample the continuation of a ray arriving along d at a surface with geometric normal n.
  * Returns 0 if the path is absorbed (one-sided surface seen from the back). On success *d_out is
@@ -112,25 +124,58 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         if (!b->twosided) return 0;
         nf = -n;
     }
-    *weight = bsdf_reflectance(b);
     if (b->type == BSDF_CONDUCTOR) {
         *d_out = reflect_dir(d, nf);
-        if (b->fresnel)
-            *weight *= fresnel_conductor(fabs(cos_d), vload3(0, b->cond_eta), vload3(0, b->cond_k));
+        *weight = conductor_color(b, fabs(cos_d));
+    } else if (b->type == BSDF_ROUGHCONDUCTOR) {
+        /* m from the microfacet sampler, for the direction the ray came from; the weight
+         * f·cos/pdf is F·G1(out) (visible normals) or F·G1(in)G1(out)(in·m)/(cos_in cos_m) */
+        float3 wv = -d, ts, tt;
+        make_frame(nf, &ts, &tt);
+        float3 m = mf_sample(b->distribution, b->alpha, b->visible, ts, tt, nf, wv, u1, u2);
+        float v_m = dot(wv, m), cos_v = dot(wv, nf), cos_m = dot(m, nf);
+        float3 out = 2.0f * v_m * m - wv;
+        float cos_out = dot(out, nf);
+        if (!(v_m > 0.0f) || !(cos_out > 0.0f)) return 0;
+        float g = mf_G1(b->distribution, b->alpha, cos_out, v_m);
+        if (!(b->distribution == MF_GGX && b->visible))
+            g *= mf_G1(b->distribution, b->alpha, cos_v, v_m) * v_m / (cos_v * cos_m);
+        *d_out = out;
+        *weight = conductor_color(b, v_m) * g;
     } else {
         *d_out = sample_cosine(nf, u1, u2);
+        *weight = bsdf_reflectance(b);
     }
     return 1;
 }
 
-/* Diffuse BSDF value f (without cosine) for light arriving from direction wi (pointing away
- * from the surface, towards the light) and leaving towards wo (pointing to the viewer). */
-ALWAYS_INLINE float3 diffuse_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+/* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
+ * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
+ * viewer); 0 for the delta BSDFs. */
+ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
 {
     float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
-    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; } }
+    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
-    return bsdf_reflectance(b) * INV_PI_F;
+    if (b->type == BSDF_DIFFUSE) return bsdf_reflectance(b) * INV_PI_F;
+    if (b->type != BSDF_ROUGHCONDUCTOR) return (float3)(0.0f);
+    float3 m = normalize(wi + wo);
+    float o_m = dot(wo, m), cos_m = dot(n, m);
+    float g = mf_G1(b->distribution, b->alpha, co, o_m) * mf_G1(b->distribution, b->alpha, ci, o_m);
+    return conductor_color(b, o_m) * (mf_D(b->distribution, b->alpha, cos_m) * g / (4.0f * ci * co));
+}
+
+/* The pdf (solid angle) with which bsdf_sample, for a ray that came from wo, continues along
+ * wi; both point away from the surface. 0 for the delta BSDFs. */
+ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+{
+    float ci = dot(n, wi), co = dot(n, wo);
+    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
+    if (ci <= 0.0f || co <= 0.0f) return 0.0f;
+    if (b->type == BSDF_DIFFUSE) return ci * INV_PI_F;          /* cosine sampling */
+    if (b->type != BSDF_ROUGHCONDUCTOR) return 0.0f;
+    float3 m = normalize(wi + wo);
+    return mf_pdf(b->distribution, b->alpha, b->visible, co, dot(n, m), dot(wo, m));
 }
 
 /* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b, geometric normal n):

@@ -1,4 +1,5 @@
-/* Test entry point for surface/bsdf.h: one bsdf_sample per work-item.
+/* Test entry points for surface/bsdf.h: bsdf_samples (one bsdf_sample per work-item) and
+ * bsdf_evals (below).
  * Inputs: a Bsdf table (types.h) and per work-item (bsdf index, normal xyz, direction xyz,
  * u1, u2) as 9 floats, the index stored as a float. Outputs per work-item 8 floats: the sampled
  * direction xyz, the weight rgb (f·|cos|/pdf), the return value (0 absorbed, 1 sampled), 0. */
@@ -14,4 +15,18 @@ __kernel void bsdf_samples(__global const Bsdf* bsdfs, __global const float* in,
     float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
     int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], 1, &d_out, &w);
     vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
+}
+
+/* bsdf_eval and bsdf_pdf per work-item: in (bsdf index, normal xyz, wi xyz, wo xyz) as 10 floats;
+ * out 4 floats: f rgb (without cosine, 1/sr), the pdf of bsdf_sample continuing along wi (1/sr). */
+__kernel void bsdf_evals(__global const Bsdf* bsdfs, __global const float* in, int n,
+                         __global float* out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    __global const float* q = in + 10 * i;
+    __global const Bsdf* b = &bsdfs[(int)q[0]];
+    float3 nrm = (float3)(q[1], q[2], q[3]), wi = (float3)(q[4], q[5], q[6]);
+    float3 wo = (float3)(q[7], q[8], q[9]);
+    vstore4((float4)(bsdf_eval(b, nrm, wi, wo), bsdf_pdf(b, nrm, wi, wo)), i, out);
 }

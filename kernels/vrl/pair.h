@@ -408,7 +408,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
                     /* f_s needs the direction to y, which the sampler picked */
                     float3 yi = (float3)(ya.a[i], yb.a[i], yc.a[i]);
                     float3 wi = (yi - xs) / dd.a[i];
-                    float3 fs = diffuse_eval(bsdf, nrm, wi, wo);
+                    float3 fs = bsdf_eval(bsdf, nrm, wi, wo);
                     on = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
                     if (on) {
                         int medium = medium_after(sh, nrm, wi, eh->medium);

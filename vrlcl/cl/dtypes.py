@@ -24,7 +24,8 @@ def _struct(fields):
 # Enumerations shared with the kernels (emitted as #defines).
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
-    "BSDF_THINDIELECTRIC": 4,
+    "BSDF_THINDIELECTRIC": 4, "BSDF_ROUGHCONDUCTOR": 5,
+    "MF_BECKMANN": 0, "MF_GGX": 1,
     "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2, "EMITTER_DIRECTIONAL": 3,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
@@ -59,10 +60,12 @@ SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior",
 
 # BSDF. reflectance: diffuse albedo / conductor specular reflectance; eta = int_ior / ext_ior
 # (dielectric, thindielectric). fresnel = 1: a conductor whose reflectance is also multiplied by
-# the complex Fresnel term of cond_eta + i cond_k (per RGB channel); 0: a perfect mirror.
-BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("fresnel", I), ("_pad1", I)] + [
+# the complex Fresnel term of cond_eta + i cond_k (per RGB channel); 0: Fresnel 1 (a perfect
+# mirror when smooth). roughconductor: microfacet `distribution` (MF_BECKMANN | MF_GGX) of
+# isotropic roughness `alpha`; visible = 1 samples the visible normals (Mitsuba's sample_visible).
+BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("fresnel", I), ("distribution", I)] + [
     ("r", F), ("g", F), ("b", F), ("eta", F), ("cond_eta", F, (3,)), ("cond_k", F, (3,)),
-    ("_pad2", F, (2,))])
+    ("alpha", F), ("visible", I)])
 
 # Homogeneous medium. sigma_s = albedo·sigma_t, sigma_t already multiplied by `scale`.
 MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3,)), ("g", F)])

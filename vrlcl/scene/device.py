@@ -35,7 +35,8 @@ from .convex import clear_media
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
               "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"],
-              "thindielectric": E["BSDF_THINDIELECTRIC"]}
+              "thindielectric": E["BSDF_THINDIELECTRIC"], "roughconductor": E["BSDF_ROUGHCONDUCTOR"]}
+MICROFACETS = {"beckmann": E["MF_BECKMANN"], "ggx": E["MF_GGX"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = np.array([0.212671, 0.715160, 0.072169])
 RR_DEPTH = 5
@@ -165,9 +166,13 @@ class DeviceScene:
             t[i]["r"], t[i]["g"], t[i]["b"] = r
             t[i]["eta"] = (float(b.int_ior) / float(b.ext_ior)
                            if b.type in ("dielectric", "thindielectric") else 1.0)
-            if b.type == "conductor" and b.eta is not None:
+            if b.type in ("conductor", "roughconductor") and b.eta is not None:
                 t[i]["fresnel"] = 1
                 t[i]["cond_eta"], t[i]["cond_k"] = _rgb(b.eta), _rgb(b.k)
+            if b.type == "roughconductor":
+                t[i]["distribution"] = MICROFACETS[b.distribution]
+                t[i]["alpha"] = float(b.alpha)
+                t[i]["visible"] = int(bool(b.sample_visible))
         return t
 
     def _medium_table(self):

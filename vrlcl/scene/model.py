@@ -31,9 +31,11 @@ class Medium:
 
 @dataclass(eq=False)
 class Bsdf:
-    """``diffuse`` | ``conductor`` | ``dielectric`` | ``thindielectric`` | ``null``. A
-    conductor with ``eta`` and ``k`` (RGB) reflects ``reflectance`` × its Fresnel term; without
-    them it is a perfect mirror."""
+    """``diffuse`` | ``conductor`` | ``roughconductor`` | ``dielectric`` | ``thindielectric`` |
+    ``null``. A conductor with ``eta`` and ``k`` (RGB) reflects ``reflectance`` × its Fresnel
+    term; without them its Fresnel term is 1 (a perfect mirror when smooth). A roughconductor
+    has microfacets of ``distribution`` ("beckmann" | "ggx") and isotropic roughness ``alpha``,
+    sampled by their visible normals where ``sample_visible``."""
     type: str
     reflectance: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
     int_ior: float = 1.5046
@@ -41,6 +43,9 @@ class Bsdf:
     twosided: bool = False
     eta: Optional[np.ndarray] = None     # conductor: real part of the complex IOR, (3,)
     k: Optional[np.ndarray] = None       # conductor: imaginary part (extinction), (3,)
+    distribution: str = "beckmann"       # roughconductor: microfacet distribution
+    alpha: float = 0.1                   # roughconductor: roughness (Beckmann / GGX alpha)
+    sample_visible: bool = True          # roughconductor: sample the visible normals
     id: Optional[str] = None
     source: tuple = (None, None)
 

@@ -24,7 +24,9 @@ lists these, and so is every property a plugin does not read):
 shape      obj, ply, serialized (shape_index), rectangle, cube, sphere
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
-           or material "none", a mirror), twosided, null
+           or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
+           conductor's materials, sample_visible; GGX samples its visible normals, Beckmann
+           its full distribution), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture), directional (irradiance, direction or to_world)
 medium     homogeneous; phase isotropic, hg
@@ -32,8 +34,9 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Refused, among Mitsuba 3's own: the disk and cylinder shapes; roughconductor, roughdielectric,
-plastic, roughplastic and the textures; the constant and envmap emitters; heterogeneous media.
+Refused, among Mitsuba 3's own: the disk and cylinder shapes; roughdielectric, plastic,
+roughplastic, anisotropic roughness and the textures; the constant and envmap emitters;
+heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

@@ -11,6 +11,7 @@ PLUGINS = {
               "cube": shapes.cube, "sphere": shapes.sphere},
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,
+             "roughconductor": bsdfs.roughconductor,
              "twosided": bsdfs.twosided, "null": bsdfs.null},
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},

@@ -1,10 +1,11 @@
 """BSDF plugins: ``diffuse``, ``dielectric`` and ``thindielectric`` (with Mitsuba's table of
-named IORs), ``conductor`` (a named material from Mitsuba's table, explicit ``eta``/``k``, or the
-perfect mirror), ``twosided`` and ``null``; each builds a :class:`model.Bsdf`."""
+named IORs), ``conductor`` and ``roughconductor`` (a named material from Mitsuba's table,
+explicit ``eta``/``k``, or Fresnel 1), ``twosided`` and ``null``; each builds a
+:class:`model.Bsdf`."""
 import numpy as np
 
 from ... import model
-from ..params import Args, Color, Param, String
+from ..params import Args, Bool, Color, Float, Param, String
 from ..report import err, fmt, warn
 
 # Mitsuba 3's table (include/mitsuba/render/ior.h): Hecht, Optics, ~589 nm.
@@ -80,28 +81,70 @@ CONDUCTOR = {"material": String("none"), "eta": Color(0.0, emitter=True),
              "k": Color(1.0, emitter=True), "specular_reflectance": Color(1.0)}
 
 
-def conductor(b, obj):
-    """Mitsuba 3's smooth conductor: ``specular_reflectance`` × the Fresnel reflectance of the
-    complex IOR eta + i·k, from ``material`` (Mitsuba's named spectra reduced to RGB by its RGB
-    mode: :mod:`.conductor_table`) or from ``eta`` and ``k``; material "none" (the default,
-    as in Mitsuba) is the perfect mirror."""
+def _conductor_ior(args):
+    """(eta, k) of a conductor's table: from ``material`` (Mitsuba's named spectra reduced to RGB
+    by its RGB mode: :mod:`.conductor_table`) or ``eta`` and ``k``; (None, None) for material
+    "none" (the default, as in Mitsuba): Fresnel reflectance 1."""
     from .conductor_table import CONDUCTORS
-    args = _args(b, obj, CONDUCTOR)
     material = args["material"].strip()
     explicit = args.has("eta") or args.has("k")
     eta, k = args["eta"], args["k"]
     if explicit and material.lower() != "none":
-        raise err("a conductor takes either 'material' or 'eta' and 'k', not both (as in "
+        raise err(f"a {args.obj.type} takes either 'material' or 'eta' and 'k', not both (as in "
                   "Mitsuba 3)", args.where("material"))
     if material.lower() != "none":
         names = {n.lower(): n for n in CONDUCTORS}
         if material.lower() not in names:
             raise err(f"unknown conductor material '{material}' (Mitsuba's names: "
                       f"{', '.join(CONDUCTORS)}, none)", args.where("material"))
-        eta, k = (np.array(v, np.float64) for v in CONDUCTORS[names[material.lower()]])
-        explicit = True
-    return _bsdf(args, "conductor", reflectance=args["specular_reflectance"],
-                 eta=eta if explicit else None, k=k if explicit else None)
+        return tuple(np.array(v, np.float64) for v in CONDUCTORS[names[material.lower()]])
+    return (eta, k) if explicit else (None, None)
+
+
+def conductor(b, obj):
+    """Mitsuba 3's smooth conductor: ``specular_reflectance`` × the Fresnel reflectance of the
+    complex IOR eta + i·k (:func:`_conductor_ior`); material "none" is the perfect mirror."""
+    args = _args(b, obj, CONDUCTOR)
+    eta, k = _conductor_ior(args)
+    return _bsdf(args, "conductor", reflectance=args["specular_reflectance"], eta=eta, k=k)
+
+
+ROUGHCONDUCTOR = dict(CONDUCTOR, distribution=String("beckmann"), alpha=Float(0.1),
+                      alpha_u=Float(0.1), alpha_v=Float(0.1), sample_visible=Bool(True))
+MICROFACETS = ("beckmann", "ggx")
+ALPHA_MIN = 1e-4        # Mitsuba 3 clamps the roughness to at least this
+
+
+def roughconductor(b, obj):
+    """Mitsuba 3's rough conductor: a Beckmann or GGX microfacet distribution of roughness
+    ``alpha`` (isotropic; ``alpha_u`` = ``alpha_v`` is accepted), Smith's separable shadowing
+    (Beckmann's with Mitsuba's rational approximation), the conductor's Fresnel term
+    (:func:`_conductor_ior`) × ``specular_reflectance``. Anisotropic roughness is refused: it needs
+    tangent frames, which vrlcl's shapes do not carry."""
+    args = _args(b, obj, ROUGHCONDUCTOR)
+    dist = args["distribution"].strip().lower()
+    if dist not in MICROFACETS:
+        raise err(f"unknown microfacet distribution '{args['distribution']}' (Mitsuba's names: "
+                  f"{', '.join(MICROFACETS)})", args.where("distribution"))
+    alpha = args["alpha"]
+    if args.has("alpha_u") or args.has("alpha_v"):
+        if args.has("alpha"):
+            raise err("a roughconductor takes either 'alpha' or 'alpha_u' and 'alpha_v', not "
+                      "both", args.where("alpha"))
+        au, av = args["alpha_u"], args["alpha_v"]
+        if au != av:
+            raise err(f"anisotropic roughness (alpha_u {au:g} != alpha_v {av:g}) is not "
+                      "supported: vrlcl's shapes carry no tangent frames; give one 'alpha'",
+                      args.where("alpha_u"))
+        alpha = au
+    else:
+        args["alpha_u"], args["alpha_v"]
+    if not alpha > 0:
+        raise err(f"'alpha' of {obj.desc} must be positive (got {alpha:g})", args.where("alpha"))
+    eta, k = _conductor_ior(args)
+    return _bsdf(args, "roughconductor", reflectance=args["specular_reflectance"], eta=eta, k=k,
+                 distribution=dist, alpha=max(float(alpha), ALPHA_MIN),
+                 sample_visible=bool(args["sample_visible"]))
 
 
 def null(b, obj):
@@ -118,8 +161,9 @@ def twosided(b, obj):
     inner, _, where = kids[0]
     b.check_kid(obj, inner, where)
     base = b.build(inner)
-    if base.type not in ("diffuse", "conductor") or base.twosided:
-        raise err(f"a twosided bsdf can only wrap a diffuse or conductor bsdf, not "
+    if base.type not in ("diffuse", "conductor", "roughconductor") or base.twosided:
+        raise err(f"a twosided bsdf can only wrap a diffuse, conductor or roughconductor bsdf, not "
                   f"'{inner.type}'", where)
     return _bsdf(args, base.type, reflectance=base.reflectance.copy(), int_ior=base.int_ior,
-                 ext_ior=base.ext_ior, eta=base.eta, k=base.k, twosided=True)
+                 ext_ior=base.ext_ior, eta=base.eta, k=base.k, distribution=base.distribution,
+                 alpha=base.alpha, sample_visible=base.sample_visible, twosided=True)
