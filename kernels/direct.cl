@@ -17,8 +17,9 @@
  * a directional light (irradiance E, no distance falloff) takes u uniform on [0, U] instead:
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · E/pdf_e       · U.
  * T_sh: shadow_transmittance from x(u) in the segment's medium (nulls crossed, any other surface
- * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, diffuse): lights/nee.h nee_surface times
- * the chain throughput β_s (which already holds T over the chain).
+ * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, a non-delta BSDF): lights/nee.h
+ * nee_surface times the chain throughput β_s (which already holds T over the chain), and a
+ * BSDF-sampled direction to the light, the two combined by MIS (direct_bsdf_hit).
  *
  * `samples` independent light samples are averaged per segment and at x_s. Output rgb[3·pixel+c]
  * is D only (the eye pass writes E); samples that come out NaN/Inf are left out and counted in
@@ -72,6 +73,43 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
     return c * shadow_transmittance(s, x, nl.p, sg.medium);
 }
 
+/* D's second strategy at x_s: the BSDF-sampled direction, followed across null interfaces (each
+ * medium's transmittance taken along the way), to the first other surface; when that is an area
+ * emitter seen from the front, β_BSDF · T · Le with the power-heuristic weight against
+ * nee_surface's light sampling (which runs with mis = 1), so the two strategies' weights sum to 1
+ * on every straight x_s → light path (Mitsuba's volpath does the same). Light sampling alone
+ * has unbounded variance next to an area light (the 1/d² of a wall point by a lamp's edge) and
+ * samples a glossy lobe badly; the BSDF's weight is bounded there. Two uniform numbers. */
+inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, float3 wo, int medium,
+                              Rng* rng)
+{
+    __global const Shape* sh = &s->shapes[shape];
+    __global const Bsdf* b = &s->bsdfs[sh->bsdf];
+    float u1 = rng_next(rng);
+    float u2 = rng_next(rng);
+    float3 d, w;
+    if (!bsdf_sample(b, n, -wo, u1, u2, 1, &d, &w)) return (float3)(0.0f);
+    float pdf = bsdf_pdf(b, n, d, wo);
+    medium = medium_after(sh, n, d, medium);
+    float3 o = offset_ray(x, n, d), tau = (float3)(0.0f);
+    for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
+        Hit h;
+        if (!scene_intersect_range(s, o, d, 0.0f, INFINITY, &h)) return (float3)(0.0f);
+        float3 p = o + h.t * d;
+        tau += vis_sigma_t(s, medium) * h.t;
+        __global const Shape* hs = &s->shapes[h.shape];
+        if (hs->emitter >= 0 && dot(h.n, d) < 0.0f) {
+            __global const Emitter* em = &s->emitters[hs->emitter];
+            float wb = nee_mis(pdf, nee_pdf_sa(s, hs->emitter, x, p, h.n));
+            return w * vis_exp_neg(tau) * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]) * wb;
+        }
+        if (s->bsdfs[hs->bsdf].type != BSDF_NULL) return (float3)(0.0f);
+        if (hs->has_media) medium = dot(h.n, d) >= 0.0f ? hs->exterior : hs->interior;
+        o = offset_ray(p, h.n, d);
+    }
+    return (float3)(0.0f);
+}
+
 inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite(c.z); }
 
 __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
@@ -101,7 +139,9 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             float3 wo = (float3)(eh.wox, eh.woy, eh.woz);
             float3 beta = (float3)(eh.tr, eh.tg, eh.tb);
             for (int j = 0; j < samples; ++j) {
-                float3 c = beta * nee_surface(&s, eh.shape, x, n, wo, eh.medium, 0, &rng) * inv;
+                float3 c = nee_surface(&s, eh.shape, x, n, wo, eh.medium, 1, &rng)
+                           + direct_bsdf_hit(&s, eh.shape, x, n, wo, eh.medium, &rng);
+                c = beta * c * inv;
                 if (finite3(c)) L += c; else ++bad;
             }
         }
