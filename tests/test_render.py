@@ -309,3 +309,17 @@ def test_lane_cost_is_timed_or_taken_as_given(dctx):
     assert g.lane_cost == 2.5 and "lane_cost_ms" not in g.sidecar()["slicing"]
     with pytest.raises(vrlcl.VrlclError):
         Settings(lane_cost=-1).validate()
+
+
+GALLERY = sorted((Path(__file__).resolve().parents[1] / "scenes" / "gallery").glob("*.xml"))
+
+
+@pytest.mark.parametrize("path", GALLERY, ids=[p.stem for p in GALLERY])
+def test_gallery_scenes_render(dctx, path):
+    """Every gallery scene loads and renders a small adaptive pass of every layer: finite, lit,
+    and with light in every layer (the plugins they combine all reach the image)."""
+    scene = vrlcl.load_scene(str(path), {"res": "24"})
+    r = Renderer(scene, Settings(vrls=60, seed=3), device=dctx).run(passes=2, progress=False)
+    for layer in ("direct", "vrl", "residual"):
+        img = r.film.mean(layer)
+        assert np.all(np.isfinite(img)) and img.mean() > 0, layer
