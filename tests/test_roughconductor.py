@@ -182,19 +182,25 @@ def _sample(dev, table, cos_o, n, seed):
     return wo, _run(d, smp, table, rows, 8)
 
 
-def _bin_pdf(dev, table, wo, nc, nphi, sub=24):
-    """∫ pdf over each (cos θ, φ) bin of the upper hemisphere, by a sub × sub midpoint rule."""
+def _grid_eval(dev, table, wo, nc, nphi):
+    """bsdf_evals on the midpoints of an nc × nphi grid of the upper hemisphere in (cos θ, φ),
+    where every cell has the same solid angle: (directions, out rows (nc, nphi, 4), the cell's
+    dω = dcos dφ)."""
     d, _, ev = dev
-    c = (np.arange(nc * sub) + 0.5) / (nc * sub)
-    p = 2 * np.pi * (np.arange(nphi * sub) + 0.5) / (nphi * sub)
+    c = (np.arange(nc) + 0.5) / nc
+    p = 2 * np.pi * (np.arange(nphi) + 0.5) / nphi
     C, P = np.meshgrid(c, p, indexing="ij")
     s = np.sqrt(1 - C * C)
     wi = np.stack([s * np.cos(P), s * np.sin(P), C], -1).reshape(-1, 3)
     rows = np.column_stack([np.zeros(len(wi)), np.tile(NRM, (len(wi), 1)), wi,
                             np.tile(wo, (len(wi), 1))])
-    pdf = _run(d, ev, table, rows, 4)[:, 3].reshape(nc * sub, nphi * sub)
-    cell = (1.0 / (nc * sub)) * (2 * np.pi / (nphi * sub))     # dω = dcos dφ
-    return (pdf * cell).reshape(nc, sub, nphi, sub).sum((1, 3))
+    return wi, _run(d, ev, table, rows, 4).reshape(nc, nphi, 4), (1.0 / nc) * (2 * np.pi / nphi)
+
+
+def _bin_pdf(dev, table, wo, nc, nphi, sub=24):
+    """∫ pdf over each (cos θ, φ) bin of the upper hemisphere, by a sub × sub midpoint rule."""
+    _, out, cell = _grid_eval(dev, table, wo, nc * sub, nphi * sub)
+    return (out[..., 3] * cell).reshape(nc, sub, nphi, sub).sum((1, 3))
 
 
 @pytest.mark.parametrize("dist,alpha,visible", CASES)
@@ -242,21 +248,12 @@ def test_white_furnace(dev, dist, alpha, visible):
     """Fresnel 1: E[weight] = ∫ f cos dω (quadrature of bsdf_eval) and ≤ 1; with a coloured
     specular_reflectance and gold's eta, k the weight's channels scale accordingly."""
     table = _bsdf(dist, alpha, visible)
-    d, _, ev = dev
     n = 200_000
     for j, cos_o in enumerate(COS_O):
         wo, out = _sample(dev, table, cos_o, n, 40 + j)
         w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
-        nc, nphi, sub = 64, 64, 4
-        c = (np.arange(nc * sub) + 0.5) / (nc * sub)
-        p = 2 * np.pi * (np.arange(nphi * sub) + 0.5) / (nphi * sub)
-        C, P = np.meshgrid(c, p, indexing="ij")
-        s = np.sqrt(1 - C * C)
-        wi = np.stack([s * np.cos(P), s * np.sin(P), C], -1).reshape(-1, 3)
-        rows = np.column_stack([np.zeros(len(wi)), np.tile(NRM, (len(wi), 1)), wi,
-                                np.tile(wo, (len(wi), 1))])
-        f = _run(d, ev, table, rows, 4)[:, 0]
-        albedo = np.sum(f * wi[:, 2]) * (1.0 / (nc * sub)) * (2 * np.pi / (nphi * sub))
+        wi, out_f, cell = _grid_eval(dev, table, wo, 256, 256)
+        albedo = np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell
         se = w.std() / np.sqrt(n)
         # the quadrature's own error: a narrow lobe (alpha 0.1) needs a relative allowance
         assert abs(w.mean() - albedo) < Z_MAX * se + 0.01 * albedo, (cos_o, w.mean(), albedo)
