@@ -5,7 +5,8 @@ its visible normals and by its full distribution:
   tests/data/make_roughconductor_table.py), read through the scene loader so that Mitsuba's
   parameter names and defaults are checked too;
 - the same against Mitsuba 3's formulas written out here in float64 (D, Smith's G1 with
-  Beckmann's rational fit, the visible-normal pdf), on random direction pairs, twosided too;
+  Beckmann's rational fit, the visible-normal pdf with the exact Smith term that normalises it),
+  on random direction pairs, twosided too;
 - the sampler against bsdf_pdf by a χ² test of the sampled directions binned on the hemisphere
   (the expected counts integrate the pdf over each bin), and the absorbed fraction against
   1 − ∫ pdf by a binomial Z test;
@@ -87,6 +88,18 @@ def ref_G1(dist, a, cv, vm):
     return np.where(vm * cv > 0, g, 0.0)
 
 
+def ref_G1_exact(dist, a, cv, vm):
+    """The Smith G1 that normalises the visible normals: GGX's G1, Beckmann's 1/(1 + Λ)."""
+    if dist == "ggx":
+        return ref_G1(dist, a, cv, vm)
+    from scipy.special import erf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = cv / (a * np.sqrt(1 - cv * cv))
+        lam = 0.5 * (erf(x) - 1) + np.exp(-x * x) / (2 * x * np.sqrt(np.pi))
+        g = np.where(np.sqrt(1 - cv * cv) > 0, 1 / (1 + lam), 1.0)
+    return np.where(vm * cv > 0, g, 0.0)
+
+
 def ref_eval_pdf(dist, a, visible, wi, wo):
     """f (Fresnel 1, reflectance 1) and the sampler's pdf of wi given wo; normal +z."""
     ci, co = wi[:, 2], wo[:, 2]
@@ -97,8 +110,7 @@ def ref_eval_pdf(dist, a, visible, wi, wo):
     ok = (ci > 0) & (co > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         f = D * ref_G1(dist, a, co, om) * ref_G1(dist, a, ci, om) / (4 * ci * co)
-        pdf = (ref_G1(dist, a, co, om) * D / (4 * co) if (visible and dist == "ggx")
-               else D * cm / (4 * om))
+        pdf = ref_G1_exact(dist, a, co, om) * D / (4 * co) if visible else D * cm / (4 * om)
     return np.where(ok, f, 0.0), np.where(ok & (om > 0), pdf, 0.0)
 
 
@@ -114,25 +126,26 @@ def _from_cos(c, phi=0.0):
 
 # --- tests -------------------------------------------------------------------------------------------
 MITSUBA_TABLE = Path(__file__).resolve().parent / "data" / "roughconductor_mitsuba.npz"
-# the cases of tests/data/make_roughconductor_table.py as XML properties, and whether vrlcl
-# samples them as Mitsuba does (then the pdfs agree too)
+# the cases of tests/data/make_roughconductor_table.py as XML properties, and the relative
+# tolerance of the pdf: Mitsuba normalises Beckmann's visible normals with its rational G1 fit
+# (< 0.35 % off the exact Smith term that vrlcl uses), the others exactly
 MITSUBA_CASES = {
-    "beckmann_default": ("", False),
+    "beckmann_default": ("", 4e-3),
     "beckmann_cu_full": ('<float name="alpha" value="0.3"/><string name="material" value="Cu"/>'
-                         '<boolean name="sample_visible" value="false"/>', True),
+                         '<boolean name="sample_visible" value="false"/>', 1e-3),
     "ggx_au": ('<string name="distribution" value="ggx"/><float name="alpha" value="0.2"/>'
-               '<string name="material" value="Au"/>', True),
+               '<string name="material" value="Au"/>', 1e-3),
     "ggx_rgb_full": ('<string name="distribution" value="ggx"/><float name="alpha" value="0.05"/>'
                      '<boolean name="sample_visible" value="false"/>'
                      '<rgb name="eta" value="0.27, 0.68, 1.3"/><rgb name="k" value="3.6, 2.6, 2.3"/>'
-                     '<rgb name="specular_reflectance" value="0.9, 0.8, 0.7"/>', True),
+                     '<rgb name="specular_reflectance" value="0.9, 0.8, 0.7"/>', 1e-3),
 }
 
 
 @pytest.mark.parametrize("case", sorted(MITSUBA_CASES))
 def test_eval_and_pdf_match_mitsuba_3(dev, tmp_path, case):
     d, _, ev = dev
-    props, same_sampler = MITSUBA_CASES[case]
+    props, pdf_rtol = MITSUBA_CASES[case]
     xml = tmp_path / "bsdf.xml"
     xml.write_text(f"""<scene version="3.0.0"><sensor type="perspective"><film type="hdrfilm">
       <integer name="width" value="4"/><integer name="height" value="4"/></film></sensor>
@@ -145,8 +158,7 @@ def test_eval_and_pdf_match_mitsuba_3(dev, tmp_path, case):
     f = out[:, :3] * wi[:, 2:3]                         # Mitsuba's eval includes cos θi
     scale = m[:, 6:9].max()
     np.testing.assert_allclose(f, m[:, 6:9], rtol=1e-3, atol=1e-6 * scale)
-    if same_sampler:
-        np.testing.assert_allclose(out[:, 3], m[:, 9], rtol=1e-3, atol=1e-6 * m[:, 9].max())
+    np.testing.assert_allclose(out[:, 3], m[:, 9], rtol=pdf_rtol, atol=1e-6 * m[:, 9].max())
 
 
 @pytest.mark.parametrize("dist,alpha,visible", CASES)
@@ -257,7 +269,8 @@ def test_white_furnace(dev, dist, alpha, visible):
         se = w.std() / np.sqrt(n)
         # the quadrature's own error: a narrow lobe (alpha 0.1) needs a relative allowance
         assert abs(w.mean() - albedo) < Z_MAX * se + 0.01 * albedo, (cos_o, w.mean(), albedo)
-        assert w.mean() < 1 + Z_MAX * se
+        # energy conservation; Beckmann's rational G1 may exceed the exact one by 0.35 %
+        assert w.mean() <= 1 + Z_MAX * se + (4e-3 if dist == "beckmann" else 1e-6)
         if visible and dist == "ggx":
             assert w.max() <= 1 + 1e-5                 # the visible normals' weight F·G1 ≤ 1
     gold = _bsdf(dist, alpha, visible, refl=(0.9, 0.8, 0.7), eta=(0.2, 0.5, 1.4), k=(3.6, 2.4, 1.8))

@@ -129,7 +129,8 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         *weight = conductor_color(b, fabs(cos_d));
     } else if (b->type == BSDF_ROUGHCONDUCTOR) {
         /* m from the microfacet sampler, for the direction the ray came from; the weight
-         * f·cos/pdf is F·G1(out) (visible normals) or F·G1(in)G1(out)(in·m)/(cos_in cos_m) */
+         * f·cos/pdf is F·G1(in)G1(out)/G1*(in) (visible normals; F·G1(out) for GGX) or
+         * F·G1(in)G1(out)(in·m)/(cos_in cos_m) */
         float3 wv = -d, ts, tt;
         make_frame(nf, &ts, &tt);
         float3 m = mf_sample(b->distribution, b->alpha, b->visible, ts, tt, nf, wv, u1, u2);
@@ -138,8 +139,11 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         float cos_out = dot(out, nf);
         if (!(v_m > 0.0f) || !(cos_out > 0.0f)) return 0;
         float g = mf_G1(b->distribution, b->alpha, cos_out, v_m);
-        if (!(b->distribution == MF_GGX && b->visible))
+        if (!b->visible)
             g *= mf_G1(b->distribution, b->alpha, cos_v, v_m) * v_m / (cos_v * cos_m);
+        else if (b->distribution != MF_GGX)
+            g *= mf_G1(b->distribution, b->alpha, cos_v, v_m)
+                 / mf_G1_exact(b->distribution, b->alpha, cos_v, v_m);
         *d_out = out;
         *weight = conductor_color(b, v_m) * g;
     } else {

@@ -10,9 +10,16 @@
  *   G1(v, m)  Smith's masking, 0 unless (v·m)(v·n) > 0; Beckmann by the rational fit of Walter
  *             et al. (eq. 27, as Mitsuba), GGX exactly: 2 / (1 + √(1 + α² tan²θv)).
  * The BSDF (surface/bsdf.h) is f = R F(wo·m) D(m) G1(wo, m) G1(wi, m) / (4 cos θo cos θi) with
- * m = (wo + wi)/|wo + wi|. Sampling draws m and reflects: visible normals (pdf of wi:
- * G1(wo, m) D(m) / (4 cos θo)) for GGX; the full distribution D(m) cos θm (pdf of wi:
- * D(m) cos θm / (4 wo·m)) for Beckmann, and for GGX when visible sampling is off. */
+ * m = (wo + wi)/|wo + wi|. Sampling draws m and reflects, from the visible normals (pdf of wi:
+ * G1*(wo) D(m) / (4 cos θo), where G1* is the exact Smith term that normalises them: GGX's G1,
+ * and for Beckmann 1/(1 + Λ), Λ = (erf(a) − 1)/2 + exp(−a²)/(2a√π), a = 1/(α tan θo), of which
+ * the rational G1 is a fit), or with visible sampling off from the full distribution D(m) cos θm
+ * (pdf of wi: D(m) cos θm / (4 wo·m)).
+ * Visible normals: wo is stretched to the α = 1 configuration, where GGX's visible normals are
+ * the projected hemisphere (Heitz 2018) and Beckmann's slopes (x̃, ỹ), in the frame where wo
+ * lies in the xz plane at θ, have the density ∝ exp(−x̃² − ỹ²) (cot θ − x̃)⁺: ỹ is normal with
+ * variance 1/2, x̃ inverts the CDF ∝ cot θ (√π/2)(1 + erf x̃) + exp(−x̃²)/2 (Heitz & d'Eon 2014;
+ * here by a bracketed Newton iteration); the normal is then turned back and unstretched. */
 #pragma once
 #include "types.h"
 #include "common/math.h"
@@ -44,6 +51,49 @@ ALWAYS_INLINE float mf_G1(int dist, float alpha, float cos_v, float v_m)
     return (3.535f * a + 2.181f * a * a) / (1.0f + 2.276f * a + 2.577f * a * a);
 }
 
+/* The exact Smith G1 of the visible normals' normalisation (see above); GGX's is mf_G1. */
+ALWAYS_INLINE float mf_G1_exact(int dist, float alpha, float cos_v, float v_m)
+{
+    if (dist == MF_GGX) return mf_G1(dist, alpha, cos_v, v_m);
+    if (!(v_m * cos_v > 0.0f)) return 0.0f;
+    float s2 = 1.0f - cos_v * cos_v;
+    if (!(s2 > 0.0f)) return 1.0f;
+    float a = cos_v / (alpha * sqrt(s2));
+    if (a > 6.0f) return 1.0f;                          /* Λ < 1e-17 */
+    float lambda = 0.5f * (erf(a) - 1.0f) + exp(-a * a) / (2.0f * a * 1.7724538509f);
+    return 1.0f / (1.0f + lambda);
+}
+
+/* x with erf(x) = v, |v| < 1: Newton's method from Winitzki's closed form (error < 2e-3). */
+ALWAYS_INLINE float mf_erfinv(float v)
+{
+    float l = log((1.0f - v) * (1.0f + v));
+    float k = 4.3308f + 0.5f * l;                        /* 2/(π·0.147) + ln(1 − v²)/2 */
+    float x = copysign(sqrt(fmax(sqrt(k * k - l / 0.147f) - k, 0.0f)), v);
+    for (int i = 0; i < 3; ++i)
+        x -= (erf(x) - v) / (1.1283791671f * exp(-x * x));
+    return x;
+}
+
+/* Beckmann's stretched visible slope x̃ for cot θ = c ≥ 0: the root of the CDF's
+ * cot θ (√π/2)(1 + erf x) + exp(−x²)/2 = u · (its value at x = c), kept inside a bracket. */
+ALWAYS_INLINE float mf_beckmann_slope_x(float c, float u)
+{
+    const float h = 0.8862269255f;                      /* √π / 2 */
+    float target = u * (c * h * erfc(-c) + 0.5f * exp(-c * c));     /* 1 + erf x = erfc(−x) */
+    float lo = -6.0f, hi = c, x = c - 1.0f;
+    for (int i = 0; i < 40; ++i) {
+        float g = c * h * erfc(-x) + 0.5f * exp(-x * x) - target;
+        if (fabs(g) <= 1e-7f * target) break;
+        if (g > 0.0f) hi = x; else lo = x;
+        float dg = exp(-x * x) * (c - x);
+        float nx = dg > 0.0f ? x - g / dg : 0.5f * (lo + hi);
+        x = (nx > lo && nx < hi) ? nx : 0.5f * (lo + hi);
+        if (hi - lo < 1e-6f * (1.0f + fabs(x))) break;
+    }
+    return x;
+}
+
 /* A microfacet normal in the frame (s, t, n), for the viewer direction wo (wo·n > 0). */
 ALWAYS_INLINE float3 mf_sample(int dist, float alpha, int visible, float3 s, float3 t, float3 n,
                                float3 wo, float u1, float u2)
@@ -63,6 +113,25 @@ ALWAYS_INLINE float3 mf_sample(int dist, float alpha, int visible, float3 s, flo
         float3 ml = normalize((float3)(alpha * nh.x, alpha * nh.y, fmax(nh.z, 0.0f)));
         return ml.x * s + ml.y * t + ml.z * n;
     }
+    if (visible) {
+        /* Beckmann: slopes of the stretched configuration, turned by wo's azimuth, unstretched */
+        float3 v = (float3)(alpha * dot(wo, s), alpha * dot(wo, t), dot(wo, n));
+        float l2 = v.x * v.x + v.y * v.y, lv = sqrt(l2 + v.z * v.z);
+        float cp = 1.0f, sp = 0.0f, sx;
+        u1 = clamp(u1, 1e-6f, 1.0f - 1e-6f);
+        u2 = clamp(u2, 1e-6f, 1.0f - 1e-6f);
+        if (l2 > 1e-12f * lv * lv) {
+            float il = rsqrt(l2);
+            cp = v.x * il; sp = v.y * il;
+            sx = mf_beckmann_slope_x(v.z * il, u1);           /* cot θ = z / |xy| */
+        } else {
+            sx = mf_erfinv(2.0f * u1 - 1.0f);                 /* normal incidence: both normal */
+        }
+        float sy = mf_erfinv(2.0f * u2 - 1.0f);
+        float x = alpha * (cp * sx - sp * sy), y = alpha * (sp * sx + cp * sy);
+        float3 ml = normalize((float3)(-x, -y, 1.0f));
+        return ml.x * s + ml.y * t + ml.z * n;
+    }
     /* D(m) cos θm: tan²θm = −α² ln(1 − u1) (Beckmann), α² u1 / (1 − u1) (GGX) */
     float a2 = alpha * alpha;
     float t2 = dist == MF_GGX ? a2 * u1 / (1.0f - u1) : -a2 * log(1.0f - u1);
@@ -75,6 +144,6 @@ ALWAYS_INLINE float mf_pdf(int dist, float alpha, int visible, float cos_o, floa
 {
     if (!(cos_o > 0.0f) || !(o_m > 0.0f)) return 0.0f;
     float d = mf_D(dist, alpha, cos_m);
-    if (dist == MF_GGX && visible) return mf_G1(dist, alpha, cos_o, o_m) * d / (4.0f * cos_o);
+    if (visible) return mf_G1_exact(dist, alpha, cos_o, o_m) * d / (4.0f * cos_o);
     return d * cos_m / (4.0f * o_m);
 }

@@ -25,8 +25,8 @@ shape      obj, ply, serialized (shape_index), rectangle, cube, sphere
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
-           conductor's materials, sample_visible; GGX samples its visible normals, Beckmann
-           its full distribution), twosided, null
+           conductor's materials, sample_visible: the visible normals, or the full
+           distribution), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture), directional (irradiance, direction or to_world)
 medium     homogeneous; phase isotropic, hg
