@@ -126,19 +126,16 @@ def roughconductor(b, obj):
     if dist not in MICROFACETS:
         raise err(f"unknown microfacet distribution '{args['distribution']}' (Mitsuba's names: "
                   f"{', '.join(MICROFACETS)})", args.where("distribution"))
-    alpha = args["alpha"]
+    alpha, au, av = args["alpha"], args["alpha_u"], args["alpha_v"]
     if args.has("alpha_u") or args.has("alpha_v"):
         if args.has("alpha"):
             raise err("a roughconductor takes either 'alpha' or 'alpha_u' and 'alpha_v', not "
                       "both", args.where("alpha"))
-        au, av = args["alpha_u"], args["alpha_v"]
         if au != av:
             raise err(f"anisotropic roughness (alpha_u {au:g} != alpha_v {av:g}) is not "
                       "supported: vrlcl's shapes carry no tangent frames; give one 'alpha'",
                       args.where("alpha_u"))
         alpha = au
-    else:
-        args["alpha_u"], args["alpha_v"]
     if not alpha > 0:
         raise err(f"'alpha' of {obj.desc} must be positive (got {alpha:g})", args.where("alpha"))
     eta, k = _conductor_ior(args)
