@@ -34,9 +34,10 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Refused, among Mitsuba 3's own: the disk and cylinder shapes; roughdielectric, plastic,
-roughplastic, anisotropic roughness and the textures; the constant and envmap emitters;
-heterogeneous media.
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
+cylinder shapes; roughdielectric, plastic, roughplastic, principled, bumpmap/normalmap and
+anisotropic roughness; the textures (bitmap, checkerboard); the constant, envmap and projector
+emitters; heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a
