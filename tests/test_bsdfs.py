@@ -9,6 +9,7 @@ import pytest
 from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.scene.xml.plugins.conductor_table import CONDUCTORS
+from surface_kernels import run_rows
 
 E = dtypes.ENUMS
 Z_MAX = 4.5
@@ -22,15 +23,7 @@ def dev():
 
 def _sample(dev, table, rows):
     d, kernel = dev
-    rows = np.ascontiguousarray(rows, np.float32)
-    out = np.empty((len(rows), 8), np.float32)
-    mf = cl.mem_flags
-    tb = cl.Buffer(d.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=table)
-    ib = cl.Buffer(d.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rows)
-    ob = cl.Buffer(d.ctx, mf.WRITE_ONLY, out.nbytes)
-    kernel(d.queue, (len(rows),), None, tb, ib, np.int32(len(rows)), ob)
-    cl.enqueue_copy(d.queue, out, ob)
-    return out
+    return run_rows(d, kernel, table, rows, 8)
 
 
 def _table(entries):

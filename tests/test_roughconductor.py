@@ -25,6 +25,7 @@ import vrlcl
 from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.scene.device import DeviceScene
+from surface_kernels import run_rows
 
 E = dtypes.ENUMS
 Z_MAX = 4.5
@@ -43,15 +44,7 @@ def dev():
 
 
 def _run(d, kernel, table, rows, width):
-    rows = np.ascontiguousarray(rows, np.float32)
-    out = np.empty((len(rows), width), np.float32)
-    mf = cl.mem_flags
-    tb = cl.Buffer(d.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=table)
-    ib = cl.Buffer(d.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rows)
-    ob = cl.Buffer(d.ctx, mf.WRITE_ONLY, out.nbytes)
-    kernel(d.queue, (len(rows),), None, tb, ib, np.int32(len(rows)), ob)
-    cl.enqueue_copy(d.queue, out, ob)
-    return out.astype(np.float64)
+    return run_rows(d, kernel, table, rows, width).astype(np.float64)
 
 
 def _bsdf(dist, alpha, visible, twosided=0, refl=(1.0, 1.0, 1.0), eta=None, k=None):
