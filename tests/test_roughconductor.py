@@ -19,21 +19,18 @@ from pathlib import Path
 import numpy as np
 import pyopencl as cl
 import pytest
-from scipy import stats
 
 import vrlcl
 from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.scene.device import DeviceScene
-from surface_kernels import run_rows
+from surface_kernels import (NRM, Z_MAX, check_sampling, grid_eval, ref_D, ref_G1, ref_G1_exact,
+                             run_rows, sample)
 
 E = dtypes.ENUMS
-Z_MAX = 4.5
-P_MIN = 1e-4            # χ² p-value below which the sampler and its pdf disagree
 CASES = [("beckmann", 0.1, 1), ("beckmann", 0.4, 1), ("ggx", 0.1, 1), ("ggx", 0.4, 1),
          ("ggx", 0.25, 0), ("beckmann", 0.25, 0)]
 COS_O = [0.95, 0.6, 0.2]
-NRM = np.array([0.0, 0.0, 1.0])
 
 
 @pytest.fixture(scope="module")
@@ -58,41 +55,6 @@ def _bsdf(dist, alpha, visible, twosided=0, refl=(1.0, 1.0, 1.0), eta=None, k=No
     return t
 
 
-# --- Mitsuba 3's microfacet formulas, in float64 -------------------------------------------------
-def ref_D(dist, a, c):
-    c2 = c * c
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if dist == "ggx":
-            d = a * a / (np.pi * (c2 * (a * a - 1) + 1) ** 2)
-        else:
-            d = np.exp(-(1 - c2) / (c2 * a * a)) / (np.pi * a * a * c2 * c2)
-    return np.where(c > 0, d, 0.0)
-
-
-def ref_G1(dist, a, cv, vm):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t2 = a * a * (1 - cv * cv) / (cv * cv)
-        if dist == "ggx":
-            g = 2 / (1 + np.sqrt(1 + t2))
-        else:
-            x = 1 / np.sqrt(t2)
-            g = np.where(x >= 1.6, 1.0, (3.535 * x + 2.181 * x * x) / (1 + 2.276 * x + 2.577 * x * x))
-    g = np.where(t2 > 0, g, 1.0)
-    return np.where(vm * cv > 0, g, 0.0)
-
-
-def ref_G1_exact(dist, a, cv, vm):
-    """The Smith G1 that normalises the visible normals: GGX's G1, Beckmann's 1/(1 + Λ)."""
-    if dist == "ggx":
-        return ref_G1(dist, a, cv, vm)
-    from scipy.special import erf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = cv / (a * np.sqrt(1 - cv * cv))
-        lam = 0.5 * (erf(x) - 1) + np.exp(-x * x) / (2 * x * np.sqrt(np.pi))
-        g = np.where(np.sqrt(1 - cv * cv) > 0, 1 / (1 + lam), 1.0)
-    return np.where(vm * cv > 0, g, 0.0)
-
-
 def ref_eval_pdf(dist, a, visible, wi, wo):
     """f (Fresnel 1, reflectance 1) and the sampler's pdf of wi given wo; normal +z."""
     ci, co = wi[:, 2], wo[:, 2]
@@ -110,11 +72,6 @@ def ref_eval_pdf(dist, a, visible, wi, wo):
 def _dirs(rng, n):
     v = rng.standard_normal((n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
-
-
-def _from_cos(c, phi=0.0):
-    s = np.sqrt(1 - c * c)
-    return np.array([s * np.cos(phi), s * np.sin(phi), c])
 
 
 # --- tests -------------------------------------------------------------------------------------------
@@ -178,74 +135,13 @@ def test_eval_and_pdf_match_mitsubas_formulas(dev, dist, alpha, visible):
     assert np.all(out3 == 0)
 
 
-def _sample(dev, table, cos_o, n, seed):
-    d, smp, _ = dev
-    rng = np.random.default_rng(seed)
-    wo = _from_cos(cos_o, 0.3)
-    rows = np.column_stack([np.zeros(n), np.tile(NRM, (n, 1)), np.tile(-wo, (n, 1)),
-                            rng.random((n, 2))])
-    return wo, _run(d, smp, table, rows, 8)
-
-
-def _grid_eval(dev, table, wo, nc, nphi):
-    """bsdf_evals on the midpoints of an nc × nphi grid of the upper hemisphere in (cos θ, φ),
-    where every cell has the same solid angle: (directions, out rows (nc, nphi, 4), the cell's
-    dω = dcos dφ)."""
-    d, _, ev = dev
-    c = (np.arange(nc) + 0.5) / nc
-    p = 2 * np.pi * (np.arange(nphi) + 0.5) / nphi
-    C, P = np.meshgrid(c, p, indexing="ij")
-    s = np.sqrt(1 - C * C)
-    wi = np.stack([s * np.cos(P), s * np.sin(P), C], -1).reshape(-1, 3)
-    rows = np.column_stack([np.zeros(len(wi)), np.tile(NRM, (len(wi), 1)), wi,
-                            np.tile(wo, (len(wi), 1))])
-    return wi, _run(d, ev, table, rows, 4).reshape(nc, nphi, 4), (1.0 / nc) * (2 * np.pi / nphi)
-
-
-def _bin_pdf(dev, table, wo, nc, nphi, sub=24):
-    """∫ pdf over each (cos θ, φ) bin of the upper hemisphere, by a sub × sub midpoint rule."""
-    _, out, cell = _grid_eval(dev, table, wo, nc * sub, nphi * sub)
-    return (out[..., 3] * cell).reshape(nc, sub, nphi, sub).sum((1, 3))
-
-
 @pytest.mark.parametrize("dist,alpha,visible", CASES)
 def test_sampling_follows_the_pdf(dev, dist, alpha, visible):
     """χ² of the sampled directions against the integrated pdf, per incidence; the weight of
     every sample is f·cos/pdf there."""
     table = _bsdf(dist, alpha, visible)
-    n, nc, nphi = 200_000, 16, 24
     for j, cos_o in enumerate(COS_O):
-        wo, out = _sample(dev, table, cos_o, n, 10 + j)
-        ok = out[:, 6] == 1
-        wi = out[ok, :3]
-        assert np.allclose(np.linalg.norm(wi, axis=1), 1, atol=1e-4) and np.all(wi[:, 2] > 0)
-        expect = _bin_pdf(dev, table, wo, nc, nphi) * n
-        ci = np.minimum((wi[:, 2] * nc).astype(int), nc - 1)
-        pi = np.minimum((np.mod(np.arctan2(wi[:, 1], wi[:, 0]), 2 * np.pi) / (2 * np.pi) * nphi)
-                        .astype(int), nphi - 1)
-        seen = np.bincount(ci * nphi + pi, minlength=nc * nphi).reshape(nc, nphi)
-        big = expect >= 5
-        # pool the small bins into one, so that no sample goes untested
-        obs = np.append(seen[big], seen[~big].sum())
-        exp = np.append(expect[big], expect[~big].sum())
-        keep = exp > 0
-        chi2 = np.sum((obs[keep] - exp[keep]) ** 2 / exp[keep])
-        p = stats.chi2.sf(chi2, keep.sum() - 1)
-        assert p > P_MIN, (dist, alpha, visible, cos_o, chi2, keep.sum())
-        # the absorbed fraction is the pdf's missing mass (reflections below the horizon); the
-        # quadrature's error is estimated from the same integral at half the resolution
-        q = 1 - expect.sum() / n
-        quad = abs(expect.sum() / n - _bin_pdf(dev, table, wo, nc, nphi, 12).sum())
-        tol = Z_MAX * np.sqrt(max(n * q * (1 - q), 1.0)) + 2 * n * quad
-        assert abs((~ok).sum() - n * q) < tol, (cos_o, (~ok).mean(), q, quad)
-        # weight = f cos / pdf at the sampled direction
-        d, _, ev = dev
-        rows = np.column_stack([np.zeros(ok.sum()), np.tile(NRM, (ok.sum(), 1)), wi,
-                                np.tile(wo, (ok.sum(), 1))])
-        fe = _run(d, ev, table, rows, 4)
-        good = fe[:, 3] > 1e-3 * fe[:, 3].max()
-        np.testing.assert_allclose(out[ok, 3][good], (fe[:, 0] * wi[:, 2] / fe[:, 3])[good],
-                                   rtol=2e-3)
+        check_sampling(dev, table, cos_o, 200_000, 10 + j, (dist, alpha, visible))
 
 
 @pytest.mark.parametrize("dist,alpha,visible", CASES)
@@ -255,9 +151,9 @@ def test_white_furnace(dev, dist, alpha, visible):
     table = _bsdf(dist, alpha, visible)
     n = 200_000
     for j, cos_o in enumerate(COS_O):
-        wo, out = _sample(dev, table, cos_o, n, 40 + j)
+        wo, out = sample(dev, table, cos_o, n, 40 + j)
         w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
-        wi, out_f, cell = _grid_eval(dev, table, wo, 256, 256)
+        wi, out_f, cell = grid_eval(dev, table, wo, 256, 256)
         albedo = np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell
         se = w.std() / np.sqrt(n)
         # the quadrature's own error: a narrow lobe (alpha 0.1) needs a relative allowance
@@ -267,8 +163,8 @@ def test_white_furnace(dev, dist, alpha, visible):
         if visible and dist == "ggx":
             assert w.max() <= 1 + 1e-5                 # the visible normals' weight F·G1 ≤ 1
     gold = _bsdf(dist, alpha, visible, refl=(0.9, 0.8, 0.7), eta=(0.2, 0.5, 1.4), k=(3.6, 2.4, 1.8))
-    wo, out = _sample(dev, gold, 0.6, 20_000, 77)
-    wo, white = _sample(dev, table, 0.6, 20_000, 77)
+    wo, out = sample(dev, gold, 0.6, 20_000, 77)
+    wo, white = sample(dev, table, 0.6, 20_000, 77)
     ok = out[:, 6] == 1
     ratio = out[ok, 3:6] / white[ok, 3:4]
     assert np.all(ratio > 0) and np.all(ratio <= np.array([0.9, 0.8, 0.7]) + 1e-5)

@@ -2,9 +2,10 @@
  *
  * Inputs: the Bsdf struct (types.h), the unit geometric normal n of the hit (Mitsuba: the
  * exterior side), the unit propagation direction d of the arriving ray.
- * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse and roughconductor
- * (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside bsdf_sample.
- * diffuse, conductor and roughconductor are one-sided (black from the back) unless `twosided`; dielectric,
+ * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse, roughconductor and
+ * roughplastic (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside bsdf_sample.
+ * diffuse, conductor, roughconductor and roughplastic are one-sided (black from the back) unless
+ * `twosided`; dielectric,
  * thindielectric and null are two-sided by nature. Light tracing carries importance (no eta²
  * radiance scaling);
  * the eye pass carries radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3. */
@@ -67,7 +68,28 @@ inline float3 fresnel_conductor(float cos_i, float3 eta, float3 k)
 }
 
 /* True for the delta/null events that the eye chain follows (Part A.1). */
-inline int bsdf_is_delta(int type) { return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR; }
+inline int bsdf_is_delta(int type)
+{
+    return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR && type != BSDF_ROUGHPLASTIC;
+}
+
+/* Rough plastic's coating transmittance at cos c in [0, 1]: the table at linspace(0, 1,
+ * ROUGH_T_RES), interpolated linearly (Mitsuba 3's lerp_gather). */
+ALWAYS_INLINE float plastic_transmittance(__global const Bsdf* b, float c)
+{
+    float x = c * (float)(ROUGH_T_RES - 1);
+    int i = min((int)x, ROUGH_T_RES - 2);
+    float w = x - (float)i;
+    return b->ext_t[i] + w * (b->ext_t[i + 1] - b->ext_t[i]);
+}
+
+/* The probability that rough plastic samples its specular lobe, for the coating's transmittance
+ * t at the arriving direction: (1 − t)·s / ((1 − t)·s + t·(1 − s)), s = spec_weight (Mitsuba). */
+ALWAYS_INLINE float plastic_specular_prob(__global const Bsdf* b, float t)
+{
+    float ps = (1.0f - t) * b->spec_weight, pd = t * (1.0f - b->spec_weight);
+    return ps + pd > 0.0f ? ps / (ps + pd) : 0.0f;
+}
 
 /* The conductor's colour at cos_i = |cos| of the incidence on the (micro)surface:
  * specular_reflectance × its Fresnel term (1 without eta, k). */
@@ -76,6 +98,48 @@ ALWAYS_INLINE float3 conductor_color(__global const Bsdf* b, float cos_i)
     float3 c = bsdf_reflectance(b);
     if (b->fresnel) c *= fresnel_conductor(cos_i, vload3(0, b->cond_eta), vload3(0, b->cond_k));
     return c;
+}
+
+/* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
+ * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
+ * viewer); 0 for the delta BSDFs. */
+ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+{
+    float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
+    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
+    if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
+    if (b->type == BSDF_DIFFUSE) return bsdf_reflectance(b) * INV_PI_F;
+    if (b->type != BSDF_ROUGHCONDUCTOR && b->type != BSDF_ROUGHPLASTIC) return (float3)(0.0f);
+    float3 m = normalize(wi + wo);
+    float o_m = dot(wo, m), cos_m = dot(n, m);
+    float g = mf_G1(b->distribution, b->alpha, co, o_m) * mf_G1(b->distribution, b->alpha, ci, o_m);
+    float spec = mf_D(b->distribution, b->alpha, cos_m) * g / (4.0f * ci * co);
+    if (b->type == BSDF_ROUGHCONDUCTOR) return conductor_color(b, o_m) * spec;
+    /* rough plastic (Mitsuba 3): the coating's specular lobe with the dielectric Fresnel term,
+     * plus the diffuse base seen through it, R / (1 − R_int) · T(θi) T(θo) / (π η²), with
+     * R·R_int in place of R_int where nonlinear */
+    float ct;
+    float3 f = vload3(0, b->spec) * (fresnel_dielectric(o_m, b->eta, &ct) * spec);
+    float3 r = bsdf_reflectance(b);
+    float3 ri = b->nonlinear ? r * b->internal : (float3)(b->internal);
+    float t = plastic_transmittance(b, ci) * plastic_transmittance(b, co);
+    return f + r / (1.0f - ri) * (t * INV_PI_F / (b->eta * b->eta));
+}
+
+/* The pdf (solid angle) with which bsdf_sample, for a ray that came from wo, continues along
+ * wi; both point away from the surface. 0 for the delta BSDFs. */
+ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+{
+    float ci = dot(n, wi), co = dot(n, wo);
+    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
+    if (ci <= 0.0f || co <= 0.0f) return 0.0f;
+    if (b->type == BSDF_DIFFUSE) return ci * INV_PI_F;          /* cosine sampling */
+    if (b->type != BSDF_ROUGHCONDUCTOR && b->type != BSDF_ROUGHPLASTIC) return 0.0f;
+    float3 m = normalize(wi + wo);
+    float p = mf_pdf(b->distribution, b->alpha, b->visible, co, dot(n, m), dot(wo, m));
+    if (b->type == BSDF_ROUGHCONDUCTOR) return p;
+    float ps = plastic_specular_prob(b, plastic_transmittance(b, co));
+    return ps * p + (1.0f - ps) * ci * INV_PI_F;
 }
 
 /* Sample the continuation of a ray arriving along d at a surface with geometric normal n.
@@ -118,7 +182,7 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         *weight = (float3)(1.0f);
         return 1;
     }
-    /* diffuse and conductor: one-sided unless twosided */
+    /* the others: one-sided unless twosided */
     float3 nf = n;
     if (cos_d > 0.0f) {
         if (!b->twosided) return 0;
@@ -146,40 +210,32 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
                  / mf_G1_exact(b->distribution, b->alpha, cos_v, v_m);
         *d_out = out;
         *weight = conductor_color(b, v_m) * g;
+    } else if (b->type == BSDF_ROUGHPLASTIC) {
+        /* one lobe, chosen with plastic_specular_prob (u1 rescaled), then the weight of the
+         * mixture: f·cos / (p_s pdf_spec + (1 − p_s) pdf_diffuse), as Mitsuba 3 */
+        float3 wv = -d;
+        float ps = plastic_specular_prob(b, plastic_transmittance(b, dot(wv, nf)));
+        float3 out;
+        if (u1 < ps) {
+            float3 ts, tt;
+            make_frame(nf, &ts, &tt);
+            u1 = fmin(u1 / ps, 0x1.fffffep-1f);
+            float3 m = mf_sample(b->distribution, b->alpha, b->visible, ts, tt, nf, wv, u1, u2);
+            out = 2.0f * dot(wv, m) * m - wv;
+        } else {
+            u1 = fmin((u1 - ps) / (1.0f - ps), 0x1.fffffep-1f);
+            out = sample_cosine(nf, u1, u2);
+        }
+        float cos_out = dot(out, nf);
+        float pdf = bsdf_pdf(b, nf, out, wv);
+        if (!(cos_out > 0.0f) || !(pdf > 0.0f)) return 0;
+        *d_out = out;
+        *weight = bsdf_eval(b, nf, out, wv) * (cos_out / pdf);
     } else {
         *d_out = sample_cosine(nf, u1, u2);
         *weight = bsdf_reflectance(b);
     }
     return 1;
-}
-
-/* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
- * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
- * viewer); 0 for the delta BSDFs. */
-ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
-{
-    float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
-    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
-    if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
-    if (b->type == BSDF_DIFFUSE) return bsdf_reflectance(b) * INV_PI_F;
-    if (b->type != BSDF_ROUGHCONDUCTOR) return (float3)(0.0f);
-    float3 m = normalize(wi + wo);
-    float o_m = dot(wo, m), cos_m = dot(n, m);
-    float g = mf_G1(b->distribution, b->alpha, co, o_m) * mf_G1(b->distribution, b->alpha, ci, o_m);
-    return conductor_color(b, o_m) * (mf_D(b->distribution, b->alpha, cos_m) * g / (4.0f * ci * co));
-}
-
-/* The pdf (solid angle) with which bsdf_sample, for a ray that came from wo, continues along
- * wi; both point away from the surface. 0 for the delta BSDFs. */
-ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
-{
-    float ci = dot(n, wi), co = dot(n, wo);
-    if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
-    if (ci <= 0.0f || co <= 0.0f) return 0.0f;
-    if (b->type == BSDF_DIFFUSE) return ci * INV_PI_F;          /* cosine sampling */
-    if (b->type != BSDF_ROUGHCONDUCTOR) return 0.0f;
-    float3 m = normalize(wi + wo);
-    return mf_pdf(b->distribution, b->alpha, b->visible, co, dot(n, m), dot(wo, m));
 }
 
 /* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b, geometric normal n):

@@ -24,8 +24,10 @@ def _struct(fields):
 # Enumerations shared with the kernels (emitted as #defines).
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
-    "BSDF_THINDIELECTRIC": 4, "BSDF_ROUGHCONDUCTOR": 5,
+    "BSDF_THINDIELECTRIC": 4, "BSDF_ROUGHCONDUCTOR": 5, "BSDF_ROUGHPLASTIC": 6,
     "MF_BECKMANN": 0, "MF_GGX": 1,
+    # cosines of roughplastic's transmittance table (Mitsuba's MI_ROUGH_TRANSMITTANCE_RES)
+    "ROUGH_T_RES": 64,
     "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2, "EMITTER_DIRECTIONAL": 3,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
@@ -63,9 +65,14 @@ SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior",
 # the complex Fresnel term of cond_eta + i cond_k (per RGB channel); 0: Fresnel 1 (a perfect
 # mirror when smooth). roughconductor: microfacet `distribution` (MF_BECKMANN | MF_GGX) of
 # isotropic roughness `alpha`; visible = 1 samples the visible normals (Mitsuba's sample_visible).
+# roughplastic (the same microfacet fields, eta = int_ior / ext_ior): reflectance is the diffuse
+# base's, spec the coating's specular_reflectance, spec_weight Mitsuba's specular sampling weight,
+# internal the coating's internal diffuse reflectance, nonlinear Mitsuba's flag, ext_t the
+# coating's transmittance at the cosines linspace(0, 1, ROUGH_T_RES) (vrlcl/scene/plastic_tables.py).
 BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("fresnel", I), ("distribution", I)] + [
     ("r", F), ("g", F), ("b", F), ("eta", F), ("cond_eta", F, (3,)), ("cond_k", F, (3,)),
-    ("alpha", F), ("visible", I)])
+    ("alpha", F), ("visible", I), ("spec", F, (3,)), ("spec_weight", F), ("internal", F),
+    ("nonlinear", I), ("_pad0", I), ("_pad1", I), ("ext_t", F, (ENUMS["ROUGH_T_RES"],))])
 
 # Homogeneous medium. sigma_s = albedo·sigma_t, sigma_t already multiplied by `scale`.
 MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3,)), ("g", F)])

@@ -31,11 +31,13 @@ from ..cl import dtypes
 from ..errors import VrlclError
 from . import model
 from .convex import clear_media
+from .plastic_tables import rough_plastic_tables
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
               "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"],
-              "thindielectric": E["BSDF_THINDIELECTRIC"], "roughconductor": E["BSDF_ROUGHCONDUCTOR"]}
+              "thindielectric": E["BSDF_THINDIELECTRIC"], "roughconductor": E["BSDF_ROUGHCONDUCTOR"],
+              "roughplastic": E["BSDF_ROUGHPLASTIC"]}
 MICROFACETS = {"beckmann": E["MF_BECKMANN"], "ggx": E["MF_GGX"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = np.array([0.212671, 0.715160, 0.072169])
@@ -169,10 +171,18 @@ class DeviceScene:
             if b.type in ("conductor", "roughconductor") and b.eta is not None:
                 t[i]["fresnel"] = 1
                 t[i]["cond_eta"], t[i]["cond_k"] = _rgb(b.eta), _rgb(b.k)
-            if b.type == "roughconductor":
+            if b.type in ("roughconductor", "roughplastic"):
                 t[i]["distribution"] = MICROFACETS[b.distribution]
                 t[i]["alpha"] = float(b.alpha)
                 t[i]["visible"] = int(bool(b.sample_visible))
+            if b.type == "roughplastic":
+                eta = float(b.int_ior) / float(b.ext_ior)
+                spec = _rgb(b.specular_reflectance)
+                t[i]["eta"], t[i]["spec"], t[i]["nonlinear"] = eta, spec, int(bool(b.nonlinear))
+                # Mitsuba 3: the specular lobe's share of the samples from the mean reflectances
+                total = np.mean(r) + np.mean(spec)
+                t[i]["spec_weight"] = float(np.mean(spec) / total) if total > 0 else 0.5
+                t[i]["ext_t"], t[i]["internal"] = rough_plastic_tables(b.distribution, b.alpha, eta)
         return t
 
     def _medium_table(self):

@@ -31,11 +31,13 @@ class Medium:
 
 @dataclass(eq=False)
 class Bsdf:
-    """``diffuse`` | ``conductor`` | ``roughconductor`` | ``dielectric`` | ``thindielectric`` |
-    ``null``. A conductor with ``eta`` and ``k`` (RGB) reflects ``reflectance`` × its Fresnel
-    term; without them its Fresnel term is 1 (a perfect mirror when smooth). A roughconductor
-    has microfacets of ``distribution`` ("beckmann" | "ggx") and isotropic roughness ``alpha``,
-    sampled by their visible normals where ``sample_visible``."""
+    """``diffuse`` | ``conductor`` | ``roughconductor`` | ``roughplastic`` | ``dielectric`` |
+    ``thindielectric`` | ``null``. A conductor with ``eta`` and ``k`` (RGB) reflects
+    ``reflectance`` × its Fresnel term; without them its Fresnel term is 1 (a perfect mirror when
+    smooth). A roughconductor has microfacets of ``distribution`` ("beckmann" | "ggx") and
+    isotropic roughness ``alpha``, sampled by their visible normals where ``sample_visible``. A
+    roughplastic is a diffuse base of ``reflectance`` under a rough dielectric coating of those
+    microfacets (``int_ior`` / ``ext_ior``), its specular lobe × ``specular_reflectance``."""
     type: str
     reflectance: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
     int_ior: float = 1.5046
@@ -43,9 +45,11 @@ class Bsdf:
     twosided: bool = False
     eta: Optional[np.ndarray] = None     # conductor: real part of the complex IOR, (3,)
     k: Optional[np.ndarray] = None       # conductor: imaginary part (extinction), (3,)
-    distribution: str = "beckmann"       # roughconductor: microfacet distribution
-    alpha: float = 0.1                   # roughconductor: roughness (Beckmann / GGX alpha)
-    sample_visible: bool = True          # roughconductor: sample the visible normals
+    distribution: str = "beckmann"       # roughconductor, roughplastic: microfacets
+    alpha: float = 0.1                   # their roughness (Beckmann / GGX alpha)
+    sample_visible: bool = True          # theirs: sample the visible normals
+    specular_reflectance: np.ndarray = field(default_factory=lambda: np.ones(3))  # roughplastic
+    nonlinear: bool = False              # roughplastic: Mitsuba's nonlinear colour shift
     id: Optional[str] = None
     source: tuple = (None, None)
 

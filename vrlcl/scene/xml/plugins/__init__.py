@@ -11,7 +11,7 @@ PLUGINS = {
               "cube": shapes.cube, "sphere": shapes.sphere},
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,
-             "roughconductor": bsdfs.roughconductor,
+             "roughconductor": bsdfs.roughconductor, "roughplastic": bsdfs.roughplastic,
              "twosided": bsdfs.twosided, "null": bsdfs.null},
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},

@@ -1,7 +1,9 @@
 """BSDF plugins: ``diffuse``, ``dielectric`` and ``thindielectric`` (with Mitsuba's table of
 named IORs), ``conductor`` and ``roughconductor`` (a named material from Mitsuba's table,
-explicit ``eta``/``k``, or Fresnel 1), ``twosided`` and ``null``; each builds a
+explicit ``eta``/``k``, or Fresnel 1), ``roughplastic``, ``twosided`` and ``null``; each builds a
 :class:`model.Bsdf`."""
+import dataclasses
+
 import numpy as np
 
 from ... import model
@@ -109,19 +111,16 @@ def conductor(b, obj):
     return _bsdf(args, "conductor", reflectance=args["specular_reflectance"], eta=eta, k=k)
 
 
-ROUGHCONDUCTOR = dict(CONDUCTOR, distribution=String("beckmann"), alpha=Float(0.1),
-                      alpha_u=Float(0.1), alpha_v=Float(0.1), sample_visible=Bool(True))
+MICROFACET = {"distribution": String("beckmann"), "alpha": Float(0.1), "alpha_u": Float(0.1),
+              "alpha_v": Float(0.1), "sample_visible": Bool(True)}
 MICROFACETS = ("beckmann", "ggx")
 ALPHA_MIN = 1e-4        # Mitsuba 3 clamps the roughness to at least this
 
 
-def roughconductor(b, obj):
-    """Mitsuba 3's rough conductor: a Beckmann or GGX microfacet distribution of roughness
-    ``alpha`` (isotropic; ``alpha_u`` = ``alpha_v`` is accepted), Smith's separable shadowing
-    (Beckmann's with Mitsuba's rational approximation), the conductor's Fresnel term
-    (:func:`_conductor_ior`) × ``specular_reflectance``. Anisotropic roughness is refused: it needs
-    tangent frames, which vrlcl's shapes do not carry."""
-    args = _args(b, obj, ROUGHCONDUCTOR)
+def _microfacets(args, obj):
+    """Mitsuba 3's microfacet parameters of ``obj``: (distribution, alpha, sample_visible). The
+    roughness is isotropic (``alpha_u`` = ``alpha_v`` is accepted as ``alpha``); anisotropic
+    roughness is refused: it needs tangent frames, which vrlcl's shapes do not carry."""
     dist = args["distribution"].strip().lower()
     if dist not in MICROFACETS:
         raise err(f"unknown microfacet distribution '{args['distribution']}' (Mitsuba's names: "
@@ -129,7 +128,7 @@ def roughconductor(b, obj):
     alpha, au, av = args["alpha"], args["alpha_u"], args["alpha_v"]
     if args.has("alpha_u") or args.has("alpha_v"):
         if args.has("alpha"):
-            raise err("a roughconductor takes either 'alpha' or 'alpha_u' and 'alpha_v', not "
+            raise err(f"a {obj.type} takes either 'alpha' or 'alpha_u' and 'alpha_v', not "
                       "both", args.where("alpha"))
         if au != av:
             raise err(f"anisotropic roughness (alpha_u {au:g} != alpha_v {av:g}) is not "
@@ -138,14 +137,55 @@ def roughconductor(b, obj):
         alpha = au
     if not alpha > 0:
         raise err(f"'alpha' of {obj.desc} must be positive (got {alpha:g})", args.where("alpha"))
+    return dist, max(float(alpha), ALPHA_MIN), bool(args["sample_visible"])
+
+
+ROUGHCONDUCTOR = dict(CONDUCTOR, **MICROFACET)
+
+
+def roughconductor(b, obj):
+    """Mitsuba 3's rough conductor: a Beckmann or GGX microfacet distribution of roughness
+    ``alpha`` (:func:`_microfacets`), Smith's separable shadowing (Beckmann's with Mitsuba's
+    rational approximation), the conductor's Fresnel term (:func:`_conductor_ior`) ×
+    ``specular_reflectance``."""
+    args = _args(b, obj, ROUGHCONDUCTOR)
+    dist, alpha, visible = _microfacets(args, obj)
     eta, k = _conductor_ior(args)
     return _bsdf(args, "roughconductor", reflectance=args["specular_reflectance"], eta=eta, k=k,
-                 distribution=dist, alpha=max(float(alpha), ALPHA_MIN),
-                 sample_visible=bool(args["sample_visible"]))
+                 distribution=dist, alpha=alpha, sample_visible=visible)
+
+
+ROUGHPLASTIC = dict(MICROFACET, int_ior=Ior("polypropylene"), ext_ior=Ior("air"),
+                    diffuse_reflectance=Color(0.5), specular_reflectance=Color(1.0),
+                    nonlinear=Bool(False))
+
+
+def roughplastic(b, obj):
+    """Mitsuba 3's rough plastic: a diffuse base (``diffuse_reflectance``) under a rough
+    dielectric coating (``int_ior`` / ``ext_ior``, microfacets as :func:`_microfacets`): the
+    coating's specular lobe × ``specular_reflectance``, plus the base seen through it, with the
+    coating's transmittance and internal reflectance precomputed as Mitsuba does
+    (vrlcl/scene/plastic_tables.py); ``nonlinear`` as in Mitsuba."""
+    args = _args(b, obj, ROUGHPLASTIC)
+    dist, alpha, visible = _microfacets(args, obj)
+    if args["int_ior"] == args["ext_ior"]:
+        raise err(f"the interior and exterior indices of refraction of {obj.desc} must differ "
+                  f"(both {args['int_ior']:g})", args.where("int_ior"))
+    refl = args["diffuse_reflectance"]
+    if np.any(refl > 1):
+        warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
+             obj.file, args.where("diffuse_reflectance").line, stacklevel=2)
+    return _bsdf(args, "roughplastic", reflectance=refl,
+                 specular_reflectance=args["specular_reflectance"], int_ior=args["int_ior"],
+                 ext_ior=args["ext_ior"], nonlinear=bool(args["nonlinear"]), distribution=dist,
+                 alpha=alpha, sample_visible=visible)
 
 
 def null(b, obj):
     return _bsdf(_args(b, obj, {}), "null", reflectance=np.zeros(3))
+
+
+ONE_SIDED = ("diffuse", "conductor", "roughconductor", "roughplastic")
 
 
 def twosided(b, obj):
@@ -158,9 +198,9 @@ def twosided(b, obj):
     inner, _, where = kids[0]
     b.check_kid(obj, inner, where)
     base = b.build(inner)
-    if base.type not in ("diffuse", "conductor", "roughconductor") or base.twosided:
-        raise err(f"a twosided bsdf can only wrap a diffuse, conductor or roughconductor bsdf, not "
-                  f"'{inner.type}'", where)
-    return _bsdf(args, base.type, reflectance=base.reflectance.copy(), int_ior=base.int_ior,
-                 ext_ior=base.ext_ior, eta=base.eta, k=base.k, distribution=base.distribution,
-                 alpha=base.alpha, sample_visible=base.sample_visible, twosided=True)
+    if base.type not in ONE_SIDED or base.twosided:
+        raise err(f"a twosided bsdf can only wrap a {', '.join(ONE_SIDED[:-1])} or "
+                  f"{ONE_SIDED[-1]} bsdf, not '{inner.type}'", where)
+    args.finish()
+    return dataclasses.replace(base, reflectance=base.reflectance.copy(), twosided=True,
+                               id=obj.id, source=obj.source)
