@@ -568,7 +568,7 @@ def test_error_structure(tmp_path, body, match):
 @pytest.mark.parametrize("body,match", [
     ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
      "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
-     "roughconductor, twosided, null)"),
+     "roughconductor, roughplastic, twosided, null)"),
     ('<shape type="disk"/> <!--X-->', "unknown shape type 'disk'"),
     ('<emitter type="envmap"/> <!--X-->', "unknown emitter type 'envmap'"),
     ('<integrator type="aov"/> <!--X-->', "unknown integrator type 'aov'"),
@@ -697,7 +697,7 @@ def test_error_out_of_range(tmp_path, body, match):
     ('<shape type="sphere"><bsdf type="dielectric">\n<string name="int_ior" value="polycarbonate"/>'
      ' <!--X-->\n</bsdf></shape>', "unknown int_ior 'polycarbonate' (Mitsuba's names: vacuum"),
     ('<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/> <!--X-->\n'
-     '</bsdf></shape>', "can only wrap a diffuse, conductor or roughconductor"),
+     '</bsdf></shape>', "can only wrap a diffuse, conductor, roughconductor or roughplastic"),
     ('<shape type="cube"><bsdf type="roughconductor">\n<string name="distribution" '
      'value="phong"/> <!--X-->\n</bsdf></shape>', "unknown microfacet distribution 'phong'"),
     ('<shape type="cube"><bsdf type="roughconductor">\n<float name="alpha_u" value="0.1"/> '

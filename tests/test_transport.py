@@ -215,6 +215,7 @@ MEDIUM_SCENES = {
     "fog-room": (128, 4, 16, 150),
     "spot-fog": (128, 8, 64, 150),
     "rough-fog": (96, 8, 64, 150),
+    "plastic-fog": (96, 8, 64, 150),
 }
 
 

@@ -42,6 +42,7 @@ REFERENCES = {
     "diffuse-room-depth3": ("diffuse-room", 16384, {"max_depth": 3}),
     "spot-fog": ("spot-fog", 262144, {}),   # llvm_ad_rgb, 14 min; 16384 spp were 3x low beside the cone
     "rough-fog": ("rough-fog", 32768, {}),
+    "plastic-fog": ("plastic-fog", 32768, {}),
 }
 
 

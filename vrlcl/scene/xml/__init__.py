@@ -26,7 +26,8 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
            conductor's materials, sample_visible: the visible normals, or the full
-           distribution), twosided, null
+           distribution), roughplastic (the same microfacets, int_ior, ext_ior,
+           diffuse_reflectance, specular_reflectance, nonlinear), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture), directional (irradiance, direction or to_world)
 medium     homogeneous; phase isotropic, hg
@@ -35,7 +36,7 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
 =========  ==================================================================================
 
 Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
-cylinder shapes; roughdielectric, plastic, roughplastic, principled, bumpmap/normalmap and
+cylinder shapes; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
 anisotropic roughness; the textures (bitmap, checkerboard); the constant, envmap and projector
 emitters; heterogeneous media.
 
