@@ -2,10 +2,10 @@
 <!--
     hazy-hall (gallery): the new user's scene of issue 13. A hall filled with thin haze, a spot
     light high on the left wall aimed at a rough gold sphere (roughconductor, GGX, alpha 0.2,
-    Mitsuba's "Au"), a block of rough aluminium (roughconductor at the Beckmann default,
-    alpha 0.3, "Al") and a rough copper pillar (GGX, alpha 0.08, "Cu") on a diffuse floor, and a
-    dim skylight panel in the ceiling. The haze shows the spot's cone; the metals reflect it and
-    each other. Box pixel filter, so that Mitsuba 3 samples pixels as vrlcl does. The commands
+    Mitsuba's "Au"), a red plastic block (roughplastic at Mitsuba's defaults: Beckmann,
+    alpha 0.1, polypropylene) and a rough copper pillar (GGX, alpha 0.08, "Cu") on a diffuse
+    floor, and a dim skylight panel in the ceiling. The haze shows the spot's cone; the metals
+    and the plastic's coat reflect it and each other. Box pixel filter, so that Mitsuba 3 samples pixels as vrlcl does. The commands
     are in scenes/README.md (an XML comment cannot hold a double hyphen).
 -->
 <scene version="3.0.0">
@@ -83,9 +83,8 @@
     </shape>
     <shape type="cube" id="block">
         <transform name="to_world"><scale x="0.5" y="0.4" z="0.5"/><rotate y="1" angle="30"/><translate x="-1.4" y="0.4" z="0.2"/></transform>
-        <bsdf type="roughconductor">
-            <float name="alpha" value="0.3"/>
-            <string name="material" value="Al"/>
+        <bsdf type="roughplastic">
+            <rgb name="diffuse_reflectance" value="0.7, 0.12, 0.08"/>
         </bsdf>
     </shape>
     <shape type="cube" id="pillar">
