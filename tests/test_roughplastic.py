@@ -7,7 +7,8 @@ loader so that Mitsuba 3's parameter names and defaults are checked too:
   tests/data/make_roughplastic_table.py), Beckmann and GGX, nonlinear, coloured;
 - the sampler against bsdf_pdf by a χ² test over the hemisphere, the absorbed fraction by a Z
   test, every weight equal to f·cos/pdf (tests/surface_kernels.py);
-- the albedo (mean weight) against Mitsuba 3's, sampled there, by a Z test;
+- the albedo (mean weight) against Mitsuba 3's, sampled there, by a Z test, and a white
+  furnace: the albedo against ∫ f cos dω by quadrature, at most 1;
 - twosided and one-sided, and the loader's errors.
 Scenes that use it against Mitsuba 3: tests/test_transport.py (plastic-fog)."""
 from pathlib import Path
@@ -21,8 +22,8 @@ from vrlcl.cl import dtypes
 from vrlcl.errors import VrlclError
 from vrlcl.scene import plastic_tables
 from vrlcl.scene.device import DeviceScene
-from surface_kernels import (NRM, Z_MAX, check_sampling, evals, ref_D, ref_G1, ref_G1_exact,
-                             run_rows, sample)
+from surface_kernels import (NRM, Z_MAX, check_sampling, evals, grid_eval, ref_D, ref_G1,
+                             ref_G1_exact, run_rows, sample)
 
 MITSUBA_TABLE = Path(__file__).resolve().parent / "data" / "roughplastic_mitsuba.npz"
 # the cases of tests/data/make_roughplastic_table.py as XML properties, and the relative tolerance
@@ -162,6 +163,27 @@ def test_albedo_matches_mitsuba_3(dev, tmp_path, case):
         se = w.std(0) / np.sqrt(len(w))
         tol = Z_MAX * np.sqrt(se ** 2 + se_m ** 2) + (rtol if rtol > 1e-3 else 0.0) * mean_m
         assert np.all(np.abs(w.mean(0) - mean_m) < tol), (case, cos_o, w.mean(0), mean_m, tol)
+
+
+@pytest.mark.parametrize("props", [
+    "", '<string name="distribution" value="ggx"/><float name="alpha" value="0.5"/>',
+    '<string name="distribution" value="ggx"/><float name="int_ior" value="2.2"/>'])
+def test_white_furnace(dev, tmp_path, props):
+    """A white base (diffuse_reflectance 1): the mean weight (the albedo) equals ∫ f cos dω by
+    quadrature of bsdf_eval and stays at most 1. It is well below 1 for rough coatings (0.42–0.54
+    at GGX α 0.5, as Mitsuba 3's: its single-scattering coating loses energy). The 256² grid
+    resolves lobes of α ≥ 0.1 (at α 0.02 its error is 6 %)."""
+    table = _table(dev[0], tmp_path, props + '<float name="diffuse_reflectance" value="1"/>')
+    n = 200_000
+    for j, cos_o in enumerate(COS_O):
+        wo, out = sample(dev, table, cos_o, n, 80 + j)
+        w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
+        wi, out_f, cell = grid_eval(dev, table, wo, 256, 256)
+        albedo = np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell
+        se = w.std() / np.sqrt(n)
+        # the quadrature's own error: a narrow lobe needs a relative allowance
+        assert abs(w.mean() - albedo) < Z_MAX * se + 0.01 * albedo, (cos_o, w.mean(), albedo)
+        assert w.mean() <= 1 + Z_MAX * se, (cos_o, w.mean())
 
 
 def test_twosided_and_one_sided(dev, tmp_path):
