@@ -15,7 +15,9 @@
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · Le cos_l/pdf_A · (θ_b − θ_a)/D     (area; cos_l one-sided)
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light);
  * a directional light (irradiance E, no distance falloff) takes u uniform on [0, U] instead:
- *   β_seg · σs f_p(ω·wi) T(u) · T_sh · E/pdf_e       · U.
+ *   β_seg · σs f_p(ω·wi) T(u) · T_sh · E/pdf_e       · U,
+ * and so does the constant environment (radiance L, a uniform direction): L/(pdf_e/4π) in place
+ * of E/pdf_e.
  * T_sh: shadow_transmittance from x(u) in the segment's medium (nulls crossed, any other surface
  * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, a non-delta BSDF): lights/nee.h
  * nee_surface times the chain throughput β_s (which already holds T over the chain), and a
@@ -44,7 +46,8 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
     float3 e = (float3)(sg.ox, sg.oy, sg.oz), w = (float3)(sg.dx, sg.dy, sg.dz);
     float u, w_u;
     NeeLight nl;
-    if (s->emitters[es.emitter].type == EMITTER_DIRECTIONAL) {
+    int type = s->emitters[es.emitter].type;
+    if (type == EMITTER_DIRECTIONAL || type == EMITTER_CONSTANT) {
         /* no 1/d² to cancel: u uniform on [0, U], weight 1/pdf(u) = U */
         u = xi * U;
         nl = nee_connect(s, es, e + u * w);
@@ -75,7 +78,8 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
 
 /* D's second strategy at x_s: the BSDF-sampled direction, followed across null interfaces (each
  * medium's transmittance taken along the way), to the first other surface; when that is an area
- * emitter seen from the front, β_BSDF · T · Le with the power-heuristic weight against
+ * emitter seen from the front (or the scene is left, towards the constant environment),
+ * β_BSDF · T · Le with the power-heuristic weight against
  * nee_surface's light sampling (which runs with mis = 1), so the two strategies' weights sum to 1
  * on every straight x_s → light path (Mitsuba's volpath does the same). Light sampling alone
  * has unbounded variance next to an area light (the 1/d² of a wall point by a lamp's edge) and
@@ -94,7 +98,11 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, flo
     float3 o = offset_ray(x, n, d), tau = (float3)(0.0f);
     for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
         Hit h;
-        if (!scene_intersect_range(s, o, d, 0.0f, INFINITY, &h)) return (float3)(0.0f);
+        if (!scene_intersect_range(s, o, d, 0.0f, INFINITY, &h)) {
+            /* it left the scene: the environment, against light sampling's pick of d */
+            if (s->info.env < 0 || medium != NO_MEDIUM) return (float3)(0.0f);
+            return w * vis_exp_neg(tau) * env_radiance(s) * nee_mis(pdf, env_pdf_sa(s));
+        }
         float3 p = o + h.t * d;
         tau += vis_sigma_t(s, medium) * h.t;
         __global const Shape* hs = &s->shapes[h.shape];

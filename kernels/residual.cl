@@ -21,7 +21,8 @@
  *  3. Partition rules, applied at each event of the path after v1:
  *       - medium event while on the first connection (v1 -> v2) and !delta: the path is V's:
  *         DROP it (terminate, contribute nothing);
- *       - emitter surface hit (one-sided, front):
+ *       - emitter surface hit (one-sided, front), or the path leaves the scene towards the
+ *         constant environment:
  *           after a delta event since the last non-delta vertex: add β·Le (no other strategy
  *             can reach the light through a delta event);
  *           straight from v1: skip, the path is D's;
@@ -98,7 +99,12 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         Hit hit;
         int found = scene_intersect(&s, o, d, INFINITY, &hit);
         float t_surf = found ? hit.t : (medium != NO_MEDIUM ? scene_exit_distance(&s, o, d) : 0.0f);
-        if (!found && medium == NO_MEDIUM) break;                    /* escaped */
+        if (!found && medium == NO_MEDIUM) {                         /* escaped */
+            /* the environment, by the same rules as an emitter surface hit (below) */
+            if (s.info.env >= 0 && have_v1 && (delta || mis_vertex))
+                L += beta * env_radiance(&s) * (delta ? 1.0f : nee_mis(last_pdf, env_pdf_sa(&s)));
+            break;
+        }
 
         /* ---- medium: free flight (channel mixture) ---- */
         if (medium != NO_MEDIUM) {

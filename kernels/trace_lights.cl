@@ -37,7 +37,8 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
 
     /* emission (§2.1): Φ0 = Le·|cos| / (p_pos·p_dir): cosine-weighted from area lights, uniform
      * over the sphere from point lights and over the cone from spots (falloff / pdf), and from
-     * a uniform point of a disk covering the scene along a directional light's direction */
+     * a uniform point of a disk covering the scene along a directional light's direction (the
+     * environment's: a uniform direction, then the disk across it) */
     float u0 = rng_next(&rng), u1 = rng_next(&rng), u2 = rng_next(&rng);
     EmitterSample es = sample_emitter_point(&s, u0, u1, u2);
     float3 o = es.p, d;
@@ -56,13 +57,15 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
         float ph = 2.0f * PI_F * v2;
         d = ct * a + st * (cos(ph) * b1 + sin(ph) * b2);
         phi0 = es.le * (emitter_falloff(em, d) * 2.0f * PI_F * one_minus / es.pdf_area);
-    } else if (em->type == EMITTER_DIRECTIONAL) {   /* from a disk covering the scene, along a */
-        float3 a = (float3)(em->ax, em->ay, em->az), b1, b2;
+    } else if (em->type == EMITTER_DIRECTIONAL || em->type == EMITTER_CONSTANT) {
+        /* from a disk covering the scene, along a: the directional's, or the reverse of the
+         * environment direction drawn (es.pdf_area then holds its 1/4π) */
+        float3 a = em->type == EMITTER_CONSTANT ? -es.n : (float3)(em->ax, em->ay, em->az), b1, b2;
         make_frame(a, &b1, &b2);
         float R = sqrt(em->area * INV_PI_F), r = R * sqrt(v1), ph = 2.0f * PI_F * v2;
         o = es.p - R * a + r * (cos(ph) * b1 + sin(ph) * b2);
         d = a;
-        phi0 = es.le * (em->area / es.pdf_area);      /* E · disk area / p_choice */
+        phi0 = es.le * (em->area / es.pdf_area);      /* E · disk area / p_choice; L · 4π · area / p_choice */
     } else {
         d = sample_cosine(es.n, v1, v2);
         phi0 = es.le * PI_F / es.pdf_area;

@@ -216,6 +216,7 @@ MEDIUM_SCENES = {
     "spot-fog": (128, 8, 64, 150),
     "rough-fog": (96, 8, 64, 150),
     "plastic-fog": (96, 8, 64, 150),
+    "sky-fog": (96, 8, 16, 150),
 }
 
 

@@ -1,6 +1,8 @@
-/* Emitter sampling (area triangles, emitting spheres, point, spot and directional lights),
- * chosen by power. A directional light's sample is the centre p of the shapes' bounding sphere
- * (its radius is sqrt(area/π)); nee.h and trace_lights.cl turn it into a direction or a disk.
+/* Emitter sampling (area triangles, emitting spheres, point, spot and directional lights, the
+ * constant environment), chosen by power. A directional light's sample is the centre p of the
+ * shapes' bounding sphere (its radius is sqrt(area/π)); the environment's is that centre and a
+ * uniform direction n towards the environment, with pdf_area its solid-angle pdf (choice / 4π);
+ * nee.h and trace_lights.cl turn them into a direction or a disk.
  * Inputs: the Emitter/EmitTri tables of the Scene (types.h, filled by vrlcl/scene/device.py).
  * Units: radiance W/(m² sr), intensity W/sr, returned flux weights in W. */
 #pragma once
@@ -17,7 +19,21 @@ typedef struct {
 } EmitterSample;
 
 /* Point, spot and directional lights: deltas (no area; no ray ever hits them). */
-ALWAYS_INLINE int emitter_is_delta(int type) { return type != EMITTER_AREA; }
+ALWAYS_INLINE int emitter_is_delta(int type) { return type != EMITTER_AREA && type != EMITTER_CONSTANT; }
+
+/* The constant environment (SceneInfo.env ≥ 0) that every ray leaving the scene sees: its
+ * radiance, and the solid-angle pdf with which light sampling picks such a ray's direction. */
+ALWAYS_INLINE float3 env_radiance(const Scene* s)
+{
+    __global const Emitter* em = &s->emitters[s->info.env];
+    return (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
+}
+
+ALWAYS_INLINE float env_pdf_sa(const Scene* s)
+{
+    int e = s->info.env;
+    return (s->emitter_cdf[e] - (e > 0 ? s->emitter_cdf[e - 1] : 0.0f)) * INV_4PI_F;
+}
 
 /* The intensity factor of emitter em in the unit direction d leaving it: 1 for a point light;
  * for a spot (Mitsuba 3's falloff) 1 within the beam, (cutoff − θ)·inv_transition between the
@@ -42,6 +58,12 @@ inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, fl
     es.emitter = e;
     es.le = (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
     es.medium = em->medium;
+    if (em->type == EMITTER_CONSTANT) {
+        es.p = (float3)(em->px, em->py, em->pz);
+        es.n = sample_uniform_sphere(u1, u2);
+        es.pdf_area = pe * INV_4PI_F;
+        return es;
+    }
     if (emitter_is_delta(em->type)) {
         es.p = (float3)(em->px, em->py, em->pz);
         es.n = (float3)(0.0f);

@@ -43,6 +43,7 @@ REFERENCES = {
     "spot-fog": ("spot-fog", 262144, {}),   # llvm_ad_rgb, 14 min; 16384 spp were 3x low beside the cone
     "rough-fog": ("rough-fog", 32768, {}),
     "plastic-fog": ("plastic-fog", 32768, {}),
+    "sky-fog": ("sky-fog", 32768, {}),
 }
 
 

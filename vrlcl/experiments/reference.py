@@ -323,9 +323,11 @@ def compare(a_exr, b_exr, png=None, alpha=0.01, crop=None, block=1):
         k = int(block)
         a, b = block_mean(a, k), block_mean(b, k)
         va, vb = block_mean(va, k) / k ** 2, block_mean(vb, k) / k ** 2
-    # a tiny variance floor keeps exactly reproducible pixels (e.g. a fully covered emitter,
-    # both variances 0) from giving Z = ±inf over float rounding
-    floor = (1e-6 * np.maximum(np.abs(a), np.abs(b))) ** 2 + 1e-30
+    # a tiny variance floor keeps exactly reproducible pixels (e.g. a fully covered emitter or
+    # the constant sky, both variances 0) from giving Z = ±inf over float rounding: a float32
+    # mean of thousands of samples rounds at up to 1e-5 relative (Mitsuba 3's sky pixels of
+    # sky-fog: 5.2e-6 off the exact radiance)
+    floor = (1e-5 * np.maximum(np.abs(a), np.abs(b))) ** 2 + 1e-30
     var = va + vb + floor
     z = (a - b) / np.sqrt(var)
     if na and nb:

@@ -267,7 +267,8 @@ class DeviceScene:
                 e["inv_transition"] = 1.0 / (c - b) if c > b else 0.0
                 e["power"] = pe.solid_angle() * luminance(inten)
             em.append(e)
-        if self.scene.directional_emitters:
+        env = self.scene.environment
+        if self.scene.directional_emitters or env is not None:
             # light from infinitely far: its paths start on a disk of the radius of the shapes'
             # bounding sphere, tangent to the sphere on the light's side (trace_lights.cl)
             lo, hi = self.scene.bounds(shapes_only=True)
@@ -284,6 +285,21 @@ class DeviceScene:
             e["area"] = np.pi * radius * radius
             e["power"] = luminance(irr) * float(e["area"])
             e["medium"] = E["NO_MEDIUM"]
+            em.append(e)
+        self.env_index = E["NO_INDEX"]
+        if env is not None:
+            # uniform radiance L from every direction: its flux into the disk's scene is
+            # L · 4π · πR² (the disk's area for each of the directions of the sphere)
+            e = np.zeros((), dtype=dtypes.EMITTER)
+            e["type"] = E["EMITTER_CONSTANT"]
+            e["shape"] = e["first_tri"] = E["NO_INDEX"]
+            rad = _rgb(env.radiance)
+            e["radiance"] = rad
+            e["px"], e["py"], e["pz"] = centre
+            e["area"] = np.pi * radius * radius
+            e["power"] = luminance(rad) * 4.0 * np.pi * float(e["area"])
+            e["medium"] = E["NO_MEDIUM"]
+            self.env_index = len(em)
             em.append(e)
         self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
         self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)
@@ -316,6 +332,7 @@ class DeviceScene:
         info["hhx"], info["hhy"], info["hhz"] = self.hull_hi
         self.clear_media = [i for i in clear_media(self.scene, self.scene.media) if i < 32]
         info["clear_media"] = sum(1 << i for i in self.clear_media)
+        info["env"] = self.env_index
         return info
 
     def _camera(self):

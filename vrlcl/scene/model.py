@@ -153,11 +153,20 @@ class DirectionalEmitter:
 
 
 @dataclass(eq=False)
+class ConstantEmitter:
+    """Mitsuba 3's ``constant``: an environment of uniform ``radiance`` (W/(m² sr)) around the
+    scene, seen by every ray that leaves it."""
+    radiance: np.ndarray                # (3,)
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
 class Scene:
     shapes: list
     camera: Camera
     point_emitters: list = field(default_factory=list)
     directional_emitters: list = field(default_factory=list)
+    environment: Optional[ConstantEmitter] = None
     max_depth: int = -1                 # from the <integrator>, -1 = unlimited
     path: Optional[str] = None
 

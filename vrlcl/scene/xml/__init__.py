@@ -29,7 +29,8 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            distribution), roughplastic (the same microfacets, int_ior, ext_ior,
            diffuse_reflectance, specular_reflectance, nonlinear), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
-           to_world; no texture), directional (irradiance, direction or to_world)
+           to_world; no texture), directional (irradiance, direction or to_world), constant
+           (radiance; one environment per scene)
 medium     homogeneous; phase isotropic, hg
 sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
@@ -37,8 +38,7 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
 
 Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
 cylinder shapes; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
-anisotropic roughness; the textures (bitmap, checkerboard); the constant, envmap and projector
-emitters; heterogeneous media.
+anisotropic roughness; the textures (bitmap, checkerboard); the envmap and projector emitters; heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

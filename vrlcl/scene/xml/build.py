@@ -75,7 +75,7 @@ class Builder:
 
     # -- the scene ------------------------------------------------------------------------------
     def scene(self, root, path):
-        shapes, points, suns, camera, integ = [], [], [], None, None
+        shapes, points, suns, camera, integ, env = [], [], [], None, None, None
         for kid, _, where in self.kids(root):
             t = kid.tag
             if t == "emitter" and kid.type == "area":
@@ -89,6 +89,11 @@ class Builder:
                 shapes.append(value)
             elif t == "emitter" and isinstance(value, model.DirectionalEmitter):
                 suns.append(value)
+            elif t == "emitter" and isinstance(value, model.ConstantEmitter):
+                if env is not None:
+                    raise err("only one environment emitter (constant) can be specified per "
+                              "scene (as in Mitsuba 3)", where)
+                env = value
             elif t == "emitter":
                 points.append(value)
             elif t == "sensor" and camera is None:
@@ -100,7 +105,8 @@ class Builder:
         cam, spp = camera
         max_depth, rr_depth = integ if integ else (-1, 5)
         scene = model.Scene(shapes=shapes, camera=cam, point_emitters=points,
-                            directional_emitters=suns, max_depth=max_depth, path=path)
+                            directional_emitters=suns, environment=env, max_depth=max_depth,
+                            path=path)
         _check_exact(scene)
         # extra, informative attributes (not dataclass fields): Mitsuba settings vrlcl ignores
         scene.rr_depth = rr_depth
@@ -121,12 +127,13 @@ def _check_exact(scene):
     if thin is not None and scene.max_depth >= 0:
         raise fail("a thindielectric with a finite max_depth: Mitsuba 3 does not count crossing "
                    "a thin pane as a bounce, vrlcl does; use max_depth -1", *thin.source)
-    if scene.directional_emitters:
+    far = scene.directional_emitters + ([scene.environment] if scene.environment else [])
+    if far:
         inside = {id(s.interior) for s in scene.shapes if s.interior is not None}
         outside = [m for m in [scene.camera.medium] + [s.exterior for s in scene.shapes]
                    if m is not None and id(m) not in inside]
         if outside:
-            raise fail("a directional emitter in a scene with a medium outside its shapes (the "
-                       "camera's or a shape's exterior medium that no shape encloses): its light "
-                       "would cross an unbounded medium; bound the medium by a shape",
-                       *scene.directional_emitters[0].source)
+            raise fail("a directional or constant emitter in a scene with a medium outside its "
+                       "shapes (the camera's or a shape's exterior medium that no shape "
+                       "encloses): its light would cross an unbounded medium; bound the medium "
+                       "by a shape", *far[0].source)

@@ -16,7 +16,7 @@ PLUGINS = {
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},
     "emitter": {"area": emitters.area, "point": emitters.point, "spot": emitters.spot,
-                "directional": emitters.directional},
+                "directional": emitters.directional, "constant": emitters.constant},
     "sensor": {"perspective": sensors.perspective},
     "film": {"hdrfilm": sensors.hdrfilm},
     "sampler": dict.fromkeys(sensors.SAMPLERS, sensors.sampler),

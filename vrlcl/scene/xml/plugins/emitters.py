@@ -109,3 +109,17 @@ def directional(b, obj):
     args.finish()
     return model.DirectionalEmitter(direction=direction / norm, irradiance=irradiance,
                                     source=obj.source)
+
+
+CONSTANT = {"radiance": Color(1.0, emitter=True)}
+
+
+def constant(b, obj):
+    """Mitsuba 3's constant environment: uniform ``radiance`` from every direction, outside the
+    scene (so it cannot sit in a medium)."""
+    b.no_kids(obj, "a constant emitter cannot contain nested objects (it lies outside every "
+                   "medium)")
+    args = Args(obj, CONSTANT)
+    radiance = args["radiance"]
+    args.finish()
+    return model.ConstantEmitter(radiance=radiance, source=obj.source)
