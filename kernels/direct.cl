@@ -23,12 +23,12 @@
  * nee_surface times the chain throughput β_s (which already holds T over the chain), and a
  * BSDF-sampled direction to the light, the two combined by MIS (direct_bsdf_hit).
  *
- * `samples` independent light samples are averaged per segment and at x_s. Output rgb[3·pixel+c]
- * is D only (the eye pass writes E); samples that come out NaN/Inf are left out and counted in
+ * One light sample per segment and at x_s (the host averages further samples, each on an eye
+ * pass of its own: vrlcl/direct.py). Output rgb[3·pixel+c] is D only (the eye pass writes E); samples that come out NaN/Inf are left out and counted in
  * nonfinite[0]. Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.
- * RNG stream (seed, pass | pixel, STREAM_DIRECT, 0). */
+ * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub), sub the eye pass' (vrlcl/direct.py). */
 #include "common/scene.h"
 #include "common/rng.h"
 #include "lights/nee.h"
@@ -121,37 +121,31 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, flo
 inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite(c.z); }
 
 __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
-                     int max_seg, int num_pixels, uint seed, uint pass, int samples,
+                     int max_seg, int num_pixels, uint seed, uint pass, uint sub,
                      __global float* rgb, __global int* nonfinite)
 {
     int pix = get_global_id(0);
     if (pix >= num_pixels) return;
     SCENE_INIT(s);
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, 0u);
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, sub);
     EyeHit eh = hits[pix];
     float3 L = (float3)(0.0f);
     int bad = 0;
-    float inv = 1.0f / (float)(samples > 0 ? samples : 1);
     if (s.info.max_depth < 0 || s.info.max_depth >= 2) {
         __global const EyeSegment* my = segs + (size_t)pix * max_seg;
         for (int k = 0; k < eh.nseg; ++k) {
             EyeSegment sg = my[k];
             float3 beta = (float3)(sg.tr, sg.tg, sg.tb);
-            for (int j = 0; j < samples; ++j) {
-                float3 c = beta * direct_segment(&s, sg, &rng) * inv;
-                if (finite3(c)) L += c; else ++bad;
-            }
+            float3 c = beta * direct_segment(&s, sg, &rng);
+            if (finite3(c)) L += c; else ++bad;
         }
         if (eh.shape >= 0) {
             float3 x = (float3)(eh.px, eh.py, eh.pz), n = (float3)(eh.nx, eh.ny, eh.nz);
             float3 wo = (float3)(eh.wox, eh.woy, eh.woz);
             float3 beta = (float3)(eh.tr, eh.tg, eh.tb);
-            for (int j = 0; j < samples; ++j) {
-                float3 c = nee_surface(&s, eh.shape, x, n, wo, eh.medium, 1, &rng)
-                           + direct_bsdf_hit(&s, eh.shape, x, n, wo, eh.medium, &rng);
-                c = beta * c * inv;
-                if (finite3(c)) L += c; else ++bad;
-            }
+            float3 c = beta * (nee_surface(&s, eh.shape, x, n, wo, eh.medium, 1, &rng)
+                               + direct_bsdf_hit(&s, eh.shape, x, n, wo, eh.medium, &rng));
+            if (finite3(c)) L += c; else ++bad;
         }
     }
     if (bad) atomic_add(nonfinite, bad);

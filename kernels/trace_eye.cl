@@ -3,7 +3,8 @@
  * One work-item per pixel. A camera ray, jittered in the pixel (box filter) unless `centre`,
  * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces) to the
  * first non-delta surface hit x_s (with `centre`, the slicing pass of §6: to the first non-null
- * surface). Inputs: scene, camera, seed/pass (RNG key), max_seg.
+ * surface). Inputs: scene, camera, seed/pass/sub (RNG key (seed, pass, pixel, STREAM_EYE, sub);
+ * sub > 0: the direct layer's further samples of a pass, vrlcl/direct.py), max_seg.
  * Outputs: segs[pixel * max_seg + k], k < hits[pixel].nseg, the eye segments inside scattering
  * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
  * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
@@ -24,7 +25,7 @@
 #define STREAM_EYE 2u
 #define MAX_CHAIN 32
 
-__kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass,
+__kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass, uint sub,
                         int centre, int max_seg, __global EyeSegment* segs,
                         __global EyeHit* hits, __global float* emitted,
                         __global const int* slice_of, __global int* counts)
@@ -33,7 +34,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     SCENE_INIT(s);
     Camera cam = *cam_in;
     if (pix >= cam.width * cam.height) return;
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, 0u);
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, sub);
     float jx = centre ? 0.5f : rng_next(&rng), jy = centre ? 0.5f : rng_next(&rng);
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
     float3 d = camera_ray_dir(&cam, pix, jx, jy);

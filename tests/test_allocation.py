@@ -118,6 +118,26 @@ def test_auto_counts_render_the_same_image_as_fixed_counts(dctx):
     assert abs(ma - mf) < 4.0 * np.hypot(sa, sf), means
 
 
+def test_direct_samples_each_take_their_own_camera_ray(dctx):
+    """n direct samples per pass are n independent E + D estimates, each on its own camera ray
+    (direct.py): the variance of a pixel's pass estimate falls to 1/n of one sample's (here
+    where the sky's edges and its light sampling make the noise; 0.25 ± 0.05 over the pixels'
+    mean at n = 4, 48 passes), and the image stays the same (Z test of the image means)."""
+    from vrlcl.integrator import Renderer, Settings
+    from vrlcl.scene.xml import load_scene
+    out = {}
+    for n, seed in ((1, 5), (4, 6)):
+        sc = load_scene(_root() / "scenes" / "tests" / "sky-fog.xml", {"res": "24"})
+        r = Renderer(sc, Settings(components=("direct",), direct_samples=n, seed=seed), device=dctx)
+        r.run(passes=48, progress=False)
+        v = r.film.variance_of_mean("direct")
+        out[n] = (r.film.mean("direct").reshape(-1, 3).mean(0), np.sqrt(v.reshape(-1, 3).sum(0)) / (v.size // 3),
+                  v.mean())
+    (m1, s1, v1), (m4, s4, v4) = out[1], out[4]
+    assert 0.2 < v4 / v1 < 0.3, v4 / v1
+    assert np.all(np.abs(m1 - m4) < 4.5 * np.hypot(s1, s4)), (m1, m4, s1, s4)
+
+
 def test_cli_rejects_bad_sample_counts(tmp_path):
     scene = "scenes/cornell-fog.xml"
     for bad in ("0", "-2", "many"):

@@ -278,9 +278,9 @@ def test_direct_single_scattering_matches_quadrature(dctx):
     scene = _scene("fog-ball", res=16)
     ds = DeviceScene(dctx, scene)
     eye = EyePass(dctx, ds)
-    direct = DirectLighting(dctx, ds, eye, samples=4)
+    direct = DirectLighting(dctx, ds, eye)             # one sample: on these chains
     eye.trace(1, 0, centre=True)                       # the same centre rays every pass
-    passes = 200
+    passes = 800
     s1 = np.zeros((16, 16, 3))
     s2 = np.zeros((16, 16, 3))
     for k in range(passes):

@@ -38,14 +38,15 @@ class EyePass:
         self.slice_of = cl.Buffer(self.dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
                                   hostbuf=np.ascontiguousarray(slice_id, np.int32))
 
-    def trace(self, seed, pass_index, centre=False):
+    def trace(self, seed, pass_index, centre=False, sub=0):
         """Enqueue the eye chains of one pass into the device buffers; returns the kernel's
-        event. :meth:`unsliced_work` waits for its counts."""
+        event. :meth:`unsliced_work` waits for its counts. ``sub`` > 0 keys a further,
+        independent set of camera rays of the same pass (the direct layer's samples)."""
         q = self.dctx.queue
         cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
         ev = launch(q, self.kernel, self.num_pixels, *self.dscene.args(), self.camera,
                     np.uint32(seed), np.uint32(STREAM_CENTRE_PASS if centre else pass_index),
-                    np.int32(1 if centre else 0), np.int32(self.max_segments),
+                    np.uint32(sub), np.int32(1 if centre else 0), np.int32(self.max_segments),
                     self.segments, self.hits, self.emitted, self.slice_of, self._counts)
         counts = np.zeros(2, np.int32)
         self._pending = (cl.enqueue_copy(q, counts, self._counts, is_blocking=False), counts)

@@ -69,7 +69,8 @@ class Settings:
                                 # pay: BENCHMARKS.md); "auto": timed on the device at setup (the
                                 # image then depends on the timing); 0: pairs, the paper's
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
-    direct_samples: object = 1          # light samples per pixel and pass in the direct layer,
+    direct_samples: object = 1          # samples per pixel and pass of the direct layer, each
+                                        # with its own camera ray (vrlcl/direct.py),
     residual_samples: object = 4        # residual paths per pixel and pass (caustics are
                                         # heavy-tailed); "auto": chosen per pass from the measured
                                         # variance and time of each layer (allocation.py)
@@ -459,7 +460,8 @@ class Renderer:
         if self.residual is not None:
             pending["residual"] = self.residual.enqueue(seed, k, samples=counts["residual"])
         for name, p in pending.items():
-            clock.device(name, p.event)
+            for ev in getattr(p, "events", [p.event]):
+                clock.device(name, ev)
         if vrl is not None:
             pending["vrl"] = self._vrl_gather(seed, k, clock, st, *vrl)
         images, nonfinite = {}, {}
@@ -603,7 +605,7 @@ class Renderer:
         """NaN/Inf samples left out per stage and eye segments dropped, over this object's life."""
         return dict(zip(self.COUNTERS, (
             self.nonfinite_paths, self.matrix.nonfinite if self.matrix else 0,
-            self.gather.nonfinite if self.gather else 0, self.eye.dropped_segments)))
+            self.gather.nonfinite if self.gather else 0, self.dropped_segments)))
 
     def add_counters(self, delta):
         """Add the counters of passes rendered elsewhere (workers.py)."""
@@ -614,6 +616,12 @@ class Renderer:
         if self.gather:
             self.gather.nonfinite += delta["gather_pairs"]
         self.eye.dropped_segments = self.eye.dropped_segments + delta["eye_segments_dropped"]
+
+    @property
+    def dropped_segments(self):
+        """Eye segments beyond the eye pass' max_segments (which V and D then miss), over the
+        passes: the shared eye pass' and the direct layer's further samples'."""
+        return self.eye.dropped_segments + (self.direct.dropped_segments if self.direct else 0)
 
     @property
     def nonfinite_paths(self):
@@ -664,7 +672,7 @@ class Renderer:
             "slicing": self.slicing_info,
             "samples": self.allocator.report(),
             "tail": self.film.tail(),
-            "eye_segments_dropped": self.eye.dropped_segments,
+            "eye_segments_dropped": self.dropped_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
                           "gather_pairs": self.gather.nonfinite if self.gather else 0},

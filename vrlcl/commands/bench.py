@@ -110,6 +110,9 @@ def add_parser(sub):
     t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
     t.add_argument("--repeats", type=positive(int), default=1, help="runs per scene, other seeds "
                    "(the table shows medians)")
+    t.add_argument("--direct-samples", type=auto_or(int), default=1,
+                   help="vrlcl's direct samples per pixel and pass, each with its own camera ray "
+                        "(default 1, the render's), or auto")
     t.add_argument("--json")
     t.add_argument("--device")
     w = bs.add_parser("workers", help="passes/s in this process and on local Dask clusters of "
@@ -364,7 +367,8 @@ def _jsonable(x):
 
 def _cmd_transport(args):
     names = args.scenes or transport.reference_scene_names()
-    res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats)
+    res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats,
+                              direct_samples=args.direct_samples)
     print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "
           f"vrlcl), above 1: vrlcl wins")
     print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "

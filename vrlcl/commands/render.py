@@ -53,7 +53,8 @@ def add_parser(sub):
                         "timed 0.4-1 on PoCL, where counting it did not pay; auto: timed at "
                         "setup, so that the image depends on the timing)")
     r.add_argument("--direct-samples", type=auto_or(int), default=1,
-                   help="light samples per pixel and pass in the direct layer (default 1), or "
+                   help="samples per pixel and pass in the direct layer, each with its own "
+                        "camera ray (default 1), or "
                         "auto: chosen per pass from the measured variance and time of each layer")
     r.add_argument("--residual-samples", type=auto_or(int), default=4,
                    help="residual paths per pixel and pass (default 4), or auto (as above)")
@@ -128,8 +129,8 @@ def run(args):
     if nf:
         print(f"vrlcl: warning: {nf} NaN/Inf samples were counted and left out (see the sidecar)",
               file=sys.stderr)
-    if renderer.eye.dropped_segments:
-        print(f"vrlcl: warning: {renderer.eye.dropped_segments} eye segments beyond the "
+    if renderer.dropped_segments:
+        print(f"vrlcl: warning: {renderer.dropped_segments} eye segments beyond the "
               f"{renderer.settings.max_segments} kept per pixel were left out of the vrl and direct "
               "terms (long delta chains through media)", file=sys.stderr)
     return EXIT_INTERRUPTED if interrupted else 0
