@@ -98,6 +98,16 @@ def check_sampling(dev, table, cos_o, n, seed, label, nc=16, nphi=24):
     return wo, out
 
 
+
+def albedo(dev, table, cos_o, n, seed):
+    """The albedo for the viewer at cos θo two ways: the mean sample weight (channel 0) with its
+    standard error, and ∫ f cos dω by the midpoint rule on a 256² (cos θ, φ) grid:
+    (mean, se, quadrature, the samples' rows)."""
+    wo, out = sample(dev, table, cos_o, n, seed)
+    w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
+    wi, out_f, cell = grid_eval(dev, table, wo, 256, 256)
+    return w.mean(), w.std() / np.sqrt(n), np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell, out
+
 # --- Mitsuba 3's microfacet formulas, in float64 (normal +z) ------------------------------------
 def ref_D(dist, a, c):
     c2 = c * c

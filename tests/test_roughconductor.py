@@ -24,8 +24,8 @@ import vrlcl
 from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.scene.device import DeviceScene
-from surface_kernels import (NRM, Z_MAX, check_sampling, grid_eval, ref_D, ref_G1, ref_G1_exact,
-                             run_rows, sample)
+from surface_kernels import (NRM, Z_MAX, albedo, check_sampling, ref_D, ref_G1, ref_G1_exact, run_rows,
+                             sample)
 
 E = dtypes.ENUMS
 CASES = [("beckmann", 0.1, 1), ("beckmann", 0.4, 1), ("ggx", 0.1, 1), ("ggx", 0.4, 1),
@@ -149,19 +149,14 @@ def test_white_furnace(dev, dist, alpha, visible):
     """Fresnel 1: E[weight] = ∫ f cos dω (quadrature of bsdf_eval) and ≤ 1; with a coloured
     specular_reflectance and gold's eta, k the weight's channels scale accordingly."""
     table = _bsdf(dist, alpha, visible)
-    n = 200_000
     for j, cos_o in enumerate(COS_O):
-        wo, out = sample(dev, table, cos_o, n, 40 + j)
-        w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
-        wi, out_f, cell = grid_eval(dev, table, wo, 256, 256)
-        albedo = np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell
-        se = w.std() / np.sqrt(n)
+        mean, se, quad, out = albedo(dev, table, cos_o, 200_000, 40 + j)
         # the quadrature's own error: a narrow lobe (alpha 0.1) needs a relative allowance
-        assert abs(w.mean() - albedo) < Z_MAX * se + 0.01 * albedo, (cos_o, w.mean(), albedo)
+        assert abs(mean - quad) < Z_MAX * se + 0.01 * quad, (cos_o, mean, quad)
         # energy conservation; Beckmann's rational G1 may exceed the exact one by 0.35 %
-        assert w.mean() <= 1 + Z_MAX * se + (4e-3 if dist == "beckmann" else 1e-6)
+        assert mean <= 1 + Z_MAX * se + (4e-3 if dist == "beckmann" else 1e-6)
         if visible and dist == "ggx":
-            assert w.max() <= 1 + 1e-5                 # the visible normals' weight F·G1 ≤ 1
+            assert out[:, 3].max() <= 1 + 1e-5        # the visible normals' weight F·G1 ≤ 1
     gold = _bsdf(dist, alpha, visible, refl=(0.9, 0.8, 0.7), eta=(0.2, 0.5, 1.4), k=(3.6, 2.4, 1.8))
     wo, out = sample(dev, gold, 0.6, 20_000, 77)
     wo, white = sample(dev, table, 0.6, 20_000, 77)

@@ -22,8 +22,8 @@ from vrlcl.cl import dtypes
 from vrlcl.errors import VrlclError
 from vrlcl.scene import plastic_tables
 from vrlcl.scene.device import DeviceScene
-from surface_kernels import (NRM, Z_MAX, check_sampling, evals, grid_eval, ref_D, ref_G1,
-                             ref_G1_exact, run_rows, sample)
+from surface_kernels import (NRM, Z_MAX, albedo, check_sampling, evals, ref_D, ref_G1, ref_G1_exact,
+                             run_rows, sample)
 
 MITSUBA_TABLE = Path(__file__).resolve().parent / "data" / "roughplastic_mitsuba.npz"
 # the cases of tests/data/make_roughplastic_table.py as XML properties, and the relative tolerance
@@ -174,16 +174,11 @@ def test_white_furnace(dev, tmp_path, props):
     at GGX α 0.5, as Mitsuba 3's: its single-scattering coating loses energy). The 256² grid
     resolves lobes of α ≥ 0.1 (at α 0.02 its error is 6 %)."""
     table = _table(dev[0], tmp_path, props + '<float name="diffuse_reflectance" value="1"/>')
-    n = 200_000
     for j, cos_o in enumerate(COS_O):
-        wo, out = sample(dev, table, cos_o, n, 80 + j)
-        w = np.where(out[:, 6] == 1, out[:, 3], 0.0)
-        wi, out_f, cell = grid_eval(dev, table, wo, 256, 256)
-        albedo = np.sum(out_f[..., 0].ravel() * wi[:, 2]) * cell
-        se = w.std() / np.sqrt(n)
+        mean, se, quad, _ = albedo(dev, table, cos_o, 200_000, 80 + j)
         # the quadrature's own error: a narrow lobe needs a relative allowance
-        assert abs(w.mean() - albedo) < Z_MAX * se + 0.01 * albedo, (cos_o, w.mean(), albedo)
-        assert w.mean() <= 1 + Z_MAX * se, (cos_o, w.mean())
+        assert abs(mean - quad) < Z_MAX * se + 0.01 * quad, (cos_o, mean, quad)
+        assert mean <= 1 + Z_MAX * se, (cos_o, mean)
 
 
 def test_twosided_and_one_sided(dev, tmp_path):

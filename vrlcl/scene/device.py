@@ -274,33 +274,26 @@ class DeviceScene:
             lo, hi = self.scene.bounds(shapes_only=True)
             centre = 0.5 * (lo + hi)
             radius = 1.01 * max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
-        for de in self.scene.directional_emitters:
+        def far(kind, value, solid_angle):
+            # flux through the disk: irradiance E · πR², or radiance L · 4π · πR² (the disk's
+            # area for each direction of the sphere)
             e = np.zeros((), dtype=dtypes.EMITTER)
-            e["type"] = E["EMITTER_DIRECTIONAL"]
+            e["type"] = E[kind]
             e["shape"] = e["first_tri"] = E["NO_INDEX"]
-            irr = _rgb(de.irradiance)
-            e["radiance"] = irr
+            e["radiance"] = _rgb(value)
             e["px"], e["py"], e["pz"] = centre
-            e["ax"], e["ay"], e["az"] = np.asarray(de.direction, dtype=np.float64)
             e["area"] = np.pi * radius * radius
-            e["power"] = luminance(irr) * float(e["area"])
+            e["power"] = luminance(_rgb(value)) * solid_angle * float(e["area"])
             e["medium"] = E["NO_MEDIUM"]
+            return e
+        for de in self.scene.directional_emitters:
+            e = far("EMITTER_DIRECTIONAL", de.irradiance, 1.0)
+            e["ax"], e["ay"], e["az"] = np.asarray(de.direction, dtype=np.float64)
             em.append(e)
         self.env_index = E["NO_INDEX"]
-        if env is not None:
-            # uniform radiance L from every direction: its flux into the disk's scene is
-            # L · 4π · πR² (the disk's area for each of the directions of the sphere)
-            e = np.zeros((), dtype=dtypes.EMITTER)
-            e["type"] = E["EMITTER_CONSTANT"]
-            e["shape"] = e["first_tri"] = E["NO_INDEX"]
-            rad = _rgb(env.radiance)
-            e["radiance"] = rad
-            e["px"], e["py"], e["pz"] = centre
-            e["area"] = np.pi * radius * radius
-            e["power"] = luminance(rad) * 4.0 * np.pi * float(e["area"])
-            e["medium"] = E["NO_MEDIUM"]
+        if env is not None:             # uniform radiance from every direction
             self.env_index = len(em)
-            em.append(e)
+            em.append(far("EMITTER_CONSTANT", env.radiance, 4.0 * np.pi))
         self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
         self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)
         p = self.emitters["power"].astype(np.float64)
