@@ -38,7 +38,8 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
 
 Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
 cylinder shapes; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
-anisotropic roughness; the textures (bitmap, checkerboard); the envmap and projector emitters; heterogeneous media.
+anisotropic roughness; the textures (bitmap, checkerboard); the envmap and projector emitters;
+heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a
