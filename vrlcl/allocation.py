@@ -1,14 +1,16 @@
 """Samples per layer and pass (issue 12): spend each pass where the error is.
 
 The beauty is the sum of independent layer estimates (ALGORITHM.md A.3): E + D (``direct``), V
-(``vrl``) and R (``residual``). A pass draws one eye sample per pixel; with ``n`` light samples
-(direct) or paths (residual) per pixel, a layer's pass image has a variance, mean over pixels,
+(``vrl``) and R (``residual``). With ``n`` samples per pixel (direct: each a camera ray of its
+own with its light sample, vrlcl/direct.py; residual: paths), a layer's pass image has a
+variance, mean over pixels,
 
     var_i(n) = a_i + b_i / n
 
-(``a_i``: what the eye sample alone decides, e.g. the emission E the eye ray sees; ``b_i``: the
-part that more samples average away) and costs ``t_i(n) = t0_i + c_i · n`` device seconds. The VRL
-layer, the eye pass and the film are fixed per pass. The image's MSE after time T is
+(``a_i``: the part common to all n samples of a pass, about 0 where they are independent, as
+both layers' are; ``b_i``: the part that more samples average away) and costs
+``t_i(n) = t0_i + c_i · n`` device seconds. The VRL layer, the eye pass and the film are fixed
+per pass. The image's MSE after time T is
 V(n) · C(n) / T with V = v_vrl + Σ var_i(n_i) and C = c_fixed + Σ t_i(n_i), so the renderer
 chooses, before every pass, the counts in {1, 2, 4, …, MAX_SAMPLES} that minimise V · C (of
 those within TIE of the minimum, the cheapest).
