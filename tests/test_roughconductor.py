@@ -17,7 +17,6 @@ Scenes that use it against Mitsuba 3: tests/test_transport.py (rough-fog)."""
 from pathlib import Path
 
 import numpy as np
-import pyopencl as cl
 import pytest
 
 import vrlcl
