@@ -4,6 +4,15 @@ import numpy as np
 import pyopencl as cl
 
 
+def surface_dev():
+    """(DeviceContext, the bsdf_samples kernel, the bsdf_evals kernel): the ``dev`` of the
+    helpers below."""
+    from vrlcl.cl import DeviceContext
+    d = DeviceContext()
+    prg = d.program("tests/surface_test.cl")
+    return d, prg.kernel("bsdf_samples"), prg.kernel("bsdf_evals")
+
+
 def run_rows(dctx, kernel, table, rows, width):
     rows = np.ascontiguousarray(rows, np.float32)
     out = np.empty((len(rows), width), np.float32)

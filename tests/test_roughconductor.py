@@ -20,11 +20,10 @@ import numpy as np
 import pytest
 
 import vrlcl
-from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.scene.device import DeviceScene
 from surface_kernels import (NRM, Z_MAX, albedo, check_sampling, ref_D, ref_G1, ref_G1_exact, run_rows,
-                             sample)
+                             sample, surface_dev)
 
 E = dtypes.ENUMS
 CASES = [("beckmann", 0.1, 1), ("beckmann", 0.4, 1), ("ggx", 0.1, 1), ("ggx", 0.4, 1),
@@ -34,9 +33,7 @@ COS_O = [0.95, 0.6, 0.2]
 
 @pytest.fixture(scope="module")
 def dev():
-    d = DeviceContext()
-    prg = d.program("tests/surface_test.cl")
-    return d, prg.kernel("bsdf_samples"), prg.kernel("bsdf_evals")
+    return surface_dev()
 
 
 def _run(d, kernel, table, rows, width):

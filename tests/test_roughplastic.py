@@ -17,13 +17,12 @@ import numpy as np
 import pytest
 
 import vrlcl
-from vrlcl.cl import DeviceContext
 from vrlcl.cl import dtypes
 from vrlcl.errors import VrlclError
 from vrlcl.scene import plastic_tables
 from vrlcl.scene.device import DeviceScene
 from surface_kernels import (NRM, Z_MAX, albedo, check_sampling, evals, ref_D, ref_G1, ref_G1_exact,
-                             run_rows, sample)
+                             run_rows, sample, surface_dev)
 
 MITSUBA_TABLE = Path(__file__).resolve().parent / "data" / "roughplastic_mitsuba.npz"
 # the cases of tests/data/make_roughplastic_table.py as XML properties, and the relative tolerance
@@ -48,9 +47,7 @@ COS_O = [0.95, 0.6, 0.2]
 
 @pytest.fixture(scope="module")
 def dev():
-    d = DeviceContext()
-    prg = d.program("tests/surface_test.cl")
-    return d, prg.kernel("bsdf_samples"), prg.kernel("bsdf_evals")
+    return surface_dev()
 
 
 def _scene_xml(tmp_path, bsdf):

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
+from mitsuba_bsdf_rows import eval_rows
 
 mi.set_variant("scalar_rgb")
 OUT = Path(__file__).resolve().parent / "roughconductor_mitsuba.npz"
@@ -28,33 +29,11 @@ CASES = {
 }
 
 
-def directions(rng, n):
-    v = rng.standard_normal((n, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    v[:, 2] = np.abs(v[:, 2])
-    return v
-
-
 def main():
     rng = np.random.default_rng(2026)
     out = {}
     for name, props in CASES.items():
-        bsdf = mi.load_dict({"type": "roughconductor", **props})
-        wo, wi = directions(rng, ROWS), directions(rng, ROWS)
-        # half of the pairs near the mirror configuration, where the lobe is
-        wi[: ROWS // 2] = np.stack([-wo[: ROWS // 2, 0], -wo[: ROWS // 2, 1], wo[: ROWS // 2, 2]], 1)
-        wi[: ROWS // 2] += 0.15 * rng.standard_normal((ROWS // 2, 3))
-        wi /= np.linalg.norm(wi, axis=1, keepdims=True)
-        wi[:, 2] = np.abs(wi[:, 2])
-        rows = []
-        for a, b in zip(wo, wi):
-            si = mi.SurfaceInteraction3f()
-            si.wi = mi.Vector3f(*a)
-            si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-            ctx = mi.BSDFContext()
-            f = bsdf.eval(ctx, si, mi.Vector3f(*b))
-            rows.append([*a, *b, f[0], f[1], f[2], bsdf.pdf(ctx, si, mi.Vector3f(*b))])
-        out[name] = np.array(rows, np.float64)
+        out[name] = eval_rows(mi.load_dict({"type": "roughconductor", **props}), rng, ROWS)
     np.savez_compressed(OUT, mitsuba=np.array(mi.__version__), **out)
     print(f"wrote {OUT} (Mitsuba {mi.__version__})")
 

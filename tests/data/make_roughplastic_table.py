@@ -12,6 +12,7 @@ from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
+from mitsuba_bsdf_rows import eval_rows
 
 mi.set_variant("scalar_rgb")
 OUT = Path(__file__).resolve().parent / "roughplastic_mitsuba.npz"
@@ -29,13 +30,6 @@ CASES = {
     "ggx_water": {"distribution": "ggx", "alpha": 0.05, "int_ior": "water", "ext_ior": 1.0,
                   "diffuse_reflectance": 0.2},
 }
-
-
-def directions(rng, n):
-    v = rng.standard_normal((n, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    v[:, 2] = np.abs(v[:, 2])
-    return v
 
 
 def frame(cos):
@@ -73,20 +67,7 @@ def main():
     for name, props in CASES.items():
         bsdf = mi.load_dict({"type": "roughplastic", **props})
         ctx = mi.BSDFContext()
-        wo, wi = directions(rng, ROWS), directions(rng, ROWS)
-        # half of the pairs near the mirror configuration, where the specular lobe is
-        wi[: ROWS // 2] = np.stack([-wo[: ROWS // 2, 0], -wo[: ROWS // 2, 1], wo[: ROWS // 2, 2]], 1)
-        wi[: ROWS // 2] += 0.15 * rng.standard_normal((ROWS // 2, 3))
-        wi /= np.linalg.norm(wi, axis=1, keepdims=True)
-        wi[:, 2] = np.abs(wi[:, 2])
-        rows = []
-        for a, b in zip(wo, wi):
-            si = mi.SurfaceInteraction3f()
-            si.wi = mi.Vector3f(*a)
-            si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-            f = bsdf.eval(ctx, si, mi.Vector3f(*b))
-            rows.append([*a, *b, f[0], f[1], f[2], bsdf.pdf(ctx, si, mi.Vector3f(*b))])
-        out[name] = np.array(rows, np.float64)
+        out[name] = eval_rows(bsdf, rng, ROWS)
         alb = []
         for cos in ALBEDO_COS:
             si = frame(cos)
