@@ -16,8 +16,8 @@
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light);
  * a directional light (irradiance E, no distance falloff) takes u uniform on [0, U] instead:
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · E/pdf_e       · U,
- * and so does the constant environment (radiance L, a uniform direction): L/(pdf_e/4π) in place
- * of E/pdf_e.
+ * and so does an environment (constant or envmap: radiance L along a direction drawn with pdf_sa):
+ * L/pdf_sa in place of E/pdf_e.
  * T_sh: shadow_transmittance from x(u) in the segment's medium (nulls crossed, any other surface
  * blocks). Surface part at x_s (hits[pixel].shape ≥ 0, a non-delta BSDF): lights/nee.h
  * nee_surface times the chain throughput β_s (which already holds T over the chain), and a
@@ -47,7 +47,7 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
     float u, w_u;
     NeeLight nl;
     int type = s->emitters[es.emitter].type;
-    if (type == EMITTER_DIRECTIONAL || type == EMITTER_CONSTANT) {
+    if (type == EMITTER_DIRECTIONAL || emitter_is_env(type)) {
         /* no 1/d² to cancel: u uniform on [0, U], weight 1/pdf(u) = U */
         u = xi * U;
         nl = nee_connect(s, es, e + u * w);
@@ -78,7 +78,7 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
 
 /* D's second strategy at x_s: the BSDF-sampled direction, followed across null interfaces (each
  * medium's transmittance taken along the way), to the first other surface; when that is an area
- * emitter seen from the front (or the scene is left, towards the constant environment),
+ * emitter seen from the front (or the scene is left, towards the environment),
  * β_BSDF · T · Le with the power-heuristic weight against
  * nee_surface's light sampling (which runs with mis = 1), so the two strategies' weights sum to 1
  * on every straight x_s → light path (Mitsuba's volpath does the same). Light sampling alone
@@ -101,7 +101,7 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, flo
         if (!scene_intersect_range(s, o, d, 0.0f, INFINITY, &h)) {
             /* it left the scene: the environment, against light sampling's pick of d */
             if (s->info.env < 0 || medium != NO_MEDIUM) return (float3)(0.0f);
-            return w * vis_exp_neg(tau) * env_radiance(s) * nee_mis(pdf, env_pdf_sa(s));
+            return w * vis_exp_neg(tau) * env_radiance(s, d) * nee_mis(pdf, env_pdf_sa(s, d));
         }
         float3 p = o + h.t * d;
         tau += vis_sigma_t(s, medium) * h.t;

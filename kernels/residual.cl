@@ -22,7 +22,7 @@
  *       - medium event while on the first connection (v1 -> v2) and !delta: the path is V's:
  *         DROP it (terminate, contribute nothing);
  *       - emitter surface hit (one-sided, front), or the path leaves the scene towards the
- *         constant environment:
+ *         environment (constant or envmap):
  *           after a delta event since the last non-delta vertex: add β·Le (no other strategy
  *             can reach the light through a delta event);
  *           straight from v1: skip, the path is D's;
@@ -102,7 +102,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         if (!found && medium == NO_MEDIUM) {                         /* escaped */
             /* the environment, by the same rules as an emitter surface hit (below) */
             if (s.info.env >= 0 && have_v1 && (delta || mis_vertex))
-                L += beta * env_radiance(&s) * (delta ? 1.0f : nee_mis(last_pdf, env_pdf_sa(&s)));
+                L += beta * env_radiance(&s, d) * (delta ? 1.0f : nee_mis(last_pdf, env_pdf_sa(&s, d)));
             break;
         }
 

@@ -9,8 +9,8 @@
  * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
  * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
  * of every piece of the chain); emitted[pixel] (RGB), the emission term E: Le × throughput of
- * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3; the constant
- * environment when it leaves the scene); counts[0] += the
+ * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3; the
+ * environment, constant or envmap, when it leaves the scene); counts[0] += the
  * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent);
  * counts[1] += 1 per pixel with gather work (an eye segment or a surface end) whose slice_of
  * entry is < 0: such pixels need the fallback clustering in this pass (§11). */
@@ -64,7 +64,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             beta *= hom_transmittance(medium_sigma_t(m), t);
         }
         if (!found) {                                        /* escaped: E of the environment */
-            if (s.info.env >= 0 && medium == NO_MEDIUM) le += beta * env_radiance(&s);
+            if (s.info.env >= 0 && medium == NO_MEDIUM) le += beta * env_radiance(&s, d);
             break;
         }
         __global const Shape* sh = &s.shapes[hit.shape];

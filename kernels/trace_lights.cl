@@ -57,10 +57,10 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
         float ph = 2.0f * PI_F * v2;
         d = ct * a + st * (cos(ph) * b1 + sin(ph) * b2);
         phi0 = es.le * (emitter_falloff(em, d) * 2.0f * PI_F * one_minus / es.pdf_area);
-    } else if (em->type == EMITTER_DIRECTIONAL || em->type == EMITTER_CONSTANT) {
+    } else if (em->type == EMITTER_DIRECTIONAL || emitter_is_env(em->type)) {
         /* from a disk covering the scene, along a: the directional's, or the reverse of the
          * environment direction drawn (es.pdf_area then holds its 1/4π) */
-        float3 a = em->type == EMITTER_CONSTANT ? -es.n : (float3)(em->ax, em->ay, em->az), b1, b2;
+        float3 a = emitter_is_env(em->type) ? -es.n : (float3)(em->ax, em->ay, em->az), b1, b2;
         make_frame(a, &b1, &b2);
         float R = sqrt(em->area * INV_PI_F), r = R * sqrt(v1), ph = 2.0f * PI_F * v2;
         o = es.p - R * a + r * (cos(ph) * b1 + sin(ph) * b2);

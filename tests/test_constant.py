@@ -6,8 +6,10 @@ with every layer: under uniform radiance L from every direction
   uniform field unchanged: every pixel is L, whatever its mix of E (the sky through the fog),
   D (single scattering of the sky), V (the sky's light paths, VRLs) and R;
 each pixel's mean over passes is tested against the closed form by a t test with its own
-measured standard error (pixels that the object's outline crosses are left out). Bad input is a one-line error.
-Against Mitsuba 3: tests/test_transport.py (sky-fog)."""
+measured standard error (pixels that the object's outline crosses are left out). The same holds
+for an envmap whose image is uniform (sampled by its own distribution, through its own
+lookups). Bad input is a one-line error. Against Mitsuba 3: tests/test_transport.py (sky-fog,
+and envmap-fog for an image sky; tests/test_envmap.py tests the envmap's parts)."""
 import numpy as np
 import pytest
 
@@ -29,6 +31,17 @@ def _xml(body, emitter=f'<emitter type="constant"><rgb name="radiance" value="{"
   {emitter}
   {body}
 </scene>"""
+
+
+def _sky(tmp_path, kind):
+    """The emitter XML of a uniform sky of radiance L: a constant, or an envmap of a uniform
+    image, turned."""
+    if kind == "constant":
+        return {}
+    from vrlcl.imageio import write_exr
+    write_exr(tmp_path / "uniform.exr", {"beauty": np.tile(L.astype(np.float32), (5, 8, 1))})
+    return {"emitter": '<emitter type="envmap"><string name="filename" value="uniform.exr"/>'
+                       '<transform name="to_world"><rotate x="1" angle="35"/></transform></emitter>'}
 
 
 def _load(tmp_path, body, **kw):
@@ -70,10 +83,12 @@ def _check(r, want, use, passes):
     assert np.all(np.abs(m - want.mean(0)) < Z_MAX * s + 1e-6), (m, want.mean(0), s)
 
 
-def test_a_diffuse_sphere_under_the_sky_is_rho_times_the_sky(tmp_path):
+@pytest.mark.parametrize("sky", ["constant", "envmap"])
+def test_a_diffuse_sphere_under_the_sky_is_rho_times_the_sky(tmp_path, sky):
     rho = ", ".join(map(str, RHO))
     scene = _load(tmp_path, f'<shape type="sphere"><float name="radius" value="1"/>'
-                            f'<bsdf type="diffuse"><rgb name="reflectance" value="{rho}"/></bsdf></shape>')
+                            f'<bsdf type="diffuse"><rgb name="reflectance" value="{rho}"/></bsdf></shape>',
+                  **_sky(tmp_path, sky))
     r = vrlcl.Renderer(scene, seed=2)
     r.run(passes=12, progress=False)
     cov = _covered(scene, 1.0).reshape(-1)
@@ -85,15 +100,16 @@ def test_a_diffuse_sphere_under_the_sky_is_rho_times_the_sky(tmp_path):
     assert not r.film.mean("vrl").any()
 
 
-def _fog_ball(tmp_path, phase):
+def _fog_ball(tmp_path, phase, sky="constant"):
     return _load(tmp_path, f"""<medium type="homogeneous" id="fog"><float name="sigma_t" value="2"/>
         <float name="albedo" value="1"/>{phase}</medium>
       <shape type="sphere"><float name="radius" value="1"/><bsdf type="null"/>
-        <ref name="interior" id="fog"/></shape>""")
+        <ref name="interior" id="fog"/></shape>""", **_sky(tmp_path, sky))
 
 
-def test_a_fog_that_does_not_absorb_leaves_the_sky_uniform(tmp_path):
-    scene = _fog_ball(tmp_path, '<phase type="isotropic"/>')
+@pytest.mark.parametrize("sky", ["constant", "envmap"])
+def test_a_fog_that_does_not_absorb_leaves_the_sky_uniform(tmp_path, sky):
+    scene = _fog_ball(tmp_path, '<phase type="isotropic"/>', sky)
     r = vrlcl.Renderer(scene, seed=3, vrls=200)
     r.run(passes=16, progress=False)
     _check(r, np.tile(L, (RES * RES, 1)), np.ones(RES * RES, bool), 16)
@@ -126,7 +142,7 @@ def test_loader_reads_mitsubas_default(tmp_path):
     ('<emitter type="constant"><rgb name="radiance" value="-1"/></emitter>', "",
      "must not be negative"),
     ('<emitter type="constant"/>', '<medium type="homogeneous" id="m"/><shape type="rectangle">'
-     '<ref name="exterior" id="m"/></shape>', "a directional or constant emitter in a scene with a medium"),
+     '<ref name="exterior" id="m"/></shape>', "a directional, constant or envmap emitter in a scene with a medium"),
 ])
 def test_bad_input_is_one_line_error(tmp_path, emitter, body, match):
     with pytest.raises(VrlclError, match=match):

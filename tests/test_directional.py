@@ -78,7 +78,7 @@ def test_directional_with_a_medium_outside_the_shapes_is_refused(tmp_path):
   <emitter type="directional"><vector name="direction" value="0, -1, 0"/></emitter>
   <shape type="rectangle"><bsdf type="diffuse"/></shape>
 </scene>""")
-    with pytest.raises(VrlclError, match="s.xml:5: a directional or constant emitter in a scene with a medium"):
+    with pytest.raises(VrlclError, match="s.xml:5: a directional, constant or envmap emitter in a scene with a medium"):
         vrlcl.load_scene(str(p))
 
 

@@ -217,6 +217,7 @@ MEDIUM_SCENES = {
     "rough-fog": (96, 8, 64, 150),
     "plastic-fog": (96, 8, 64, 150),
     "sky-fog": (96, 8, 16, 150),
+    "envmap-fog": (96, 8, 16, 150),
 }
 
 

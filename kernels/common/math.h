@@ -13,6 +13,7 @@
 #define PI_F 3.14159265358979323846f
 #define INV_PI_F 0.31830988618379067154f
 #define INV_4PI_F 0.07957747154594766788f
+#define INV_2PI_F 0.15915494309189533577f
 #define RAY_EPS 1e-4f
 
 ALWAYS_INLINE float luminance(float3 c) { return 0.212671f * c.x + 0.715160f * c.y + 0.072169f * c.z; }

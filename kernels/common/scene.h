@@ -20,6 +20,7 @@ typedef struct {
     __global const float* inner_nodes;  /* BVH without the triangles on the hull box's faces */
     __global const float* inner_tris;
     __global const int* inner_tri_shape;
+    __global const float* env;          /* an envmap's CDFs and texels (SceneInfo env_w, env_h) */
     SceneInfo info;
 } Scene;
 
@@ -31,7 +32,7 @@ typedef struct {
     __global const Emitter* scene_emitters, __global const float* scene_emitter_cdf,             \
     __global const EmitTri* scene_emit_tris, __global const float* scene_inner_nodes,          \
     __global const float* scene_inner_tris, __global const int* scene_inner_tri_shape,           \
-    __global const SceneInfo* scene_info
+    __global const SceneInfo* scene_info, __global const float* scene_env
 
 #define SCENE_INIT(s)                                                                           \
     Scene s;                                                                                    \
@@ -40,7 +41,7 @@ typedef struct {
     s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
     s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris;                          \
     s.inner_nodes = scene_inner_nodes; s.inner_tris = scene_inner_tris;                         \
-    s.inner_tri_shape = scene_inner_tri_shape; s.info = *scene_info
+    s.inner_tri_shape = scene_inner_tri_shape; s.info = *scene_info; s.env = scene_env
 
 /* Distance along unit d from o to where the ray leaves the scene's bounding sphere (0 if o is
  * already outside and moving away). Rays escaping inside an unbounded medium stop there (A.4). */

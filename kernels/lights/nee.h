@@ -9,6 +9,7 @@
  *         point: I / (dist² · pdf_choice)
  *         directional: E / pdf_choice (wi against its direction; p beyond the scene)
  *         constant: L / (pdf_choice / 4π) (wi uniform on the sphere; p beyond the scene)
+ *         envmap: L(wi) / pdf_sa (wi by the image, lights/emitters.h env_sample; p beyond)
  *       so that  ∫ f(wi) L_direct(wi) dω ≈ f(wi) · le_g · T_shadow  (unbiased for any f).
  *       Three uniform numbers are drawn from rng. It is nee_connect(nee_pick(rng), x): D picks
  *       the point first and the shading point after it (equi-angular sampling towards it).
@@ -23,7 +24,7 @@
  *       side (bsdf.h medium_after, Mitsuba's rule). Returns 0 for delta BSDFs (they cannot do
  *       NEE).
  *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above.
- *   A direction that leaves the scene sees the constant environment (lights/emitters.h
+ *   A direction that leaves the scene sees the environment (lights/emitters.h
  *   env_radiance; its light-sampling pdf env_pdf_sa), as an area light's front side is seen.
  *   float nee_pdf_sa(s, e, x, y, n_y): the solid-angle pdf with which NEE at x picks point y
  *       (normal n_y) of area emitter e; nee_mis(a, b) = a²/(a² + b²) (Mitsuba's power heuristic).
@@ -84,7 +85,7 @@ inline NeeLight nee_connect(const Scene* s, EmitterSample es, float3 x)
         nl.le_g = es.le / es.pdf_area;
         return nl;
     }
-    if (em->type == EMITTER_CONSTANT) {
+    if (emitter_is_env(em->type)) {
         /* from the environment along es.n: L / pdf_sa, the shadow ray ends beyond the bound */
         nl.wi = es.n;
         nl.dist = length(x - es.p) + 2.0f * sqrt(em->area * INV_PI_F);

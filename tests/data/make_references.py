@@ -44,6 +44,7 @@ REFERENCES = {
     "rough-fog": ("rough-fog", 32768, {}),
     "plastic-fog": ("plastic-fog", 32768, {}),
     "sky-fog": ("sky-fog", 32768, {}),
+    "envmap-fog": ("envmap-fog", 32768, {}),
 }
 
 

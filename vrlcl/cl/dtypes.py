@@ -29,7 +29,7 @@ ENUMS = {
     # cosines of roughplastic's transmittance table (Mitsuba's MI_ROUGH_TRANSMITTANCE_RES)
     "ROUGH_T_RES": 64,
     "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2, "EMITTER_DIRECTIONAL": 3,
-    "EMITTER_CONSTANT": 4,
+    "EMITTER_CONSTANT": 4, "EMITTER_ENVMAP": 5,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
     "SHAPE_MESH": 0, "SHAPE_SPHERE": 1,
     "NO_MEDIUM": -1, "NO_INDEX": -1,
@@ -83,8 +83,9 @@ MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3
 # Spot: a point whose intensity falls off away from the unit axis `a`: 1 where cos θ ≥ cos_beam,
 # (cutoff − θ)·inv_transition down to cos_cutoff, 0 beyond (Mitsuba 3's spot).
 # Directional: irradiance (in `radiance`) along the unit direction `a`; constant: an environment of
-# uniform `radiance` around the scene. For both, p is the centre of the shapes' bounding sphere
-# and `area` the area π R² of the disk, of its radius R, on which their light paths start.
+# uniform `radiance` around the scene; envmap: the environment of SceneInfo's env_* fields (its
+# `radiance` unused). For the three, p is the centre of the shapes' bounding sphere and `area` the
+# area π R² of the disk, of its radius R, on which their light paths start.
 # `power` is the emitted flux's luminance (used to sample emitters by power).
 EMITTER = struct("Emitter", [("type", I), ("shape", I), ("first_tri", I), ("num_tri", I)] + [
     ("radiance", F, (3,)), ("area", F)] + _xyz("p") + [("power", F), ("medium", I),
@@ -102,11 +103,17 @@ EMIT_TRI = struct("EmitTri", _xyz("p0") + _xyz("e1") + _xyz("e2") + _xyz("n") + 
 # (the walls of a closed room): such connections use the smaller "inner" BVH without them.
 # clear_media: bit m set where medium m < 32 fills the inside of one convex shape that holds no
 # other geometry, so two points in it see each other (vrlcl/scene/convex.py). env: the index of the
-# constant environment emitter, seen by every ray that leaves the scene (NO_INDEX: none).
+# environment emitter (constant or envmap), seen by every ray that leaves the scene (NO_INDEX:
+# none). An envmap's image, env_w × env_h texels, lies in the scene's `env` buffer
+# (vrlcl/scene/envmap.py): the row CDF (env_h − 1 floats), the column CDFs within each row
+# ((env_h − 1)·env_w), then the RGB texels with the first column repeated ((env_w + 1)·env_h·3).
+# env_to_local and env_to_world are its rotation's row-major 3×3 matrices (Mitsuba's to_world).
 SCENE_INFO = struct("SceneInfo", [("num_tris", I), ("num_spheres", I), ("num_nodes", I),
                                   ("num_emitters", I), ("num_emit_tris", I), ("max_depth", I),
                                   ("rr_depth", I), ("inner_num_tris", I)] + _xyz("bc") + [("br", F)]
-                    + _xyz("hl") + [("clear_media", U)] + _xyz("hh") + [("env", I)])
+                    + _xyz("hl") + [("clear_media", U)] + _xyz("hh") + [("env", I)]
+                    + [("env_w", I), ("env_h", I), ("env_to_local", F, (9,)),
+                       ("env_to_world", F, (9,))])
 
 # --- light tracing --------------------------------------------------------------------------------
 # A Virtual Ray Light (§2): segment start s, unit direction d, length, medium, RGB power Φ

@@ -31,6 +31,7 @@ from ..cl import dtypes
 from ..errors import VrlclError
 from . import model
 from .convex import clear_media
+from .envmap import tables as envmap_tables
 from .plastic_tables import rough_plastic_tables
 
 E = dtypes.ENUMS
@@ -40,7 +41,7 @@ BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
               "roughplastic": E["BSDF_ROUGHPLASTIC"]}
 MICROFACETS = {"beckmann": E["MF_BECKMANN"], "ggx": E["MF_GGX"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
-LUM = np.array([0.212671, 0.715160, 0.072169])
+LUM = model.LUMINANCE
 RR_DEPTH = 5
 BOUND_MARGIN = 1e-3     # relative margin of the bounding sphere
 HULL_MARGIN = 1e-5      # relative tolerance of "lies on a face of the scene's AABB"
@@ -291,9 +292,16 @@ class DeviceScene:
             e["ax"], e["ay"], e["az"] = np.asarray(de.direction, dtype=np.float64)
             em.append(e)
         self.env_index = E["NO_INDEX"]
-        if env is not None:             # uniform radiance from every direction
+        self.env_table = np.zeros(1, np.float32)
+        if isinstance(env, model.ConstantEmitter):      # uniform radiance from every direction
             self.env_index = len(em)
             em.append(far("EMITTER_CONSTANT", env.radiance, 4.0 * np.pi))
+        elif env is not None:                           # an image (vrlcl/scene/envmap.py)
+            self.env_index = len(em)
+            self.env_table, integral = envmap_tables(env.image)
+            e = far("EMITTER_ENVMAP", 0.0, 1.0)
+            e["power"] = integral * float(e["area"])
+            em.append(e)
         self.emitters = np.array(em, dtype=dtypes.EMITTER).reshape(-1)
         self.emit_tris = np.concatenate(etris) if etris else np.zeros(0, dtype=dtypes.EMIT_TRI)
         p = self.emitters["power"].astype(np.float64)
@@ -326,6 +334,11 @@ class DeviceScene:
         self.clear_media = [i for i in clear_media(self.scene, self.scene.media) if i < 32]
         info["clear_media"] = sum(1 << i for i in self.clear_media)
         info["env"] = self.env_index
+        env = self.scene.environment
+        if isinstance(env, model.EnvMapEmitter):
+            info["env_h"], info["env_w"] = env.image.shape[:2]
+            info["env_to_world"] = np.asarray(env.to_world, np.float64).reshape(-1)
+            info["env_to_local"] = np.asarray(env.to_world, np.float64).T.reshape(-1)
         return info
 
     def _camera(self):
@@ -363,12 +376,13 @@ class DeviceScene:
             "inner_tris": self._buf(self.inner_bvh.tris, np.float32),
             "inner_tri_shape": self._buf(self.inner_tri_shape, np.int32),
             "info": self._buf(self.info, dtypes.SCENE_INFO),
+            "env": self._buf(self.env_table, np.float32),
         }
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
     ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "shapes", "bsdfs",
                  "media", "emitters", "emitter_cdf", "emit_tris", "inner_nodes", "inner_tris",
-                 "inner_tri_shape", "info")
+                 "inner_tri_shape", "info", "env")
 
     def args(self):
         """The buffers in ``SCENE_ARGS`` order."""

@@ -9,6 +9,9 @@ from typing import Optional
 
 import numpy as np
 
+# Mitsuba 3's luminance of linear sRGB (its ``luminance()``): emitters are chosen by it
+LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
+
 
 @dataclass(eq=False)
 class Medium:
@@ -161,12 +164,22 @@ class ConstantEmitter:
 
 
 @dataclass(eq=False)
+class EnvMapEmitter:
+    """Mitsuba 3's ``envmap``: an environment whose radiance comes from a latitude-longitude image
+    (vrlcl/scene/envmap.py says how it is looked up), seen by every ray that leaves the scene."""
+    image: np.ndarray                   # (H, W, 3) linear RGB radiance, ``scale`` applied
+    to_world: np.ndarray                # (3, 3) rotation: map frame -> world
+    filename: str = ""
+    source: tuple = (None, None)
+
+
+@dataclass(eq=False)
 class Scene:
     shapes: list
     camera: Camera
     point_emitters: list = field(default_factory=list)
     directional_emitters: list = field(default_factory=list)
-    environment: Optional[ConstantEmitter] = None
+    environment: Optional[object] = None    # a ConstantEmitter or an EnvMapEmitter
     max_depth: int = -1                 # from the <integrator>, -1 = unlimited
     path: Optional[str] = None
 

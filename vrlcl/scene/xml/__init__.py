@@ -30,7 +30,9 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            diffuse_reflectance, specular_reflectance, nonlinear), twosided, null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture), directional (irradiance, direction or to_world), constant
-           (radiance; one environment per scene)
+           (radiance), envmap (filename: OpenEXR, or sRGB PNG, JPEG, BMP, TGA; scale, a rotation
+           to_world; mis_compensation read and ignored, it changes only Mitsuba's sampling);
+           one environment per scene
 medium     homogeneous; phase isotropic, hg
 sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
@@ -38,8 +40,8 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
 
 Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
 cylinder shapes; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
-anisotropic roughness; the textures (bitmap, checkerboard); the envmap and projector emitters;
-heterogeneous media.
+anisotropic roughness; the textures (bitmap, checkerboard); the projector emitter; RGBE (.hdr) images (convert them to
+OpenEXR); heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

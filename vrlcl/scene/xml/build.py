@@ -89,10 +89,11 @@ class Builder:
                 shapes.append(value)
             elif t == "emitter" and isinstance(value, model.DirectionalEmitter):
                 suns.append(value)
-            elif t == "emitter" and isinstance(value, model.ConstantEmitter):
+            elif t == "emitter" and isinstance(value, (model.ConstantEmitter,
+                                                       model.EnvMapEmitter)):
                 if env is not None:
-                    raise err("only one environment emitter (constant) can be specified per "
-                              "scene (as in Mitsuba 3)", where)
+                    raise err("only one environment emitter (constant or envmap) can be "
+                              "specified per scene (as in Mitsuba 3)", where)
                 env = value
             elif t == "emitter":
                 points.append(value)
@@ -133,7 +134,7 @@ def _check_exact(scene):
         outside = [m for m in [scene.camera.medium] + [s.exterior for s in scene.shapes]
                    if m is not None and id(m) not in inside]
         if outside:
-            raise fail("a directional or constant emitter in a scene with a medium outside its "
-                       "shapes (the camera's or a shape's exterior medium that no shape "
+            raise fail("a directional, constant or envmap emitter in a scene with a medium outside "
+                       "its shapes (the camera's or a shape's exterior medium that no shape "
                        "encloses): its light would cross an unbounded medium; bound the medium "
                        "by a shape", *far[0].source)

@@ -1,11 +1,16 @@
 """Emitter plugins: ``area`` (nested in a shape; a :class:`model.AreaEmitter`), ``point`` (a
 :class:`model.PointEmitter`) and ``spot`` (a :class:`model.SpotEmitter`), the last two in the
-medium nested in them, and ``directional`` (a :class:`model.DirectionalEmitter`, outside every
-medium)."""
+medium nested in them, ``directional`` (a :class:`model.DirectionalEmitter`), and the
+environments ``constant`` and ``envmap`` (a :class:`model.ConstantEmitter`,
+:class:`model.EnvMapEmitter`), the last three outside every medium."""
+import os
+
 import numpy as np
 
 from ... import model
-from ..params import Args, Color, Float, Point, Transform
+from ...bitmap import read_rgb
+from ..params import Args, Bool, Color, Float, Point, String, Transform
+from ..parse import find_file
 from ..report import err
 
 AREA = {"radiance": Color(1.0, emitter=True)}
@@ -123,3 +128,44 @@ def constant(b, obj):
     radiance = args["radiance"]
     args.finish()
     return model.ConstantEmitter(radiance=radiance, source=obj.source)
+
+
+ENVMAP = {
+    "filename": String(None),
+    "scale": Float(1.0),
+    "to_world": Transform(),
+    "mis_compensation": Bool(False),    # Mitsuba's sampling only: it does not change the image
+}
+
+
+def envmap(b, obj):
+    """Mitsuba 3's envmap: radiance from a latitude-longitude image (OpenEXR, or an sRGB PNG or
+    JPEG: vrlcl/scene/bitmap.py), times ``scale``, turned by ``to_world`` (a rotation), outside
+    the scene (so it cannot sit in a medium)."""
+    b.no_kids(obj, "an envmap emitter cannot contain nested objects (it lies outside every "
+                   "medium)")
+    args = Args(obj, ENVMAP)
+    fn, scale, to_world = args["filename"], args["scale"], args["to_world"]
+    args["mis_compensation"]
+    if fn is None:
+        raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
+    if not (scale >= 0 and np.isfinite(scale)):
+        raise err(f"'scale' of {obj.desc} must be finite and not negative (got {scale:g})",
+                  args.where("scale"))
+    lin = to_world[:3, :3]
+    if not np.allclose(lin.T @ lin, np.eye(3), atol=1e-5) or np.linalg.det(lin) < 0:
+        raise err(f"the to_world of {obj.desc} must be a rotation (Mitsuba 3 turns the map's "
+                  "directions by it without renormalising them)", args.where("to_world"))
+    p = args.where("filename")
+    path, display = find_file(fn, obj, b.main_dir, b.main_display)
+    if path is None:
+        raise err(f"image file '{fn}' not found (looked next to {display})"
+                  if not os.path.isabs(fn) else f"image file '{fn}' not found", p)
+    args.finish()
+    image = read_rgb(path, fn, p.file, p.line)
+    h, w = image.shape[:2]
+    if w < 2 or h < 3:
+        raise err(f"the environment map '{fn}' must be at least 2×3 pixels (it is {w}×{h}; as "
+                  "in Mitsuba 3)", p)
+    return model.EnvMapEmitter(image=image * scale, to_world=lin.copy(), filename=fn,
+                               source=obj.source)
