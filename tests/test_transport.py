@@ -218,6 +218,7 @@ MEDIUM_SCENES = {
     "plastic-fog": (96, 8, 64, 150),
     "sky-fog": (96, 8, 16, 150),
     "envmap-fog": (96, 8, 16, 150),
+    "disk-fog": (96, 8, 16, 150),
 }
 
 

@@ -639,8 +639,9 @@ def empty_scene_args(d, media, rho, half_extent=4.0):
         info["hl" + k], info["hh" + k] = -half_extent, half_extent
     zf, zi = np.zeros(16, np.float32), np.zeros(1, np.int32)
     return [_buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, zf), _buf(d, zi),
+            _buf(d, zf), _buf(d, zi),
             _buf(d, shape), _buf(d, bsdf), _buf(d, media), _buf(d, zf), _buf(d, np.ones(1, np.float32)),
-            _buf(d, zf), _buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, info)]
+            _buf(d, zf), _buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, info), _buf(d, zf)]
 
 
 def test_xi2_unbiased_variance(dev):

@@ -30,6 +30,13 @@ inline float3 sample_hg(float3 d, float g, float u1, float u2)
 }
 
 /* Index of the first CDF entry > u in cdf[0..n) (cdf[n-1] = 1), by binary search. */
+/* A point uniform on the unit disk (polar: r = sqrt(u1), φ = 2π u2). */
+inline float2 sample_uniform_disk(float u1, float u2)
+{
+    float r = sqrt(u1), ph = 2.0f * PI_F * u2;
+    return (float2)(r * cos(ph), r * sin(ph));
+}
+
 inline int sample_cdf(__global const float* cdf, int n, float u)
 {
     int lo = 0, hi = n - 1;

@@ -1,6 +1,6 @@
 /* Ray queries against the whole scene: triangles through the 8-wide BVH (layouts in
- * geometry/bvh.h), analytic spheres in a short linear loop after it (scenes hold a handful of
- * spheres; vrlcl/bvh.py keeps them out of the BVH).
+ * geometry/bvh.h), analytic spheres and disks in short linear loops after it (scenes hold a
+ * handful of them; vrlcl/bvh.py keeps them out of the BVH).
  *
  *   int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* hit)
  *       closest hit with t in (0, tmax); 1 on a hit. d need not be unit: t is in units of |d|.
@@ -10,9 +10,9 @@
  *       the shape of some hit in (tmin, tmax), -1 if none (what geometry/visibility.h needs).
  *
  * Hit: t; shape (index into s->shapes); prim = the stored triangle slot (BVH order; the host maps
- * it to the input triangle with DeviceScene.bvh.tri_index) or the sphere index; n = unit geometric
- * normal: normalize(cross(p1 - p0, p2 - p0)) in the mesh's winding, or (p - c)/r for a sphere
- * (inwards when the sphere is flipped, r < 0). Callers offset ray origins off surfaces
+ * it to the input triangle with DeviceScene.bvh.tri_index), the sphere or the disk index; n = unit
+ * geometric normal: normalize(cross(p1 - p0, p2 - p0)) in the mesh's winding, (p - c)/r for a
+ * sphere (inwards when the sphere is flipped, r < 0), the stored normal for a disk. Callers offset ray origins off surfaces
  * (math.h offset_ray); these queries do no self-intersection avoidance beyond t > tmin.
  */
 #pragma once
@@ -49,6 +49,24 @@ ALWAYS_INLINE int sphere_test(float4 sph, float3 o, float3 d, float tmin, float 
     return 0;
 }
 
+/* The plane of disk k (4 float4: c, area | u/|u|² | v/|v|² | n) hit at t in (tmin, tmax) within
+ * the disk, a² + b² ≤ 1 with a = (p − c)·u/|u|², b = (p − c)·v/|v|² (Mitsuba 3's test in the
+ * disk's frame). Returns 1 and *t on a hit. */
+ALWAYS_INLINE int disk_test(__global const float4* dk, float3 o, float3 d, float tmin, float tmax,
+                            float* t)
+{
+    float4 c4 = dk[0], u4 = dk[1], v4 = dk[2], n4 = dk[3];
+    float3 n = (float3)(n4.x, n4.y, n4.z);
+    float dn = vm_dot(d, n);
+    float tt = vm_dot(vm_sub((float3)(c4.x, c4.y, c4.z), o), n) / dn;
+    if (!(tt > tmin && tt < tmax)) return 0;
+    float3 q = vm_sub(vm_madd(o, tt, d), (float3)(c4.x, c4.y, c4.z));
+    float a = vm_dot(q, (float3)(u4.x, u4.y, u4.z)), b = vm_dot(q, (float3)(v4.x, v4.y, v4.z));
+    if (!(a * a + b * b <= 1.0f)) return 0;
+    *t = tt;
+    return 1;
+}
+
 inline int scene_intersect_range(const Scene* s, float3 o, float3 d, float tmin, float tmax, Hit* hit)
 {
     BvhRay r = bvh_ray(o, d);
@@ -58,6 +76,19 @@ inline int scene_intersect_range(const Scene* s, float3 o, float3 d, float tmin,
     for (int i = 0; i < s->info.num_spheres; ++i) {
         float ts;
         if (sphere_test(((__global const float4*)s->spheres)[i], o, d, tmin, t, &ts)) { t = ts; sphere = i; }
+    }
+    int disk = -1;
+    for (int i = 0; i < s->info.num_disks; ++i) {
+        float td;
+        if (disk_test(s->disks + 4 * i, o, d, tmin, t, &td)) { t = td; disk = i; }
+    }
+    if (disk >= 0) {
+        float4 n4 = s->disks[4 * disk + 3];
+        hit->t = t;
+        hit->shape = s->disk_shape[disk];
+        hit->prim = disk;
+        hit->n = (float3)(n4.x, n4.y, n4.z);
+        return 1;
     }
     if (sphere >= 0) {
         float4 sph = ((__global const float4*)s->spheres)[sphere];
@@ -83,7 +114,7 @@ inline int scene_intersect(const Scene* s, float3 o, float3 d, float tmax, Hit* 
     return scene_intersect_range(s, o, d, 0.0f, tmax, hit);
 }
 
-/* scene_any_shape against the scene's spheres and the BVH (nodes, tris, tri_shape): the full one,
+/* scene_any_shape against the scene's spheres, disks and the BVH (nodes, tris, tri_shape): the full one,
  * or the inner one of geometry/visibility.h. */
 ALWAYS_INLINE int scene_any_shape_in(const Scene* s, __global const float* nodes,
                                      __global const float* tris, __global const int* tri_shape,
@@ -92,6 +123,10 @@ ALWAYS_INLINE int scene_any_shape_in(const Scene* s, __global const float* nodes
     for (int i = 0; i < s->info.num_spheres; ++i) {
         float ts;
         if (sphere_test(((__global const float4*)s->spheres)[i], o, d, tmin, tmax, &ts)) return s->sphere_shape[i];
+    }
+    for (int i = 0; i < s->info.num_disks; ++i) {
+        float td;
+        if (disk_test(s->disks + 4 * i, o, d, tmin, tmax, &td)) return s->disk_shape[i];
     }
     BvhRay r = bvh_ray(o, d);
     int slot = bvh_any(nodes, tris, &r, tmin, tmax);

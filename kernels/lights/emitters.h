@@ -1,4 +1,4 @@
-/* Emitter sampling (area triangles, emitting spheres, point, spot and directional lights, the
+/* Emitter sampling (area triangles, emitting spheres and disks, point, spot and directional lights, the
  * constant and envmap environments), chosen by power. A directional light's sample is the centre p
  * of the shapes' bounding sphere (its radius is sqrt(area/π)); an environment's is that centre and
  * a direction n towards the environment (uniform for the constant, by the image for the envmap:
@@ -155,6 +155,18 @@ inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, fl
         es.p = (float3)(em->px, em->py, em->pz);
         es.n = (float3)(0.0f);
         es.pdf_area = pe;
+        return es;
+    }
+    if (em->num_tri == 0 && s->shapes[em->shape].kind == SHAPE_DISK) {
+        /* emitting disk: c + a·u + b·v with (a, b) uniform on the unit disk (the map to the
+         * disk scales every area by the constant |u||v|), u = ũ/|ũ|² from the stored ũ = u/|u|² */
+        __global const float4* dk = s->disks + 4 * em->first_tri;
+        float4 c4 = dk[0], u4 = dk[1], v4 = dk[2], n4 = dk[3];
+        float3 uu = (float3)(u4.x, u4.y, u4.z), vv = (float3)(v4.x, v4.y, v4.z);
+        float2 ab = sample_uniform_disk(u1, u2);
+        es.p = (float3)(c4.x, c4.y, c4.z) + ab.x * uu / dot(uu, uu) + ab.y * vv / dot(vv, vv);
+        es.n = (float3)(n4.x, n4.y, n4.z);
+        es.pdf_area = pe / em->area;
         return es;
     }
     if (em->num_tri == 0) {            /* emitting sphere: centre p, area 4πr² */

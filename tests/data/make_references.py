@@ -45,6 +45,7 @@ REFERENCES = {
     "plastic-fog": ("plastic-fog", 32768, {}),
     "sky-fog": ("sky-fog", 32768, {}),
     "envmap-fog": ("envmap-fog", 32768, {}),
+    "disk-fog": ("disk-fog", 32768, {}),
 }
 
 

@@ -8,7 +8,9 @@ emitting shape (shape order), then the point emitters (``Scene.point_emitters`` 
 Geometry: every mesh's triangles go into one BVH (:mod:`vrlcl.bvh`) in their original winding
 (a mesh with ``flip_normals`` has its winding reversed here, so its geometric normal flips as in
 Mitsuba; the loader should therefore not flip faces itself); spheres are stored as
-(cx, cy, cz, r) with r < 0 for ``flip_normals``.
+(cx, cy, cz, r) with r < 0 for ``flip_normals``; disks as 16 floats (c, area | u/|u|², 0 |
+v/|v|², 0 | n, 0): a point p lies on the disk where a = (p − c)·u/|u|², b = (p − c)·v/|v|² have
+a² + b² ≤ 1 (kernels/geometry/intersect.h disk_test).
 
 Emitters (dtypes.EMITTER):
   * area, mesh: its triangles in ``emit_tris[first_tri : first_tri + num_tri]`` with the running
@@ -16,6 +18,8 @@ Emitters (dtypes.EMITTER):
     exterior medium (the emitting side is the normal's side);
   * area, sphere: ``num_tri = 0``, ``first_tri`` = its index in the sphere table, ``p`` its centre,
     ``area = 4πr²`` (sampled analytically on the device);
+  * area, disk: ``num_tri = 0``, ``first_tri`` = its index in the disk table, ``p`` its centre,
+    ``area = π|u||v|`` (the shape's kind tells the device which);
   * point: ``p`` the position, ``radiance`` the intensity, ``power = 4π·luminance(intensity)``,
     ``medium`` its medium.
 ``emitter_cdf`` is the running CDF of the emitters by power (uniform if every power is 0), last 1.
@@ -93,8 +97,8 @@ class DeviceScene:
 
     # --- geometry ---------------------------------------------------------------------------------
     def _flatten_geometry(self):
-        tris, tshape, tface, sph, sshape = [], [], [], [], []
-        self.sphere_of_shape = {}
+        tris, tshape, tface, sph, sshape, disks, dshape = [], [], [], [], [], [], []
+        self.sphere_of_shape, self.disk_of_shape = {}, {}
         for si, sh in enumerate(self.scene.shapes):
             if sh.kind == "mesh":
                 if sh.faces is None or len(sh.faces) == 0:
@@ -110,6 +114,12 @@ class DeviceScene:
                 self.sphere_of_shape[si] = len(sph)
                 sph.append([*np.asarray(sh.center, dtype=np.float64), -r if sh.flip_normals else r])
                 sshape.append(si)
+            elif sh.kind == "disk":
+                u, v = np.asarray(sh.axes, dtype=np.float64)
+                self.disk_of_shape[si] = len(disks)
+                disks.append([*sh.center, np.pi * np.linalg.norm(u) * np.linalg.norm(v),
+                              *(u / (u @ u)), 0.0, *(v / (v @ v)), 0.0, *sh.normal, 0.0])
+                dshape.append(si)
             else:
                 raise VrlclError(f"unknown shape kind '{sh.kind}'", *sh.source)
         self.triangles = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
@@ -117,6 +127,8 @@ class DeviceScene:
         self.tri_face = np.concatenate(tface) if tface else np.zeros(0, np.int32)
         self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
         self.sphere_shape = np.array(sshape, dtype=np.int32)
+        self.disks = np.array(disks, dtype=np.float64).reshape(-1, 16)
+        self.disk_shape = np.array(dshape, dtype=np.int32)
         self.bvh = build_bvh(self.triangles, self.spheres)
         # the inner BVH: every triangle except those lying on a face of the hull box
         self.hull_lo, self.hull_hi, on_hull = self._hull_triangles()
@@ -149,7 +161,7 @@ class DeviceScene:
         shapes = self.scene.shapes
         t = np.zeros(len(shapes), dtype=dtypes.SHAPE)
         for i, sh in enumerate(shapes):
-            t[i]["kind"] = E["SHAPE_MESH"] if sh.kind == "mesh" else E["SHAPE_SPHERE"]
+            t[i]["kind"] = E[f"SHAPE_{sh.kind.upper()}"]
             t[i]["bsdf"] = self.bsdf_index(sh.bsdf)
             t[i]["interior"] = self.medium_index(sh.interior)
             t[i]["exterior"] = self.medium_index(sh.exterior)
@@ -240,6 +252,12 @@ class DeviceScene:
                 e["area"] = total
                 etris.append(et)
                 n_etri += len(f)
+            elif sh.kind == "disk":
+                k = self.disk_of_shape[si]
+                e["first_tri"] = k
+                e["num_tri"] = 0
+                e["area"] = self.disks[k, 3]
+                e["px"], e["py"], e["pz"] = np.asarray(sh.center, dtype=np.float64)
             else:
                 r = abs(float(sh.radius))
                 e["first_tri"] = self.sphere_of_shape[si]
@@ -318,6 +336,7 @@ class DeviceScene:
         info = np.zeros((), dtype=dtypes.SCENE_INFO)
         info["num_tris"] = self.bvh.num_slots
         info["num_spheres"] = len(self.spheres)
+        info["num_disks"] = len(self.disks)
         info["num_nodes"] = self.bvh.num_nodes
         info["num_emitters"] = len(self.emitters)
         info["num_emit_tris"] = len(self.emit_tris)
@@ -366,6 +385,8 @@ class DeviceScene:
             "tri_shape": self._buf(self.tri_shape, np.int32),
             "spheres": self._buf(b.spheres, np.float32),
             "sphere_shape": self._buf(self.sphere_shape, np.int32),
+            "disks": self._buf(self.disks, np.float32),
+            "disk_shape": self._buf(self.disk_shape, np.int32),
             "shapes": self._buf(self.shapes, dtypes.SHAPE),
             "bsdfs": self._buf(self.bsdfs, dtypes.BSDF),
             "media": self._buf(self.media, dtypes.MEDIUM),
@@ -380,7 +401,8 @@ class DeviceScene:
         }
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
-    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "shapes", "bsdfs",
+    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "disks", "disk_shape",
+                 "shapes", "bsdfs",
                  "media", "emitters", "emitter_cdf", "emit_tris", "inner_nodes", "inner_tris",
                  "inner_tri_shape", "info", "env")
 

@@ -91,14 +91,18 @@ class SpotEmitter(PointEmitter):
 @dataclass(eq=False)
 class Shape:
     """A triangle mesh (``kind == "mesh"``: vertices (n,3), faces (m,3), geometric normals from the
-    winding, cross(p1-p0, p2-p0)) or an analytic sphere (``kind == "sphere"``: center, radius;
-    ``flip_normals`` points its normal inwards)."""
+    winding, cross(p1-p0, p2-p0)), an analytic sphere (``kind == "sphere"``: center, radius;
+    ``flip_normals`` points its normal inwards) or an analytic disk (``kind == "disk"``: the
+    points center + a·axes[0] + b·axes[1] with a² + b² ≤ 1, unit ``normal``, flip_normals
+    already applied; vrlcl/scene/shapes.py disk_params)."""
     kind: str
     bsdf: Bsdf
     vertices: Optional[np.ndarray] = None
     faces: Optional[np.ndarray] = None
     center: Optional[np.ndarray] = None
     radius: float = 0.0
+    axes: Optional[np.ndarray] = None   # disk: (2, 3)
+    normal: Optional[np.ndarray] = None     # disk: (3,) unit
     flip_normals: bool = False
     interior: Optional[Medium] = None
     exterior: Optional[Medium] = None
@@ -210,6 +214,9 @@ class Scene:
         for s in self.shapes:
             if s.kind == "mesh":
                 pts.append(s.vertices.min(0)); pts.append(s.vertices.max(0))
+            elif s.kind == "disk":
+                half = np.sqrt((np.asarray(s.axes) ** 2).sum(0))
+                pts.append(s.center - half); pts.append(s.center + half)
             else:
                 pts.append(s.center - abs(s.radius)); pts.append(s.center + abs(s.radius))
         if not shapes_only or not pts:

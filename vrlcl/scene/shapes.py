@@ -1,5 +1,5 @@
 """Shape geometry for the Mitsuba loader: the built-in ``rectangle`` and ``cube`` meshes, ``obj`` /
-``ply`` files through trimesh, and the analytic ``sphere``.
+``ply`` files through trimesh, and the analytic ``sphere`` and ``disk``.
 
 Everything is returned in world space, float64 vertices and int64 faces. The geometric normal of a
 triangle is cross(p1 - p0, p2 - p0) of its *world-space* vertices, so the winding carries the
@@ -111,6 +111,35 @@ def sphere_params(center, radius, to_world, file=None, line=None):
     return m[:3, 3].copy(), s, bool(np.linalg.det(m[:3, :3]) < 0)
 
 
+def disk_params(to_world, flip, file=None, line=None):
+    """World (center, axes (2, 3), unit normal) of Mitsuba 3's disk: the unit disk in the XY
+    plane, facing +Z, under to_world. The axes u, v are to_world's first two columns, the disk
+    the points c + a·u + b·v with a² + b² ≤ 1 (an ellipse when |u| ≠ |v|, as in Mitsuba); the
+    normal is to_world's normal transform of +Z, negated by flip_normals (Mitsuba's rule, so a
+    mirroring to_world does not flip it). Shear between u, v and the normal is an error, as in
+    Mitsuba 3."""
+    m = np.asarray(to_world, np.float64)
+    u, v = m[:3, 0].copy(), m[:3, 1].copy()
+    lu, lv = np.linalg.norm(u), np.linalg.norm(v)
+    if not (lu > 0 and lv > 0 and np.isfinite(lu * lv)) or abs(np.linalg.det(m[:3, :3])) < 1e-300:
+        raise VrlclError("disk 'to_world' is degenerate (a zero or non-finite axis)", file, line)
+    n = np.linalg.inv(m[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
+    n /= np.linalg.norm(n)
+    if abs(u @ v) / (lu * lv) > 1e-5 or abs(u @ n) / lu > 1e-5:
+        raise VrlclError("disk 'to_world' contains shear, which Mitsuba 3's disk does not support",
+                         file, line)
+    return m[:3, 3].copy(), np.stack([u, v]), -n if flip else n
+
+
+def disk_polygon(center, axes, sides=16):
+    """(sides, 3, 3) triangles of a polygon that contains the disk (circumscribed about it): for
+    tests that may err on the side of "the disk is there"."""
+    k = np.arange(sides + 1) * 2 * np.pi / sides
+    r = 1.0 / np.cos(np.pi / sides)
+    ring = center + r * (np.cos(k)[:, None] * axes[0] + np.sin(k)[:, None] * axes[1])
+    return np.stack([np.broadcast_to(center, (sides, 3)), ring[:-1], ring[1:]], axis=1)
+
+
 # --- tiny brute-force intersector (used by the loader's placement warnings) -------------------
 
 def ray_mesh_hits(origin, dirs, vertices, faces, eps=1e-9):
@@ -151,3 +180,16 @@ def ray_sphere_hits(origin, dirs, center, radius):
     t = np.where(t0 > 1e-7, t0, np.where(t1 > 1e-7, t1, np.inf))
     t = np.where(disc >= 0, t, np.inf)
     return t, np.full(len(dirs), c < 0)
+
+
+def ray_disk_hits(origin, dirs, center, axes, normal):
+    """Positive t of unit-direction rays with a disk (inf where they miss), and whether each hit
+    is on the normal's side (the ray arrives against the normal)."""
+    dn = dirs @ normal
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((center - origin) @ normal) / dn
+    q = origin + np.where(np.isfinite(t), t, 0.0)[:, None] * dirs - center
+    a = q @ axes[0] / (axes[0] @ axes[0])
+    b = q @ axes[1] / (axes[1] @ axes[1])
+    hit = np.isfinite(t) & (t > 1e-7) & (a * a + b * b <= 1.0)
+    return np.where(hit, t, np.inf), dn < 0

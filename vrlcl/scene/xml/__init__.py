@@ -21,7 +21,8 @@ The plugins read (:data:`.plugins.PLUGINS`; every other Mitsuba 3 plugin type is
 lists these, and so is every property a plugin does not read):
 
 =========  ==================================================================================
-shape      obj, ply, serialized (shape_index), rectangle, cube, sphere
+shape      obj, ply, serialized (shape_index), rectangle, cube, sphere, disk (an ellipse under
+           unequal scales, as in Mitsuba; shear is refused)
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
@@ -38,8 +39,8 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the disk and
-cylinder shapes; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the cylinder
+shape; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
 anisotropic roughness; the textures (bitmap, checkerboard); the projector emitter; RGBE (.hdr) images (convert them to
 OpenEXR); heterogeneous media.
 

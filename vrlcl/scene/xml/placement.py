@@ -45,6 +45,8 @@ def medium_at(scene, point, dirs=None):
             t, f = shp.ray_mesh_hits(point, dirs, s.vertices, s.faces)
             n = shp.face_normals(s.vertices, s.faces[np.maximum(f, 0)])
             normal_side = np.einsum("ij,ij->i", dirs, n) < 0
+        elif s.kind == "disk":
+            t, normal_side = shp.ray_disk_hits(point, dirs, s.center, s.axes, s.normal)
         else:
             t, inside = shp.ray_sphere_hits(point, dirs, s.center, s.radius)
             normal_side = ~inside if not s.flip_normals else inside

@@ -1,5 +1,5 @@
 """Shape plugins: meshes ``obj``, ``ply``, ``serialized``, ``rectangle``, ``cube`` and the
-analytic ``sphere``.
+analytic ``sphere`` and ``disk``.
 Each is a geometry function under :func:`shape`, which reads the parameters every shape has and
 the nested bsdf, area emitter and interior/exterior media into a :class:`model.Shape`."""
 import os
@@ -126,3 +126,12 @@ def sphere(b, obj, args, to_world, flip):
     where = args.where("to_world")
     c, r, mirrored = shp.sphere_params(center, radius, to_world, where.file, where.line)
     return dict(kind="sphere", center=c, radius=r, flip_normals=flip != mirrored)
+
+
+@shape(SHAPE)
+def disk(b, obj, args, to_world, flip):
+    """The unit disk in the XY plane, facing +Z, under to_world (an ellipse under unequal scales,
+    as in Mitsuba 3; shear is an error)."""
+    where = args.where("to_world")
+    c, axes, n = shp.disk_params(to_world, flip, where.file, where.line)
+    return dict(kind="disk", center=c, axes=axes, normal=n)
