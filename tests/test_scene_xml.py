@@ -569,7 +569,8 @@ def test_error_structure(tmp_path, body, match):
     ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
      "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
      "roughconductor, roughplastic, twosided, null)"),
-    ('<shape type="cylinder"/> <!--X-->', "unknown shape type 'cylinder'"),
+    ('<shape type="bsplinecurve"/> <!--X-->', "unknown shape type 'bsplinecurve' (supported: obj, ply, "
+     "serialized, rectangle, cube, sphere, disk, cylinder)"),
     ('<emitter type="area_light"/> <!--X-->', "unknown emitter type 'area_light' (supported: area, point, spot, directional, constant, envmap)"),
     ('<integrator type="aov"/> <!--X-->', "unknown integrator type 'aov'"),
     ('<medium type="heterogeneous"/> <!--X-->', "unknown medium type"),

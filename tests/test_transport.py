@@ -219,6 +219,7 @@ MEDIUM_SCENES = {
     "sky-fog": (96, 8, 16, 150),
     "envmap-fog": (96, 8, 16, 150),
     "disk-fog": (96, 8, 16, 150),
+    "tube-fog": (96, 8, 64, 150),
 }
 
 

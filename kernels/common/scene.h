@@ -11,8 +11,9 @@ typedef struct {
     __global const int* tri_shape;      /* shape index per stored triangle (-1: padding) */
     __global const float* spheres;      /* cx, cy, cz, r per sphere; r < 0 flips the normal */
     __global const int* sphere_shape;   /* shape index per sphere */
-    __global const float4* disks;       /* 4 per disk: c, area | u/|u|² | v/|v|² | n (device.py) */
-    __global const int* disk_shape;     /* shape index per disk */
+    __global const float4* quadrics;    /* disks and cylinders, 4 float4 each (layout in
+                                         * geometry/intersect.h, filled by scene/device.py) */
+    __global const int* quadric_shape;  /* shape index per quadric */
     __global const Shape* shapes;
     __global const Bsdf* bsdfs;
     __global const Medium* media;
@@ -29,8 +30,8 @@ typedef struct {
 #define SCENE_ARGS                                                                              \
     __global const float* scene_nodes, __global const float* scene_tris,                         \
     __global const int* scene_tri_shape, __global const float* scene_spheres,                    \
-    __global const int* scene_sphere_shape, __global const float4* scene_disks,                  \
-    __global const int* scene_disk_shape, __global const Shape* scene_shapes,                    \
+    __global const int* scene_sphere_shape, __global const float4* scene_quadrics,               \
+    __global const int* scene_quadric_shape, __global const Shape* scene_shapes,                 \
     __global const Bsdf* scene_bsdfs, __global const Medium* scene_media,                        \
     __global const Emitter* scene_emitters, __global const float* scene_emitter_cdf,             \
     __global const EmitTri* scene_emit_tris, __global const float* scene_inner_nodes,          \
@@ -41,7 +42,7 @@ typedef struct {
     Scene s;                                                                                    \
     s.nodes = scene_nodes; s.tris = scene_tris; s.tri_shape = scene_tri_shape;                  \
     s.spheres = scene_spheres; s.sphere_shape = scene_sphere_shape; s.shapes = scene_shapes;    \
-    s.disks = scene_disks; s.disk_shape = scene_disk_shape;                                     \
+    s.quadrics = scene_quadrics; s.quadric_shape = scene_quadric_shape;                         \
     s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
     s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris;                          \
     s.inner_nodes = scene_inner_nodes; s.inner_tris = scene_inner_tris;                         \

@@ -96,7 +96,7 @@ ALWAYS_INLINE VisFactor vis_factor_counted(const Scene* s, float3 from, float3 t
      * faces (a closed room's walls), so it is traced against the inner BVH, which lacks them;
      * with no inner geometry at all the connection needs no ray. */
     int inner = vis_inside_hull(&s->info, from) && vis_inside_hull(&s->info, to);
-    if (inner && s->info.inner_num_tris == 0 && s->info.num_spheres == 0 && s->info.num_disks == 0)
+    if (inner && s->info.inner_num_tris == 0 && s->info.num_spheres == 0 && s->info.num_quadrics == 0)
         return vis_factor(one, vis_sigma_t(s, medium));
     const float tmax = 1.0f - VIS_END_EPS;
     float3 d = vm_sub(to, from);

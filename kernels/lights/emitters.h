@@ -1,4 +1,5 @@
-/* Emitter sampling (area triangles, emitting spheres and disks, point, spot and directional lights, the
+/* Emitter sampling (area triangles, emitting spheres, disks and cylinders, point, spot and
+ * directional lights, the
  * constant and envmap environments), chosen by power. A directional light's sample is the centre p
  * of the shapes' bounding sphere (its radius is sqrt(area/π)); an environment's is that centre and
  * a direction n towards the environment (uniform for the constant, by the image for the envmap:
@@ -157,15 +158,24 @@ inline EmitterSample sample_emitter_point(const Scene* s, float u0, float u1, fl
         es.pdf_area = pe;
         return es;
     }
-    if (em->num_tri == 0 && s->shapes[em->shape].kind == SHAPE_DISK) {
-        /* emitting disk: c + a·u + b·v with (a, b) uniform on the unit disk (the map to the
-         * disk scales every area by the constant |u||v|), u = ũ/|ũ|² from the stored ũ = u/|u|² */
-        __global const float4* dk = s->disks + 4 * em->first_tri;
-        float4 c4 = dk[0], u4 = dk[1], v4 = dk[2], n4 = dk[3];
-        float3 uu = (float3)(u4.x, u4.y, u4.z), vv = (float3)(v4.x, v4.y, v4.z);
-        float2 ab = sample_uniform_disk(u1, u2);
-        es.p = (float3)(c4.x, c4.y, c4.z) + ab.x * uu / dot(uu, uu) + ab.y * vv / dot(vv, vv);
-        es.n = (float3)(n4.x, n4.y, n4.z);
+    if (em->num_tri == 0 && s->shapes[em->shape].kind != SHAPE_SPHERE) {
+        /* an emitting quadric (geometry/intersect.h has the layouts), uniform by area */
+        __global const float4* q = s->quadrics + 4 * em->first_tri;
+        float4 q0 = q[0], q1 = q[1], q2 = q[2], q3 = q[3];
+        float3 c = (float3)(q0.x, q0.y, q0.z), b1 = (float3)(q1.x, q1.y, q1.z);
+        float3 b2 = (float3)(q2.x, q2.y, q2.z);
+        if (q3.w == (float)QUADRIC_DISK) {
+            /* c + a·u + b·v, (a, b) uniform on the unit disk: the map scales every area by the
+             * same |u||v|; u = ũ/|ũ|² from the stored ũ = u/|u|² */
+            float2 ab = sample_uniform_disk(u1, u2);
+            es.p = c + ab.x * b1 / dot(b1, b1) + ab.y * b2 / dot(b2, b2);
+            es.n = (float3)(q3.x, q3.y, q3.z);
+        } else {               /* a cylinder: height and angle uniform */
+            float ph = 2.0f * PI_F * u2;
+            float3 radial = cos(ph) * b2 + sin(ph) * (float3)(q3.x, q3.y, q3.z);
+            es.p = c + (u1 * q1.w) * b1 + fabs(q2.w) * radial;
+            es.n = q2.w < 0.0f ? -radial : radial;
+        }
         es.pdf_area = pe / em->area;
         return es;
     }

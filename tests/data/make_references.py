@@ -46,6 +46,7 @@ REFERENCES = {
     "sky-fog": ("sky-fog", 32768, {}),
     "envmap-fog": ("envmap-fog", 32768, {}),
     "disk-fog": ("disk-fog", 32768, {}),
+    "tube-fog": ("tube-fog", 262144, {}),  # 32768 spp left the floor beside the ring, lit over its side only, heavy-tailed
 }
 
 

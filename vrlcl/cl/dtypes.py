@@ -31,7 +31,9 @@ ENUMS = {
     "EMITTER_AREA": 0, "EMITTER_POINT": 1, "EMITTER_SPOT": 2, "EMITTER_DIRECTIONAL": 3,
     "EMITTER_CONSTANT": 4, "EMITTER_ENVMAP": 5,
     "PHASE_ISOTROPIC": 0, "PHASE_HG": 1,
-    "SHAPE_MESH": 0, "SHAPE_SPHERE": 1, "SHAPE_DISK": 2,
+    "SHAPE_MESH": 0, "SHAPE_SPHERE": 1, "SHAPE_DISK": 2, "SHAPE_CYLINDER": 3,
+    # the kind of a row of the quadric table (kernels/geometry/intersect.h)
+    "QUADRIC_DISK": 0, "QUADRIC_CYLINDER": 1,
     "NO_MEDIUM": -1, "NO_INDEX": -1,
     # VRLs one work-item evaluates at once in vector lanes (kernels/common/lanes.h, float8)
     "PAIR_LANES": 8,
@@ -56,7 +58,7 @@ def struct(name, fields):
 CAMERA = struct("Camera", _xyz("o") + _xyz("d") + _xyz("r") + _xyz("u") + [
     ("width", I), ("height", I), ("medium", I), ("_pad", I)])
 
-# One shape (a mesh, an analytic sphere or disk). Media follow Mitsuba 3: `exterior` on the side the
+# One shape (a mesh, an analytic sphere, disk or cylinder). Media follow Mitsuba 3: `exterior` on the side the
 # geometric normal points to, `interior` on the other; NO_MEDIUM (-1) where unnamed.
 SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior", I),
                          ("emitter", I), ("has_media", I), ("_pad0", I), ("_pad1", I)])
@@ -108,13 +110,13 @@ EMIT_TRI = struct("EmitTri", _xyz("p0") + _xyz("e1") + _xyz("e2") + _xyz("n") + 
 # (vrlcl/scene/envmap.py): the row CDF (env_h − 1 floats), the column CDFs within each row
 # ((env_h − 1)·env_w), then the RGB texels with the first column repeated ((env_w + 1)·env_h·3).
 # env_to_local and env_to_world are its rotation's row-major 3×3 matrices (Mitsuba's to_world).
-# num_disks: the rows of the disk table (vrlcl/scene/device.py).
+# num_quadrics: the rows of the quadric table, disks and cylinders (vrlcl/scene/device.py).
 SCENE_INFO = struct("SceneInfo", [("num_tris", I), ("num_spheres", I), ("num_nodes", I),
                                   ("num_emitters", I), ("num_emit_tris", I), ("max_depth", I),
                                   ("rr_depth", I), ("inner_num_tris", I)] + _xyz("bc") + [("br", F)]
                     + _xyz("hl") + [("clear_media", U)] + _xyz("hh") + [("env", I)]
                     + [("env_w", I), ("env_h", I), ("env_to_local", F, (9,)),
-                       ("env_to_world", F, (9,)), ("num_disks", I), ("_pad3", I, (3,))])
+                       ("env_to_world", F, (9,)), ("num_quadrics", I), ("_pad3", I, (3,))])
 
 # --- light tracing --------------------------------------------------------------------------------
 # A Virtual Ray Light (§2): segment start s, unit direction d, length, medium, RGB power Φ

@@ -7,8 +7,8 @@ A medium M qualifies when
   - exactly one shape S names M, on its inside: S's interior with outward normals (Mitsuba 3's
     rule: the interior is the side away from the geometric normal), its exterior with inward ones;
   - S is closed and convex: an analytic sphere, or a watertight convex mesh (trimesh's checks);
-  - no other shape meets S's inside: every other triangle, sphere and disk (as a polygon that
-    contains it) is separated from S by a
+  - no other shape meets S's inside: every other triangle, sphere, disk and cylinder (as a
+    polygon or prism that contains it) is separated from S by a
     plane (a face plane of S, or a plane tangent to a sphere S); touching counts as separated (a
     segment between two inside points cannot reach a supporting plane), within a margin of
     MARGIN × S's size for rounding;
@@ -152,10 +152,14 @@ def _all_separated(tris, n, d, eps):
 
 
 def _triangles(shape):
-    """A mesh's triangles; a disk's as a polygon that contains it (erring towards "not clear")."""
+    """A mesh's triangles; a disk's or a cylinder's those of a polygon or prism that contains it
+    (erring towards "not clear")."""
+    from .shapes import cylinder_prism, disk_polygon
     if shape.kind == "disk":
-        from .shapes import disk_polygon
         return disk_polygon(np.asarray(shape.center, float), np.asarray(shape.axes, float))
+    if shape.kind == "cylinder":
+        return cylinder_prism(np.asarray(shape.center, float), np.asarray(shape.axes, float),
+                              float(shape.radius), float(shape.length))
     if shape.faces is None or len(shape.faces) == 0:
         return np.zeros((0, 3, 3))
     return np.asarray(shape.vertices, float)[np.asarray(shape.faces, np.int64)]

@@ -8,9 +8,8 @@ emitting shape (shape order), then the point emitters (``Scene.point_emitters`` 
 Geometry: every mesh's triangles go into one BVH (:mod:`vrlcl.bvh`) in their original winding
 (a mesh with ``flip_normals`` has its winding reversed here, so its geometric normal flips as in
 Mitsuba; the loader should therefore not flip faces itself); spheres are stored as
-(cx, cy, cz, r) with r < 0 for ``flip_normals``; disks as 16 floats (c, area | u/|u|², 0 |
-v/|v|², 0 | n, 0): a point p lies on the disk where a = (p − c)·u/|u|², b = (p − c)·v/|v|² have
-a² + b² ≤ 1 (kernels/geometry/intersect.h disk_test).
+(cx, cy, cz, r) with r < 0 for ``flip_normals``; disks and cylinders in one quadric table of 16
+floats a row, laid out as kernels/geometry/intersect.h says.
 
 Emitters (dtypes.EMITTER):
   * area, mesh: its triangles in ``emit_tris[first_tri : first_tri + num_tri]`` with the running
@@ -18,8 +17,8 @@ Emitters (dtypes.EMITTER):
     exterior medium (the emitting side is the normal's side);
   * area, sphere: ``num_tri = 0``, ``first_tri`` = its index in the sphere table, ``p`` its centre,
     ``area = 4πr²`` (sampled analytically on the device);
-  * area, disk: ``num_tri = 0``, ``first_tri`` = its index in the disk table, ``p`` its centre,
-    ``area = π|u||v|`` (the shape's kind tells the device which);
+  * area, disk or cylinder: ``num_tri = 0``, ``first_tri`` = its row in the quadric table, ``p``
+    its centre, ``area`` π|u||v| or 2π r L (the shape's kind tells the device which);
   * point: ``p`` the position, ``radiance`` the intensity, ``power = 4π·luminance(intensity)``,
     ``medium`` its medium.
 ``emitter_cdf`` is the running CDF of the emitters by power (uniform if every power is 0), last 1.
@@ -53,6 +52,18 @@ HULL_MARGIN = 1e-5      # relative tolerance of "lies on a face of the scene's A
 
 def luminance(rgb):
     return float(np.dot(LUM, np.asarray(rgb, dtype=np.float64).reshape(3)))
+
+
+def _quadric_row(sh):
+    """The 16 floats of a disk or cylinder (kernels/geometry/intersect.h has the layout)."""
+    if sh.kind == "disk":
+        u, v = np.asarray(sh.axes, dtype=np.float64)
+        return [*sh.center, np.pi * np.linalg.norm(u) * np.linalg.norm(v), *(u / (u @ u)), 0.0,
+                *(v / (v @ v)), 0.0, *sh.normal, E["QUADRIC_DISK"]]
+    a, e1, e2 = np.asarray(sh.axes, dtype=np.float64)
+    r, length = float(sh.radius), float(sh.length)
+    return [*sh.center, 2.0 * np.pi * r * length, *a, length, *e1, -r if sh.flip_normals else r,
+            *e2, E["QUADRIC_CYLINDER"]]
 
 
 def _rgb(x):
@@ -97,8 +108,8 @@ class DeviceScene:
 
     # --- geometry ---------------------------------------------------------------------------------
     def _flatten_geometry(self):
-        tris, tshape, tface, sph, sshape, disks, dshape = [], [], [], [], [], [], []
-        self.sphere_of_shape, self.disk_of_shape = {}, {}
+        tris, tshape, tface, sph, sshape, quadrics, dshape = [], [], [], [], [], [], []
+        self.sphere_of_shape, self.quadric_of_shape = {}, {}
         for si, sh in enumerate(self.scene.shapes):
             if sh.kind == "mesh":
                 if sh.faces is None or len(sh.faces) == 0:
@@ -114,11 +125,9 @@ class DeviceScene:
                 self.sphere_of_shape[si] = len(sph)
                 sph.append([*np.asarray(sh.center, dtype=np.float64), -r if sh.flip_normals else r])
                 sshape.append(si)
-            elif sh.kind == "disk":
-                u, v = np.asarray(sh.axes, dtype=np.float64)
-                self.disk_of_shape[si] = len(disks)
-                disks.append([*sh.center, np.pi * np.linalg.norm(u) * np.linalg.norm(v),
-                              *(u / (u @ u)), 0.0, *(v / (v @ v)), 0.0, *sh.normal, 0.0])
+            elif sh.kind in ("disk", "cylinder"):
+                self.quadric_of_shape[si] = len(quadrics)
+                quadrics.append(_quadric_row(sh))
                 dshape.append(si)
             else:
                 raise VrlclError(f"unknown shape kind '{sh.kind}'", *sh.source)
@@ -127,8 +136,8 @@ class DeviceScene:
         self.tri_face = np.concatenate(tface) if tface else np.zeros(0, np.int32)
         self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
         self.sphere_shape = np.array(sshape, dtype=np.int32)
-        self.disks = np.array(disks, dtype=np.float64).reshape(-1, 16)
-        self.disk_shape = np.array(dshape, dtype=np.int32)
+        self.quadrics = np.array(quadrics, dtype=np.float64).reshape(-1, 16)
+        self.quadric_shape = np.array(dshape, dtype=np.int32)
         self.bvh = build_bvh(self.triangles, self.spheres)
         # the inner BVH: every triangle except those lying on a face of the hull box
         self.hull_lo, self.hull_hi, on_hull = self._hull_triangles()
@@ -252,11 +261,11 @@ class DeviceScene:
                 e["area"] = total
                 etris.append(et)
                 n_etri += len(f)
-            elif sh.kind == "disk":
-                k = self.disk_of_shape[si]
+            elif sh.kind in ("disk", "cylinder"):
+                k = self.quadric_of_shape[si]
                 e["first_tri"] = k
                 e["num_tri"] = 0
-                e["area"] = self.disks[k, 3]
+                e["area"] = self.quadrics[k, 3]
                 e["px"], e["py"], e["pz"] = np.asarray(sh.center, dtype=np.float64)
             else:
                 r = abs(float(sh.radius))
@@ -336,7 +345,7 @@ class DeviceScene:
         info = np.zeros((), dtype=dtypes.SCENE_INFO)
         info["num_tris"] = self.bvh.num_slots
         info["num_spheres"] = len(self.spheres)
-        info["num_disks"] = len(self.disks)
+        info["num_quadrics"] = len(self.quadrics)
         info["num_nodes"] = self.bvh.num_nodes
         info["num_emitters"] = len(self.emitters)
         info["num_emit_tris"] = len(self.emit_tris)
@@ -385,8 +394,8 @@ class DeviceScene:
             "tri_shape": self._buf(self.tri_shape, np.int32),
             "spheres": self._buf(b.spheres, np.float32),
             "sphere_shape": self._buf(self.sphere_shape, np.int32),
-            "disks": self._buf(self.disks, np.float32),
-            "disk_shape": self._buf(self.disk_shape, np.int32),
+            "quadrics": self._buf(self.quadrics, np.float32),
+            "quadric_shape": self._buf(self.quadric_shape, np.int32),
             "shapes": self._buf(self.shapes, dtypes.SHAPE),
             "bsdfs": self._buf(self.bsdfs, dtypes.BSDF),
             "media": self._buf(self.media, dtypes.MEDIUM),
@@ -401,7 +410,7 @@ class DeviceScene:
         }
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
-    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "disks", "disk_shape",
+    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "quadrics", "quadric_shape",
                  "shapes", "bsdfs",
                  "media", "emitters", "emitter_cdf", "emit_tris", "inner_nodes", "inner_tris",
                  "inner_tri_shape", "info", "env")

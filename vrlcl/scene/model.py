@@ -92,16 +92,19 @@ class SpotEmitter(PointEmitter):
 class Shape:
     """A triangle mesh (``kind == "mesh"``: vertices (n,3), faces (m,3), geometric normals from the
     winding, cross(p1-p0, p2-p0)), an analytic sphere (``kind == "sphere"``: center, radius;
-    ``flip_normals`` points its normal inwards) or an analytic disk (``kind == "disk"``: the
+    ``flip_normals`` points its normal inwards), an analytic disk (``kind == "disk"``: the
     points center + a·axes[0] + b·axes[1] with a² + b² ≤ 1, unit ``normal``, flip_normals
-    already applied; vrlcl/scene/shapes.py disk_params)."""
+    already applied; vrlcl/scene/shapes.py disk_params) or an open cylinder (``kind ==
+    "cylinder"``: the tube of ``radius`` around center + z·axes[0], z ∈ [0, length], axes the
+    orthonormal (axis, e1, e2); normals outwards unless ``flip_normals``)."""
     kind: str
     bsdf: Bsdf
     vertices: Optional[np.ndarray] = None
     faces: Optional[np.ndarray] = None
     center: Optional[np.ndarray] = None
     radius: float = 0.0
-    axes: Optional[np.ndarray] = None   # disk: (2, 3)
+    axes: Optional[np.ndarray] = None   # disk: (2, 3); cylinder: (3, 3)
+    length: float = 0.0                 # cylinder
     normal: Optional[np.ndarray] = None     # disk: (3,) unit
     flip_normals: bool = False
     interior: Optional[Medium] = None
@@ -217,6 +220,11 @@ class Scene:
             elif s.kind == "disk":
                 half = np.sqrt((np.asarray(s.axes) ** 2).sum(0))
                 pts.append(s.center - half); pts.append(s.center + half)
+            elif s.kind == "cylinder":
+                a = np.asarray(s.axes[0])
+                half = s.radius * np.sqrt(np.maximum(1.0 - a * a, 0.0))
+                for end in (s.center, s.center + s.length * a):
+                    pts.append(end - half); pts.append(end + half)
             else:
                 pts.append(s.center - abs(s.radius)); pts.append(s.center + abs(s.radius))
         if not shapes_only or not pts:

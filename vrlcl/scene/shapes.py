@@ -1,5 +1,5 @@
 """Shape geometry for the Mitsuba loader: the built-in ``rectangle`` and ``cube`` meshes, ``obj`` /
-``ply`` files through trimesh, and the analytic ``sphere`` and ``disk``.
+``ply`` files through trimesh, and the analytic ``sphere``, ``disk`` and ``cylinder``.
 
 Everything is returned in world space, float64 vertices and int64 faces. The geometric normal of a
 triangle is cross(p1 - p0, p2 - p0) of its *world-space* vertices, so the winding carries the
@@ -131,6 +131,47 @@ def disk_params(to_world, flip, file=None, line=None):
     return m[:3, 3].copy(), np.stack([u, v]), -n if flip else n
 
 
+def cylinder_params(p0, p1, radius, to_world, file=None, line=None):
+    """World (p0, axes (3, 3) = (unit axis a, e1, e2), radius, length) of Mitsuba 3's cylinder:
+    the open tube to_world · translate(p0) · frame(p1 − p0) · scale(radius, radius, |p1 − p0|) of
+    the unit tube around the Z axis from 0 to 1. Shear, unequal scales across the axis and
+    mirroring are errors (Mitsuba warns about the first two and renders something else)."""
+    p0, p1 = np.asarray(p0, np.float64), np.asarray(p1, np.float64)
+    d = p1 - p0
+    ln = float(np.linalg.norm(d))
+    if not (radius > 0 and ln > 0):
+        raise VrlclError("a cylinder needs a positive radius and p0 ≠ p1", file, line)
+    z = d / ln
+    x, y = tf.coordinate_system(z)
+    frame = np.eye(4)
+    frame[:3, 0], frame[:3, 1], frame[:3, 2] = x, y, z
+    m = np.asarray(to_world, np.float64) @ tf.translate(p0) @ frame @ tf.scale([radius, radius, ln])
+    c0, c1, c2 = m[:3, 0], m[:3, 1], m[:3, 2]
+    l0, l1, l2 = (float(np.linalg.norm(c)) for c in (c0, c1, c2))
+    if not (l0 > 0 and l1 > 0 and l2 > 0 and np.isfinite(l0 * l1 * l2)):
+        raise VrlclError("cylinder 'to_world' is degenerate (a zero or non-finite axis)", file, line)
+    if max(abs(c0 @ c1) / (l0 * l1), abs(c0 @ c2) / (l0 * l2), abs(c1 @ c2) / (l1 * l2)) > 1e-5:
+        raise VrlclError("cylinder 'to_world' contains shear (Mitsuba 3 does not support it)",
+                         file, line)
+    if abs(l0 - l1) > 1e-5 * max(l0, l1):
+        raise VrlclError("cylinder 'to_world' scales unequally across the axis (an elliptic "
+                         "tube; Mitsuba 3 does not support it)", file, line)
+    if np.linalg.det(m[:3, :3]) < 0:
+        raise VrlclError("cylinder 'to_world' mirrors; vrlcl does not read mirrored cylinders "
+                         "(use flip_normals for inward normals)", file, line)
+    return m[:3, 3].copy(), np.stack([c2 / l2, c0 / l0, c1 / l1]), l0, l2
+
+
+def cylinder_prism(p0, axes, radius, length, sides=16):
+    """(2·sides, 3, 3) triangles of a prism tube that contains the cylinder (circumscribed)."""
+    a, e1, e2 = axes
+    k = np.arange(sides + 1) * 2 * np.pi / sides
+    ring = (radius / np.cos(np.pi / sides)) * (np.cos(k)[:, None] * e1 + np.sin(k)[:, None] * e2)
+    lo, hi = p0 + ring, p0 + length * a + ring
+    return np.concatenate([np.stack([lo[:-1], lo[1:], hi[1:]], 1),
+                           np.stack([lo[:-1], hi[1:], hi[:-1]], 1)])
+
+
 def disk_polygon(center, axes, sides=16):
     """(sides, 3, 3) triangles of a polygon that contains the disk (circumscribed about it): for
     tests that may err on the side of "the disk is there"."""
@@ -193,3 +234,26 @@ def ray_disk_hits(origin, dirs, center, axes, normal):
     b = q @ axes[1] / (axes[1] @ axes[1])
     hit = np.isfinite(t) & (t > 1e-7) & (a * a + b * b <= 1.0)
     return np.where(hit, t, np.inf), dn < 0
+
+
+def ray_cylinder_hits(origin, dirs, p0, axes, radius, length, flip=False):
+    """Nearest positive t of unit-direction rays (origin (3,) or one per ray) with an open
+    cylinder (inf where they miss), and whether each hit is on the normal's side (outside, or
+    inside when flipped)."""
+    a = axes[0]
+    op = np.broadcast_to(np.asarray(origin, np.float64) - p0, dirs.shape)
+    zo, zd = op @ a, dirs @ a
+    oq = op - zo[:, None] * a
+    dq = dirs - zd[:, None] * a
+    A, B, C = np.sum(dq * dq, 1), np.sum(dq * oq, 1), np.sum(oq * oq, 1) - radius * radius
+    disc = B * B - A * C
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        ts = np.stack([(-B - sq) / A, (-B + sq) / A])
+    z = zo + ts * zd
+    ok = (disc >= 0) & (A > 0) & (ts > 1e-7) & (z >= 0) & (z <= length)
+    t = np.where(ok[0], ts[0], np.where(ok[1], ts[1], np.inf))
+    p = origin + np.where(np.isfinite(t), t, 0.0)[:, None] * dirs - p0
+    radial = p - (p @ a)[:, None] * a
+    outside = np.sum(radial * dirs, 1) < 0
+    return t, outside != flip

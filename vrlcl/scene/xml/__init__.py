@@ -22,7 +22,8 @@ lists these, and so is every property a plugin does not read):
 
 =========  ==================================================================================
 shape      obj, ply, serialized (shape_index), rectangle, cube, sphere, disk (an ellipse under
-           unequal scales, as in Mitsuba; shear is refused)
+           unequal scales, as in Mitsuba; shear is refused), cylinder (p0, p1, radius; an open
+           tube; shear, unequal scales across its axis and mirroring are refused)
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
@@ -39,10 +40,10 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are the cylinder
-shape; roughdielectric, plastic (smooth), principled, bumpmap/normalmap and
-anisotropic roughness; the textures (bitmap, checkerboard); the projector emitter; RGBE (.hdr) images (convert them to
-OpenEXR); heterogeneous media.
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are roughdielectric,
+plastic (smooth), principled, bumpmap/normalmap and anisotropic roughness; the textures (bitmap,
+checkerboard); the projector emitter; RGBE (.hdr) images (convert them to OpenEXR); heterogeneous
+media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

@@ -47,6 +47,9 @@ def medium_at(scene, point, dirs=None):
             normal_side = np.einsum("ij,ij->i", dirs, n) < 0
         elif s.kind == "disk":
             t, normal_side = shp.ray_disk_hits(point, dirs, s.center, s.axes, s.normal)
+        elif s.kind == "cylinder":
+            t, normal_side = shp.ray_cylinder_hits(point, dirs, s.center, s.axes, s.radius,
+                                                   s.length, s.flip_normals)
         else:
             t, inside = shp.ray_sphere_hits(point, dirs, s.center, s.radius)
             normal_side = ~inside if not s.flip_normals else inside

@@ -8,7 +8,8 @@ from . import bsdfs, emitters, integrators, media, sensors, shapes
 PLUGINS = {
     "shape": {"obj": shapes.obj_file, "ply": shapes.ply_file,
               "serialized": shapes.serialized_file, "rectangle": shapes.rectangle,
-              "cube": shapes.cube, "sphere": shapes.sphere, "disk": shapes.disk},
+              "cube": shapes.cube, "sphere": shapes.sphere, "disk": shapes.disk,
+              "cylinder": shapes.cylinder},
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,
              "roughconductor": bsdfs.roughconductor, "roughplastic": bsdfs.roughplastic,

@@ -1,5 +1,5 @@
 """Shape plugins: meshes ``obj``, ``ply``, ``serialized``, ``rectangle``, ``cube`` and the
-analytic ``sphere`` and ``disk``.
+analytic ``sphere``, ``disk`` and ``cylinder``.
 Each is a geometry function under :func:`shape`, which reads the parameters every shape has and
 the nested bsdf, area emitter and interior/exterior media into a :class:`model.Shape`."""
 import os
@@ -135,3 +135,13 @@ def disk(b, obj, args, to_world, flip):
     where = args.where("to_world")
     c, axes, n = shp.disk_params(to_world, flip, where.file, where.line)
     return dict(kind="disk", center=c, axes=axes, normal=n)
+
+
+@shape({**SHAPE, "p0": Point(), "p1": Point((0.0, 0.0, 1.0)), "radius": Float(1.0)})
+def cylinder(b, obj, args, to_world, flip):
+    """The open tube of ``radius`` around the segment p0 → p1 under to_world, normals outwards
+    (inwards with flip_normals), no end caps: Mitsuba 3's cylinder."""
+    where = args.where("to_world")
+    p0, axes, r, length = shp.cylinder_params(args["p0"], args["p1"], args["radius"], to_world,
+                                              where.file, where.line)
+    return dict(kind="cylinder", center=p0, axes=axes, radius=r, length=length, flip_normals=flip)
