@@ -92,7 +92,8 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, flo
     float u1 = rng_next(rng);
     float u2 = rng_next(rng);
     float3 d, w;
-    if (!bsdf_sample(b, n, -wo, u1, u2, 1, &d, &w)) return (float3)(0.0f);
+    float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
+    if (!bsdf_sample(b, n, -wo, u1, u2, u3, 1, &d, &w)) return (float3)(0.0f);
     float pdf = bsdf_pdf(b, n, d, wo);
     medium = medium_after(sh, n, d, medium);
     float3 o = offset_ray(x, n, d), tau = (float3)(0.0f);

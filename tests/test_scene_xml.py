@@ -568,7 +568,7 @@ def test_error_structure(tmp_path, body, match):
 @pytest.mark.parametrize("body,match", [
     ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
      "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
-     "roughconductor, roughplastic, twosided, null)"),
+     "roughconductor, roughplastic, roughdielectric, twosided, null)"),
     ('<shape type="bsplinecurve"/> <!--X-->', "unknown shape type 'bsplinecurve' (supported: obj, ply, "
      "serialized, rectangle, cube, sphere, disk, cylinder)"),
     ('<emitter type="area_light"/> <!--X-->', "unknown emitter type 'area_light' (supported: area, point, spot, directional, constant, envmap)"),

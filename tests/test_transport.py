@@ -220,6 +220,7 @@ MEDIUM_SCENES = {
     "envmap-fog": (96, 8, 16, 150),
     "disk-fog": (96, 8, 16, 150),
     "tube-fog": (96, 8, 64, 150),
+    "frosted-fog": (96, 8, 16, 150),
 }
 
 

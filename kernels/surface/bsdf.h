@@ -2,13 +2,13 @@
  *
  * Inputs: the Bsdf struct (types.h), the unit geometric normal n of the hit (Mitsuba: the
  * exterior side), the unit propagation direction d of the arriving ray.
- * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse, roughconductor and
- * roughplastic (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside bsdf_sample.
- * diffuse, conductor, roughconductor and roughplastic are one-sided (black from the back) unless
- * `twosided`; dielectric,
- * thindielectric and null are two-sided by nature. Light tracing carries importance (no eta²
- * radiance scaling);
- * the eye pass carries radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3. */
+ * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse, roughconductor,
+ * roughplastic and roughdielectric (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside
+ * bsdf_sample. diffuse, conductor, roughconductor and roughplastic are one-sided (black from the
+ * back) unless `twosided`; dielectric, roughdielectric, thindielectric and null are two-sided by
+ * nature. Light tracing carries importance (no eta² radiance scaling); the eye pass carries
+ * radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3, and so does bsdf_eval, which
+ * only the eye side calls. */
 #pragma once
 #include "types.h"
 #include "common/math.h"
@@ -70,8 +70,13 @@ inline float3 fresnel_conductor(float cos_i, float3 eta, float3 k)
 /* True for the delta/null events that the eye chain follows (Part A.1). */
 inline int bsdf_is_delta(int type)
 {
-    return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR && type != BSDF_ROUGHPLASTIC;
+    return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR && type != BSDF_ROUGHPLASTIC
+        && type != BSDF_ROUGHDIELECTRIC;
 }
+
+/* True for the non-delta BSDFs that carry light through the surface (wi and wo on opposite
+ * sides): the rough dielectric. */
+ALWAYS_INLINE int bsdf_transmits(__global const Bsdf* b) { return b->type == BSDF_ROUGHDIELECTRIC; }
 
 /* Rough plastic's coating transmittance at cos c in [0, 1]: the table at linspace(0, 1,
  * ROUGH_T_RES), interpolated linearly (Mitsuba 3's lerp_gather). */
@@ -100,11 +105,56 @@ ALWAYS_INLINE float3 conductor_color(__global const Bsdf* b, float cos_i)
     return c;
 }
 
+/* The dielectric Fresnel reflectance at a signed cosine c against the normal on the exterior
+ * side, eta = int_ior / ext_ior (from the inside, c < 0, the interface seen with 1/eta). */
+ALWAYS_INLINE float fresnel_signed(float c, float eta)
+{
+    float ct;
+    return c >= 0.0f ? fresnel_dielectric(c, eta, &ct) : fresnel_dielectric(-c, 1.0f / eta, &ct);
+}
+
+/* Rough dielectric (Mitsuba 3's roughdielectric; Walter et al. 2007), two-sided, for the viewer
+ * wo and the light wi (transmission when they lie on opposite sides of n). With η the relative
+ * IOR seen from the viewer's side (b->eta outside, 1/b->eta inside) and the microfacet normal
+ * m = ±normalize(wo + wi·(reflection ? 1 : η)) turned towards n:
+ *   reflection    f = spec · F(wo·m) D(m) G / (4 |cos o| |cos i|)
+ *   transmission  f = trans · (1 − F) D(m) G |wo·m| |wi·m| / (|cos o| |cos i| (wo·m + η wi·m)²)
+ * (radiance: Mitsuba's η² of the Jacobian cancels its (1/η)² radiance scaling), G = G1(wo) G1(wi).
+ * *pdf: the pdf per solid angle of bsdf_sample from wo continuing along wi: the visible (or full)
+ * normal density at m for the viewer, times the lobe's F or 1 − F, times the Jacobian
+ * 1/(4 |wi·m|) or η² |wi·m| / (wo·m + η wi·m)². */
+ALWAYS_INLINE float3 rough_dielectric(__global const Bsdf* b, float3 n, float3 wi, float3 wo,
+                                      float* pdf)
+{
+    float co = dot(n, wo), ci = dot(n, wi);
+    *pdf = 0.0f;
+    if (co == 0.0f || ci == 0.0f) return (float3)(0.0f);
+    int refl = ci * co > 0.0f;
+    float eta = co > 0.0f ? b->eta : 1.0f / b->eta;
+    float3 m = normalize(wo + wi * (refl ? 1.0f : eta));
+    if (dot(m, n) < 0.0f) m = -m;
+    float om = dot(wo, m), im = dot(wi, m), cm = dot(n, m);
+    if (!(om * co > 0.0f) || !(im * ci > 0.0f)) return (float3)(0.0f);
+    float D = mf_D(b->distribution, b->alpha, cm);
+    float F = fresnel_signed(om, b->eta);
+    float G = mf_G1(b->distribution, b->alpha, co, om) * mf_G1(b->distribution, b->alpha, ci, im);
+    float s = co > 0.0f ? 1.0f : -1.0f;
+    float pm = mf_pdf(b->distribution, b->alpha, b->visible, s * co, cm, s * om) * 4.0f * s * om;
+    if (refl) {
+        *pdf = pm * F / (4.0f * fabs(im));
+        return vload3(0, b->spec) * (F * D * G / (4.0f * fabs(co) * fabs(ci)));
+    }
+    float den = om + eta * im;
+    *pdf = pm * (1.0f - F) * eta * eta * fabs(im) / (den * den);
+    return bsdf_reflectance(b) * ((1.0f - F) * D * G * fabs(om * im) / (fabs(co) * fabs(ci) * den * den));
+}
+
 /* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
  * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
  * viewer); 0 for the delta BSDFs. */
 ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
 {
+    if (b->type == BSDF_ROUGHDIELECTRIC) { float p; return rough_dielectric(b, n, wi, wo, &p); }
     float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
@@ -130,6 +180,7 @@ ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, floa
  * wi; both point away from the surface. 0 for the delta BSDFs. */
 ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
 {
+    if (b->type == BSDF_ROUGHDIELECTRIC) { float p; rough_dielectric(b, n, wi, wo, &p); return p; }
     float ci = dot(n, wi), co = dot(n, wo);
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return 0.0f;
@@ -145,11 +196,52 @@ ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3
 /* Sample the continuation of a ray arriving along d at a surface with geometric normal n.
  * Returns 0 if the path is absorbed (one-sided surface seen from the back). On success *d_out is
  * the new direction and *weight the throughput factor f·|cos|/pdf (with the Fresnel choice made
- * with probability F for dielectrics). radiance != 0 applies the eye pass' eta² factor. */
-inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, float u2,
+ * with probability F for dielectrics). radiance != 0 applies the eye pass' eta² factor. u3: the
+ * rough dielectric's choice between reflection and transmission (the others ignore it; callers
+ * draw it only for that BSDF, bsdf_wants_u3, so the other materials' random streams stay). */
+ALWAYS_INLINE int bsdf_wants_u3(__global const Bsdf* b) { return b->type == BSDF_ROUGHDIELECTRIC; }
+
+inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, float u2, float u3,
                        int radiance, float3* d_out, float3* weight)
 {
     float cos_d = dot(n, d);           /* < 0: arriving on the normal (exterior) side */
+    if (b->type == BSDF_ROUGHDIELECTRIC) {
+        /* m for the viewer -d (its side's hemisphere), then reflection with probability
+         * F(wv·m), else refraction through m; the weight f·|cos|/pdf of the chosen lobe is
+         * G1(out)·G1(in)/G1*(in) (visible normals; G1(out) for GGX) or G·(in·m)/(cos_in cos_m),
+         * times the transmission's (1/η)² in radiance mode */
+        float3 wv = -d, nf = cos_d < 0.0f ? n : -n, ts, tt;
+        float cv = fabs(cos_d);
+        if (cv == 0.0f) return 0;
+        make_frame(nf, &ts, &tt);
+        float3 m = mf_sample(b->distribution, b->alpha, b->visible, ts, tt, nf, wv, u1, u2);
+        float v_m = dot(wv, m), cos_m = dot(m, nf);
+        if (!(v_m > 0.0f)) return 0;
+        float eta = cos_d < 0.0f ? b->eta : 1.0f / b->eta;     /* η_t / η_i */
+        float ct;
+        float F = fresnel_dielectric(v_m, eta, &ct);
+        float3 out, tint;
+        float s = 1.0f;
+        if (u3 < F) {
+            out = 2.0f * v_m * m - wv;
+            tint = vload3(0, b->spec);
+        } else {
+            out = normalize(-wv / eta + (v_m / eta - ct) * m);
+            tint = bsdf_reflectance(b);
+            if (radiance) s = 1.0f / (eta * eta);
+        }
+        float cos_out = dot(out, nf);
+        if ((u3 < F) != (cos_out > 0.0f) || cos_out == 0.0f) return 0;
+        float g = mf_G1(b->distribution, b->alpha, cos_out, dot(out, m));
+        if (!b->visible)
+            g *= mf_G1(b->distribution, b->alpha, cv, v_m) * v_m / (cv * cos_m);
+        else if (b->distribution != MF_GGX)
+            g *= mf_G1(b->distribution, b->alpha, cv, v_m)
+                 / mf_G1_exact(b->distribution, b->alpha, cv, v_m);
+        *d_out = out;
+        *weight = tint * (g * s);
+        return g > 0.0f;
+    }
     if (b->type == BSDF_NULL) {
         *d_out = d;
         *weight = (float3)(1.0f);
@@ -239,7 +331,8 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
 }
 
 /* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b, geometric normal n):
- * sample the BSDF (u1 then u2, drawn in that order so every compiler gives the same stream),
+ * sample the BSDF (u1, u2 and where it needs one u3, drawn in that order so every compiler gives
+ * the same stream),
  * multiply *beta by the weight, switch *medium by the A.4 rule and move *o off the surface along
  * the new *d. Returns 0 if the path is absorbed. radiance: as in bsdf_sample. Shared by the light
  * tracer, the eye chain and the residual path tracer. */
@@ -249,8 +342,9 @@ ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf
 {
     float u1 = rng_next(rng);
     float u2 = rng_next(rng);
+    float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
     float3 d_out, w;
-    if (!bsdf_sample(b, n, *d, u1, u2, radiance, &d_out, &w)) return 0;
+    if (!bsdf_sample(b, n, *d, u1, u2, u3, radiance, &d_out, &w)) return 0;
     *beta *= w;
     *medium = medium_after(sh, n, d_out, *medium);
     *o = offset_ray(x, n, d_out);

@@ -1,5 +1,5 @@
-/* Test entry points for surface/bsdf.h: bsdf_samples (one bsdf_sample per work-item) and
- * bsdf_evals (below).
+/* Test entry points for surface/bsdf.h: bsdf_samples and bsdf_samples3 (one bsdf_sample per
+ * work-item) and bsdf_evals (below).
  * Inputs: a Bsdf table (types.h) and per work-item (bsdf index, normal xyz, direction xyz,
  * u1, u2) as 9 floats, the index stored as a float. Outputs per work-item 8 floats: the sampled
  * direction xyz, the weight rgb (f·|cos|/pdf), the return value (0 absorbed, 1 sampled), 0. */
@@ -13,7 +13,24 @@ __kernel void bsdf_samples(__global const Bsdf* bsdfs, __global const float* in,
     __global const float* q = in + 9 * i;
     float3 nrm = (float3)(q[1], q[2], q[3]), d = (float3)(q[4], q[5], q[6]);
     float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
-    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], 1, &d_out, &w);
+    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], 0.5f, 1, &d_out, &w);
+    vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
+}
+
+/* bsdf_sample with a third uniform (the rough dielectric's lobe choice): 10 floats in, the 9 of
+ * bsdf_samples and u3; radiance mode where in[10 i + 9] ≥ 0, importance mode (light tracing)
+ * where u3 is given negated minus one (u3' = −1 − u3). Out as bsdf_samples. */
+__kernel void bsdf_samples3(__global const Bsdf* bsdfs, __global const float* in, int n,
+                            __global float* out)
+{
+    int i = get_global_id(0);
+    if (i >= n) return;
+    __global const float* q = in + 10 * i;
+    float3 nrm = (float3)(q[1], q[2], q[3]), d = (float3)(q[4], q[5], q[6]);
+    float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
+    int radiance = q[9] >= 0.0f;
+    float u3 = radiance ? q[9] : -1.0f - q[9];
+    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], u3, radiance, &d_out, &w);
     vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
 }
 

@@ -1,6 +1,7 @@
 """Write the envmap images of the tests (deterministic, numpy only; run with vrlcl's Python):
 
-- scenes/tests/textures/sunset.exr (64 × 32): the sky of scenes/tests/envmap-fog.xml, a
+- scenes/tests/textures/sunset.exr (64 × 32): the sky of scenes/tests/envmap-fog.xml, and
+  scenes/gallery/textures/sunset.exr (512 × 256), the same sky for the gallery's colonnade: a
   blue-to-warm gradient above the horizon, a dark ground below it and a small bright sun (4
   texels, a quarter of the map's luminance integral from under 1 % of its solid angle), so that
   sampling the map by its image matters;
@@ -21,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 from vrlcl.imageio import write_exr  # noqa: E402
 
 
-def sunset(w=64, h=32):
+def sunset(w=64, h=32, sun_degrees=6.0):
     theta = np.arange(h)[:, None] * np.pi / (h - 1)       # Mitsuba's rows: 0 at +Y, h-1 at -Y
     phi = (np.arange(w)[None, :] + 0.5) * 2 * np.pi / w
     up = np.cos(theta)
@@ -36,13 +37,15 @@ def sunset(w=64, h=32):
     st = np.sin(theta)
     d = np.stack([np.sin(phi) * st, np.cos(theta) * np.ones_like(phi), -np.cos(phi) * st], -1)
     c = d @ d_sun
-    img = img + np.where(c > np.cos(np.radians(6.0)), 1.0, 0.0)[..., None] * np.array([40.0, 32.0, 22.0])
+    img = img + np.where(c > np.cos(np.radians(sun_degrees)), 1.0, 0.0)[..., None] * np.array([40.0, 32.0, 22.0])
     return img.astype(np.float32)
 
 
 def main():
     (ROOT / "scenes" / "tests" / "textures").mkdir(parents=True, exist_ok=True)
     write_exr(ROOT / "scenes" / "tests" / "textures" / "sunset.exr", {"beauty": sunset()})
+    (ROOT / "scenes" / "gallery" / "textures").mkdir(parents=True, exist_ok=True)
+    write_exr(ROOT / "scenes" / "gallery" / "textures" / "sunset.exr", {"beauty": sunset(512, 256)})
     rng = np.random.default_rng(7)
     small = rng.uniform(0.0, 3.0, (5, 7, 3)).astype(np.float32)
     small[2] = 0.0

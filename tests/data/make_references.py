@@ -47,6 +47,7 @@ REFERENCES = {
     "envmap-fog": ("envmap-fog", 32768, {}),
     "disk-fog": ("disk-fog", 32768, {}),
     "tube-fog": ("tube-fog", 262144, {}),  # 32768 spp left the floor beside the ring, lit over its side only, heavy-tailed
+    "frosted-fog": ("frosted-fog", 65536, {}),
 }
 
 

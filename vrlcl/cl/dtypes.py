@@ -25,6 +25,7 @@ def _struct(fields):
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
     "BSDF_THINDIELECTRIC": 4, "BSDF_ROUGHCONDUCTOR": 5, "BSDF_ROUGHPLASTIC": 6,
+    "BSDF_ROUGHDIELECTRIC": 7,
     "MF_BECKMANN": 0, "MF_GGX": 1,
     # cosines of roughplastic's transmittance table (Mitsuba's MI_ROUGH_TRANSMITTANCE_RES)
     "ROUGH_T_RES": 64,

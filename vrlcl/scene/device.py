@@ -41,7 +41,7 @@ E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
               "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"],
               "thindielectric": E["BSDF_THINDIELECTRIC"], "roughconductor": E["BSDF_ROUGHCONDUCTOR"],
-              "roughplastic": E["BSDF_ROUGHPLASTIC"]}
+              "roughplastic": E["BSDF_ROUGHPLASTIC"], "roughdielectric": E["BSDF_ROUGHDIELECTRIC"]}
 MICROFACETS = {"beckmann": E["MF_BECKMANN"], "ggx": E["MF_GGX"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = model.LUMINANCE
@@ -189,14 +189,16 @@ class DeviceScene:
             r = _rgb(b.reflectance) if b.reflectance is not None else np.zeros(3)
             t[i]["r"], t[i]["g"], t[i]["b"] = r
             t[i]["eta"] = (float(b.int_ior) / float(b.ext_ior)
-                           if b.type in ("dielectric", "thindielectric") else 1.0)
+                           if b.type in ("dielectric", "thindielectric", "roughdielectric") else 1.0)
             if b.type in ("conductor", "roughconductor") and b.eta is not None:
                 t[i]["fresnel"] = 1
                 t[i]["cond_eta"], t[i]["cond_k"] = _rgb(b.eta), _rgb(b.k)
-            if b.type in ("roughconductor", "roughplastic"):
+            if b.type in ("roughconductor", "roughplastic", "roughdielectric"):
                 t[i]["distribution"] = MICROFACETS[b.distribution]
                 t[i]["alpha"] = float(b.alpha)
                 t[i]["visible"] = int(bool(b.sample_visible))
+            if b.type == "roughdielectric":      # r, g, b: specular_transmittance
+                t[i]["spec"] = _rgb(b.specular_reflectance)
             if b.type == "roughplastic":
                 eta = float(b.int_ior) / float(b.ext_ior)
                 spec = _rgb(b.specular_reflectance)

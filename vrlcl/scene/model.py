@@ -35,7 +35,8 @@ class Medium:
 @dataclass(eq=False)
 class Bsdf:
     """``diffuse`` | ``conductor`` | ``roughconductor`` | ``roughplastic`` | ``dielectric`` |
-    ``thindielectric`` | ``null``. A conductor with ``eta`` and ``k`` (RGB) reflects
+    ``roughdielectric`` | ``thindielectric`` | ``null``. A roughdielectric keeps its
+    ``specular_transmittance`` in ``reflectance``. A conductor with ``eta`` and ``k`` (RGB) reflects
     ``reflectance`` × its Fresnel term; without them its Fresnel term is 1 (a perfect mirror when
     smooth). A roughconductor has microfacets of ``distribution`` ("beckmann" | "ggx") and
     isotropic roughness ``alpha``, sampled by their visible normals where ``sample_visible``. A

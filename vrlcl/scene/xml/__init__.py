@@ -29,7 +29,9 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
            conductor's materials, sample_visible: the visible normals, or the full
            distribution), roughplastic (the same microfacets, int_ior, ext_ior,
-           diffuse_reflectance, specular_reflectance, nonlinear), twosided, null
+           diffuse_reflectance, specular_reflectance, nonlinear), roughdielectric (the same
+           microfacets, int_ior, ext_ior, specular_reflectance, specular_transmittance), twosided,
+           null
 emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_width, a rigid
            to_world; no texture), directional (irradiance, direction or to_world), constant
            (radiance), envmap (filename: OpenEXR, or sRGB PNG, JPEG, BMP, TGA; scale, a rotation
@@ -40,8 +42,7 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are roughdielectric,
-plastic (smooth), principled, bumpmap/normalmap and anisotropic roughness; the textures (bitmap,
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are plastic (smooth), principled, bumpmap/normalmap and anisotropic roughness; the textures (bitmap,
 checkerboard); the projector emitter; RGBE (.hdr) images (convert them to OpenEXR); heterogeneous
 media.
 

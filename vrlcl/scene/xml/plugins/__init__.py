@@ -13,6 +13,7 @@ PLUGINS = {
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,
              "roughconductor": bsdfs.roughconductor, "roughplastic": bsdfs.roughplastic,
+             "roughdielectric": bsdfs.roughdielectric,
              "twosided": bsdfs.twosided, "null": bsdfs.null},
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},

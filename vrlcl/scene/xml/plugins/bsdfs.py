@@ -1,6 +1,7 @@
 """BSDF plugins: ``diffuse``, ``dielectric`` and ``thindielectric`` (with Mitsuba's table of
 named IORs), ``conductor`` and ``roughconductor`` (a named material from Mitsuba's table,
-explicit ``eta``/``k``, or Fresnel 1), ``roughplastic``, ``twosided`` and ``null``; each builds a
+explicit ``eta``/``k``, or Fresnel 1), ``roughplastic``, ``roughdielectric``, ``twosided`` and
+``null``; each builds a
 :class:`model.Bsdf`."""
 import dataclasses
 
@@ -179,6 +180,25 @@ def roughplastic(b, obj):
                  specular_reflectance=args["specular_reflectance"], int_ior=args["int_ior"],
                  ext_ior=args["ext_ior"], nonlinear=bool(args["nonlinear"]), distribution=dist,
                  alpha=alpha, sample_visible=visible)
+
+
+ROUGHDIELECTRIC = dict(MICROFACET, int_ior=Ior("bk7"), ext_ior=Ior("air"),
+                       specular_reflectance=Color(1.0), specular_transmittance=Color(1.0))
+
+
+def roughdielectric(b, obj):
+    """Mitsuba 3's rough dielectric interface (Walter et al. 2007): reflection and refraction
+    through microfacets (:func:`_microfacets`) between ``int_ior`` and ``ext_ior``, times
+    ``specular_reflectance`` and ``specular_transmittance``; two-sided, and the media on its two
+    sides are the shape's interior and exterior, as for ``dielectric``."""
+    args = _args(b, obj, ROUGHDIELECTRIC)
+    dist, alpha, visible = _microfacets(args, obj)
+    if args["int_ior"] == args["ext_ior"]:
+        raise err(f"the interior and exterior indices of refraction of {obj.desc} must differ "
+                  f"(both {args['int_ior']:g})", args.where("int_ior"))
+    return _bsdf(args, "roughdielectric", reflectance=args["specular_transmittance"],
+                 specular_reflectance=args["specular_reflectance"], int_ior=args["int_ior"],
+                 ext_ior=args["ext_ior"], distribution=dist, alpha=alpha, sample_visible=visible)
 
 
 def null(b, obj):
