@@ -2,11 +2,13 @@
 ``<ref>`` ids (forward references are fine), builds each object once through its plugin builder
 (:data:`plugins.PLUGINS`), with a guard against objects that reference themselves, checks what is
 nested in what, and assembles the scene from its top-level objects."""
+import os
+
 import numpy as np
 
 from ... import errors
 from .. import model
-from .parse import NESTING, Ref
+from .parse import NESTING, Ref, find_file
 from .plugins import PLUGINS
 from .report import err, warn
 
@@ -48,6 +50,20 @@ class Builder:
 
     def kids(self, obj):
         return [self.resolve(c) for c in obj.children]
+
+    def named_file(self, obj, args, what):
+        """The file that ``obj``'s ``filename`` property names, found as Mitsuba finds files
+        (:func:`.parse.find_file`): (the name as given, its path, where the property is). A
+        missing property or file is a one-line error that calls it a ``what`` file."""
+        fn = args["filename"]
+        if fn is None:
+            raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
+        where = args.where("filename")
+        path, display = find_file(fn, obj, self.main_dir, self.main_display)
+        if path is None:
+            raise err(f"{what} file '{fn}' not found (looked next to {display})"
+                      if not os.path.isabs(fn) else f"{what} file '{fn}' not found", where)
+        return fn, path, where
 
     def no_kids(self, obj, msg):
         """Refuse nested objects in ``obj`` with ``msg``, at the first one."""

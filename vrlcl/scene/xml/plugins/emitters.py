@@ -3,14 +3,11 @@
 medium nested in them, ``directional`` (a :class:`model.DirectionalEmitter`), and the
 environments ``constant`` and ``envmap`` (a :class:`model.ConstantEmitter`,
 :class:`model.EnvMapEmitter`), the last three outside every medium."""
-import os
-
 import numpy as np
 
 from ... import model
 from ...bitmap import read_rgb
 from ..params import Args, Bool, Color, Float, Point, String, Transform
-from ..parse import find_file
 from ..report import err
 
 AREA = {"radiance": Color(1.0, emitter=True)}
@@ -145,10 +142,8 @@ def envmap(b, obj):
     b.no_kids(obj, "an envmap emitter cannot contain nested objects (it lies outside every "
                    "medium)")
     args = Args(obj, ENVMAP)
-    fn, scale, to_world = args["filename"], args["scale"], args["to_world"]
+    scale, to_world = args["scale"], args["to_world"]
     args["mis_compensation"]
-    if fn is None:
-        raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
     if not (scale >= 0 and np.isfinite(scale)):
         raise err(f"'scale' of {obj.desc} must be finite and not negative (got {scale:g})",
                   args.where("scale"))
@@ -156,11 +151,7 @@ def envmap(b, obj):
     if not np.allclose(lin.T @ lin, np.eye(3), atol=1e-5) or np.linalg.det(lin) < 0:
         raise err(f"the to_world of {obj.desc} must be a rotation (Mitsuba 3 turns the map's "
                   "directions by it without renormalising them)", args.where("to_world"))
-    p = args.where("filename")
-    path, display = find_file(fn, obj, b.main_dir, b.main_display)
-    if path is None:
-        raise err(f"image file '{fn}' not found (looked next to {display})"
-                  if not os.path.isabs(fn) else f"image file '{fn}' not found", p)
+    fn, path, p = b.named_file(obj, args, "image")
     args.finish()
     image = read_rgb(path, fn, p.file, p.line)
     h, w = image.shape[:2]

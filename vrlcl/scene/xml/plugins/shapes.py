@@ -2,14 +2,12 @@
 analytic ``sphere``, ``disk`` and ``cylinder``.
 Each is a geometry function under :func:`shape`, which reads the parameters every shape has and
 the nested bsdf, area emitter and interior/exterior media into a :class:`model.Shape`."""
-import os
-
 import numpy as np
 
 from ... import model
 from ... import shapes as shp
 from ..params import Args, Bool, Float, Int, Point, String, Transform
-from ..parse import Ref, find_file
+from ..parse import Ref
 from ..report import err
 
 SHAPE = {"to_world": Transform(), "flip_normals": Bool(False)}
@@ -78,19 +76,12 @@ def _mesh(vertices, faces, to_world, flip):
 
 
 def _mesh_file(b, obj, args, to_world, flip):
-    """An obj/ply/serialized file, found as Mitsuba finds files (see :func:`find_file`); of a
+    """An obj/ply/serialized file, found as Mitsuba finds files (Builder.named_file); of a
     serialized file the shape ``shape_index``."""
     index = args["shape_index"] if obj.type == "serialized" else 0
     if index < 0:
         raise err(f"shape_index must be >= 0 (got {index})", args.where("shape_index"))
-    fn = args["filename"]
-    if fn is None:
-        raise err(f"{obj.desc} needs a <string name=\"filename\" .../>", obj)
-    p = args.where("filename")
-    path, display = find_file(fn, obj, b.main_dir, b.main_display)
-    if path is None:
-        raise err(f"mesh file '{fn}' not found (looked next to {display})"
-                  if not os.path.isabs(fn) else f"mesh file '{fn}' not found", p)
+    fn, path, p = b.named_file(obj, args, "mesh")
     args.ignore_rest()
     v, f = shp.load_mesh_file(path, obj.type, p.file, p.line, fn, index=index)
     return _mesh(v, f, to_world, flip)
