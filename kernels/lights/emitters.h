@@ -1,11 +1,12 @@
 /* Emitter sampling (area triangles, emitting spheres, disks and cylinders, point, spot and
- * directional lights, the
- * constant and envmap environments), chosen by power. A directional light's sample is the centre p
- * of the shapes' bounding sphere (its radius is sqrt(area/π)); an environment's is that centre and
- * a direction n towards the environment (uniform for the constant, by the image for the envmap:
- * env_sample), with pdf_area its solid-angle pdf times the choice and le its radiance along n;
+ * directional lights, the constant and envmap environments), chosen by power. A directional
+ * light's sample is the centre p of the shapes' bounding sphere (its radius is sqrt(area/π)); an
+ * environment's is that centre and a direction n towards the environment (uniform for the
+ * constant, by the image for the envmap: env_sample), with pdf_area its solid-angle pdf times the
+ * choice and le its radiance along n;
  * nee.h and trace_lights.cl turn them into a direction or a disk.
- * Inputs: the Emitter/EmitTri tables of the Scene (types.h, filled by vrlcl/scene/device.py).
+ * Inputs: the Emitter/EmitTri tables, the quadric table and the envmap buffer of the Scene
+ * (types.h, common/scene.h, filled by vrlcl/scene/device.py).
  * Units: radiance W/(m² sr), intensity W/sr, returned flux weights in W. */
 #pragma once
 #include "common/scene.h"
