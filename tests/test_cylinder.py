@@ -7,20 +7,13 @@ Mitsuba's ray_intersect on 20000 random rays when it was made, with no differenc
 import numpy as np
 import pytest
 
-import vrlcl
 from vrlcl.errors import VrlclError
 from vrlcl.scene import shapes as shp
+from small_scenes import load_body
 
 
 def _load(tmp_path, body, extra=""):
-    p = tmp_path / "c.xml"
-    p.write_text(f"""<scene version="3.0.0">
-  <sensor type="perspective"><transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
-    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
-  {extra}
-  {body}
-</scene>""")
-    return vrlcl.load_scene(str(p))
+    return load_body(tmp_path, body, extra, "c.xml")
 
 
 def test_loader_reads_mitsubas_parameters(tmp_path):

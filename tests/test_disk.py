@@ -7,21 +7,14 @@ lamp, a small one facing up, a flipped elliptical floor, a gold disk): tests/tes
 import numpy as np
 import pytest
 
-import vrlcl
 from vrlcl.errors import VrlclError
 from vrlcl.scene import shapes as shp
 from vrlcl.scene import transform as tf
+from small_scenes import load_body
 
 
 def _load(tmp_path, body, extra=""):
-    p = tmp_path / "d.xml"
-    p.write_text(f"""<scene version="3.0.0">
-  <sensor type="perspective"><transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
-    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
-  {extra}
-  {body}
-</scene>""")
-    return vrlcl.load_scene(str(p))
+    return load_body(tmp_path, body, extra, "d.xml")
 
 
 @pytest.mark.parametrize("to_world, flip, normal, area", [
