@@ -108,7 +108,7 @@ class DeviceScene:
 
     # --- geometry ---------------------------------------------------------------------------------
     def _flatten_geometry(self):
-        tris, tshape, tface, sph, sshape, quadrics, dshape = [], [], [], [], [], [], []
+        tris, tshape, tface, sph, sshape, quadrics, qshape = [], [], [], [], [], [], []
         self.sphere_of_shape, self.quadric_of_shape = {}, {}
         for si, sh in enumerate(self.scene.shapes):
             if sh.kind == "mesh":
@@ -128,7 +128,7 @@ class DeviceScene:
             elif sh.kind in ("disk", "cylinder"):
                 self.quadric_of_shape[si] = len(quadrics)
                 quadrics.append(_quadric_row(sh))
-                dshape.append(si)
+                qshape.append(si)
             else:
                 raise VrlclError(f"unknown shape kind '{sh.kind}'", *sh.source)
         self.triangles = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
@@ -137,7 +137,7 @@ class DeviceScene:
         self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
         self.sphere_shape = np.array(sshape, dtype=np.int32)
         self.quadrics = np.array(quadrics, dtype=np.float64).reshape(-1, 16)
-        self.quadric_shape = np.array(dshape, dtype=np.int32)
+        self.quadric_shape = np.array(qshape, dtype=np.int32)
         self.bvh = build_bvh(self.triangles, self.spheres)
         # the inner BVH: every triangle except those lying on a face of the hull box
         self.hull_lo, self.hull_hi, on_hull = self._hull_triangles()
@@ -412,10 +412,9 @@ class DeviceScene:
         }
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
-    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "quadrics", "quadric_shape",
-                 "shapes", "bsdfs",
-                 "media", "emitters", "emitter_cdf", "emit_tris", "inner_nodes", "inner_tris",
-                 "inner_tri_shape", "info", "env")
+    ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "quadrics",
+                 "quadric_shape", "shapes", "bsdfs", "media", "emitters", "emitter_cdf",
+                 "emit_tris", "inner_nodes", "inner_tris", "inner_tri_shape", "info", "env")
 
     def args(self):
         """The buffers in ``SCENE_ARGS`` order."""
