@@ -84,8 +84,8 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
  * on every straight x_s → light path (Mitsuba's volpath does the same). Light sampling alone
  * has unbounded variance next to an area light (the 1/d² of a wall point by a lamp's edge) and
  * samples a glossy lobe badly; the BSDF's weight is bounded there. Two uniform numbers. */
-inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, float3 wo, int medium,
-                              Rng* rng)
+inline float3 direct_bsdf_hit(const Scene* s, int shape, SurfColor col, float3 x, float3 n,
+                              float3 wo, int medium, Rng* rng)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
@@ -93,7 +93,7 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, float3 x, float3 n, flo
     float u2 = rng_next(rng);
     float3 d, w;
     float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
-    if (!bsdf_sample(b, n, -wo, u1, u2, u3, 1, &d, &w)) return (float3)(0.0f);
+    if (!bsdf_sample(b, col, n, -wo, u1, u2, u3, 1, &d, &w)) return (float3)(0.0f);
     float pdf = bsdf_pdf(b, n, d, wo);
     medium = medium_after(sh, n, d, medium);
     float3 o = offset_ray(x, n, d), tau = (float3)(0.0f);
@@ -144,8 +144,9 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             float3 x = (float3)(eh.px, eh.py, eh.pz), n = (float3)(eh.nx, eh.ny, eh.nz);
             float3 wo = (float3)(eh.wox, eh.woy, eh.woz);
             float3 beta = (float3)(eh.tr, eh.tg, eh.tb);
-            float3 c = beta * (nee_surface(&s, eh.shape, x, n, wo, eh.medium, 1, &rng)
-                               + direct_bsdf_hit(&s, eh.shape, x, n, wo, eh.medium, &rng));
+            SurfColor col = surf_color(&s, &s.bsdfs[s.shapes[eh.shape].bsdf], eh.shape, eh.prim, x);
+            float3 c = beta * (nee_surface(&s, eh.shape, col, x, n, wo, eh.medium, 1, &rng)
+                               + direct_bsdf_hit(&s, eh.shape, col, x, n, wo, eh.medium, &rng));
             if (finite3(c)) L += c; else ++bad;
         }
     }

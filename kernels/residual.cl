@@ -49,7 +49,7 @@
 #include "common/camera.h"
 #include "common/sampling.h"
 #include "geometry/intersect.h"
-#include "surface/bsdf.h"
+#include "surface/texture.h"
 #include "vrl/media.h"
 #include "lights/nee.h"
 
@@ -153,8 +153,9 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
             float w = delta ? 1.0f : nee_mis(last_pdf, nee_pdf_sa(&s, sh->emitter, last_x, x, hit.n));
             L += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]) * w;
         }
+        SurfColor c = surf_color(&s, b, hit.shape, hit.prim, x);
         if (bsdf_is_delta(b->type)) {
-            if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
+            if (!surface_continue(sh, b, c, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
             if (b->type != BSDF_NULL) {
                 delta = 1;
                 if (++vertices >= max_depth) break;
@@ -165,12 +166,12 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         /* a non-delta surface vertex: x_s (= v1) or v_k, k >= 2 */
         if (++vertices >= max_depth) break;
         float3 wo = -d;
-        if (have_v1) L += beta * nee_surface(&s, hit.shape, x, hit.n, wo, medium, 1, &rng);
+        if (have_v1) L += beta * nee_surface(&s, hit.shape, c, x, hit.n, wo, medium, 1, &rng);
         mis_vertex = have_v1;
         first_conn = !have_v1;
         have_v1 = 1;
         delta = 0;
-        if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
+        if (!surface_continue(sh, b, c, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
         last_pdf = bsdf_pdf(b, hit.n, d, wo);                         /* bsdf_sample's pdf */
         last_x = x;
         if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;

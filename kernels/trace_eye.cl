@@ -19,7 +19,7 @@
 #include "common/camera.h"
 #include "geometry/intersect.h"
 #include "vrl/media.h"
-#include "surface/bsdf.h"
+#include "surface/texture.h"
 #include "lights/emitters.h"
 
 #define STREAM_EYE 2u
@@ -43,7 +43,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     int nseg = 0;
     __global EyeSegment* myseg = segs + (size_t)pix * max_seg;
     EyeHit eh;
-    eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh._pad = 0;
+    eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh.prim = 0;
     eh.px = eh.py = eh.pz = 0.0f; eh.nx = eh.ny = eh.nz = 0.0f; eh.wox = eh.woy = eh.woz = 0.0f;
 
     for (int depth = 0; depth < MAX_CHAIN; ++depth) {
@@ -78,13 +78,15 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
            non-null surface instead (§6), so pixels seen through glass are sliced where the
            eye enters it, not by wherever the refracted ray ends up */
         if (centre ? b->type != BSDF_NULL : !bsdf_is_delta(b->type)) {
-            eh.shape = hit.shape; eh.medium = medium;
+            eh.shape = hit.shape; eh.prim = hit.prim; eh.medium = medium;
             eh.px = x.x; eh.py = x.y; eh.pz = x.z;
             eh.nx = hit.n.x; eh.ny = hit.n.y; eh.nz = hit.n.z;
             eh.wox = -d.x; eh.woy = -d.y; eh.woz = -d.z;
             break;
         }
-        if (!surface_continue(sh, b, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
+        if (!surface_continue(sh, b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, x, 1, &rng, &o,
+                              &d, &beta, &medium))
+            break;
         if (depth >= 8) {                                    /* Russian roulette on long chains */
             float q = max3(beta);
             q = q < 0.95f ? q : 0.95f;

@@ -10,7 +10,7 @@
 #include "common/sampling.h"
 #include "geometry/intersect.h"
 #include "vrl/media.h"
-#include "surface/bsdf.h"
+#include "surface/texture.h"
 #include "lights/emitters.h"
 
 #define STREAM_LIGHT 1u
@@ -117,7 +117,9 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
             __global const Shape* sh = &s.shapes[hit.shape];
             __global const Bsdf* b = &s.bsdfs[sh->bsdf];
             float3 x = o + hit.t * d;
-            if (!surface_continue(sh, b, hit.n, x, 0, &rng, &o, &d, &beta, &medium)) break;
+            if (!surface_continue(sh, b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, x, 0, &rng,
+                                  &o, &d, &beta, &medium))
+                break;
             if (b->type == BSDF_NULL) { ++nulls; continue; }  /* null interfaces are no bounce */
         }
         ++bounce;

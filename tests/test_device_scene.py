@@ -149,8 +149,9 @@ def test_args_order_and_kernel_view(dctx, ds):
     from vrlcl.experiments.geometry import trace_closest, transmittance
     args = ds.args()
     from vrlcl.scene.device import DeviceScene
-    assert len(args) == len(DeviceScene.ARG_ORDER) == 18
-    assert args[0].size == ds.bvh.nodes.nbytes and args[-2].size == dtypes.SCENE_INFO.itemsize
+    assert len(args) == len(DeviceScene.ARG_ORDER) == 22
+    info = DeviceScene.ARG_ORDER.index("info")
+    assert args[0].size == ds.bvh.nodes.nbytes and args[info].size == dtypes.SCENE_INFO.itemsize
     assert args[9].size == ds.media.nbytes and args[10].size == ds.emitters.nbytes
     rays = np.zeros((2, 8), np.float32)
     rays[:, 0:3] = [[1.5, -1.5, 2.0], [1.5, -1.5, 1.0]]

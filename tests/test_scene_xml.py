@@ -550,7 +550,7 @@ def test_error_root_not_scene(tmp_path):
 
 @pytest.mark.parametrize("body,match", [
     ('<foo/> <!--X-->', "unknown tag <foo>"),
-    ('<texture type="bitmap"/> <!--X-->', "textures are not supported"),
+    ('<texture type="bitmap"/> <!--X-->', 'needs a <string name="filename"'),
     ('<shape type="cube">\n<translate x="1"/> <!--X-->\n</shape>', "only appear inside a <transform>"),
     ('<shape type="cube">\n<transform name="to_world"><float name="a" value="1"/> <!--X-->\n'
      '</transform></shape>', "cannot appear inside a <transform>"),

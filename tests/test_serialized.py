@@ -28,7 +28,7 @@ def _file(tmp_path, double=False):
 def test_round_trip(tmp_path, double):
     p = _file(tmp_path, double)
     for i, (v, f) in enumerate((TET, BLOB)):
-        rv, rf = read_serialized(p, i)
+        rv, rf, _ = read_serialized(p, i)
         assert np.allclose(rv, v, rtol=0 if double else 1e-6, atol=0 if double else 1e-6)
         assert np.array_equal(rf, f)
 
@@ -85,5 +85,5 @@ def test_mitsuba_reads_the_same_meshes(tmp_path):
     assert r.returncode == 0, r.stderr
     theirs = json.loads(r.stdout.strip().splitlines()[-1])
     for i in (0, 1):
-        v, f = read_serialized(p, i)
+        v, f, _ = read_serialized(p, i)
         assert np.allclose(np.reshape(theirs[i], (-1, 3)), v, atol=1e-6)

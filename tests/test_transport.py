@@ -221,6 +221,7 @@ MEDIUM_SCENES = {
     "disk-fog": (96, 8, 16, 150),
     "tube-fog": (96, 8, 64, 150),
     "frosted-fog": (96, 8, 16, 150),
+    "texture-fog": (96, 8, 16, 150),
 }
 
 

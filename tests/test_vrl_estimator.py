@@ -25,7 +25,7 @@ from scipy import stats
 from vrlcl.bvh import build_bvh
 from vrlcl.cl import DeviceContext
 from vrlcl.cl.device import LOCAL_SIZE
-from vrlcl.cl.dtypes import BSDF, ENUMS, EYE_HIT, EYE_SEGMENT, MEDIUM, SCENE_INFO, SHAPE, VRL
+from vrlcl.cl.dtypes import BSDF, ENUMS, EYE_HIT, EYE_SEGMENT, MEDIUM, SCENE_INFO, SHAPE, TEXTURE, VRL
 
 SEED = 20240611
 H_MIN = 1e-6
@@ -632,6 +632,7 @@ def empty_scene_args(d, media, rho, half_extent=4.0):
     bsdf = np.zeros(1, BSDF)
     bsdf["type"], bsdf["twosided"], bsdf["eta"] = ENUMS["BSDF_DIFFUSE"], 0, 1.0
     bsdf["r"], bsdf["g"], bsdf["b"] = rho
+    bsdf["tex_kd"] = bsdf["tex_ks"] = ENUMS["NO_INDEX"]
     info = np.zeros(1, SCENE_INFO)
     info["num_nodes"], info["max_depth"], info["rr_depth"] = bvh.num_nodes, -1, 5
     info["br"] = half_extent * np.sqrt(3)
@@ -641,7 +642,8 @@ def empty_scene_args(d, media, rho, half_extent=4.0):
     return [_buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, zf), _buf(d, zi),
             _buf(d, zf), _buf(d, zi),
             _buf(d, shape), _buf(d, bsdf), _buf(d, media), _buf(d, zf), _buf(d, np.ones(1, np.float32)),
-            _buf(d, zf), _buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, info), _buf(d, zf)]
+            _buf(d, zf), _buf(d, bvh.nodes), _buf(d, bvh.tris), _buf(d, zi), _buf(d, info), _buf(d, zf),
+            _buf(d, np.zeros(1, TEXTURE)), _buf(d, zf), _buf(d, zf), _buf(d, zf)]
 
 
 def test_xi2_unbiased_variance(dev):

@@ -24,6 +24,10 @@ typedef struct {
     __global const float* inner_tris;
     __global const int* inner_tri_shape;
     __global const float* env;          /* an envmap's CDFs and texels (SceneInfo env_w, env_h) */
+    __global const Texture* textures;   /* surface textures, texels and uv: surface/texture.h */
+    __global const float* texels;
+    __global const float* tri_uv;
+    __global const float* shape_uv;
     SceneInfo info;
 } Scene;
 
@@ -36,7 +40,9 @@ typedef struct {
     __global const Emitter* scene_emitters, __global const float* scene_emitter_cdf,             \
     __global const EmitTri* scene_emit_tris, __global const float* scene_inner_nodes,          \
     __global const float* scene_inner_tris, __global const int* scene_inner_tri_shape,           \
-    __global const SceneInfo* scene_info, __global const float* scene_env
+    __global const SceneInfo* scene_info, __global const float* scene_env,                     \
+    __global const Texture* scene_textures, __global const float* scene_texels,                  \
+    __global const float* scene_tri_uv, __global const float* scene_shape_uv
 
 #define SCENE_INIT(s)                                                                           \
     Scene s;                                                                                    \
@@ -46,7 +52,9 @@ typedef struct {
     s.bsdfs = scene_bsdfs; s.media = scene_media; s.emitters = scene_emitters;                  \
     s.emitter_cdf = scene_emitter_cdf; s.emit_tris = scene_emit_tris;                          \
     s.inner_nodes = scene_inner_nodes; s.inner_tris = scene_inner_tris;                         \
-    s.inner_tri_shape = scene_inner_tri_shape; s.info = *scene_info; s.env = scene_env
+    s.inner_tri_shape = scene_inner_tri_shape; s.info = *scene_info; s.env = scene_env;        \
+    s.textures = scene_textures; s.texels = scene_texels; s.tri_uv = scene_tri_uv;              \
+    s.shape_uv = scene_shape_uv
 
 /* Distance along unit d from o to where the ray leaves the scene's bounding sphere (0 if o is
  * already outside and moving away). Rays escaping inside an unbounded medium stop there (A.4). */

@@ -41,7 +41,7 @@
 #include "common/rng.h"
 #include "lights/emitters.h"
 #include "geometry/visibility.h"
-#include "surface/bsdf.h"
+#include "surface/texture.h"
 #include "vrl/media.h"
 
 typedef struct {
@@ -152,14 +152,14 @@ inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g
     return nl.le_g * (fp * w) * shadow_transmittance(s, x, nl.p, medium);
 }
 
-inline float3 nee_surface(const Scene* s, int shape, float3 x, float3 n, float3 wo, int medium, int mis,
-                          Rng* rng)
+inline float3 nee_surface(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
+                          int medium, int mis, Rng* rng)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
     NeeLight nl = nee_sample_light(s, x, rng);      /* always draw: fixed RNG use per vertex */
     if (bsdf_is_delta(b->type) || !nee_nonzero(nl.le_g)) return (float3)(0.0f);
-    float3 f = bsdf_eval(b, n, nl.wi, wo);
+    float3 f = bsdf_eval(b, col, n, nl.wi, wo);
     if (!nee_nonzero(f)) return (float3)(0.0f);
     float c = fabs(dot(n, nl.wi));
     float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, bsdf_pdf(b, n, nl.wi, wo)) : 1.0f;

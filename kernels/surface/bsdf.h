@@ -50,7 +50,20 @@ inline float3 sample_cosine(float3 n, float u1, float u2)
     return normalize(r * cos(phi) * s + r * sin(phi) * t + z * n);
 }
 
-ALWAYS_INLINE float3 bsdf_reflectance(__global const Bsdf* b) { return (float3)(b->r, b->g, b->b); }
+/* A BSDF's reflectance-like parameters at one surface point: kd its r, g, b (diffuse reflectance,
+ * a conductor's specular_reflectance, a rough dielectric's specular_transmittance), ks its spec
+ * (specular_reflectance of roughplastic and roughdielectric). Constant, or from the textures that
+ * surface/texture.h surf_color looks up. */
+typedef struct { float3 kd; float3 ks; } SurfColor;
+
+/* The constant parameters, textures' means in place of the textures. */
+ALWAYS_INLINE SurfColor bsdf_color(__global const Bsdf* b)
+{
+    SurfColor c;
+    c.kd = (float3)(b->r, b->g, b->b);
+    c.ks = vload3(0, b->spec);
+    return c;
+}
 
 /* Unpolarised Fresnel reflectance of a conductor with complex IOR eta + i k, per channel, at
  * cos_i = |cos θ_i| (Mitsuba 3's fresnel_conductor, the same arithmetic). */
@@ -98,9 +111,9 @@ ALWAYS_INLINE float plastic_specular_prob(__global const Bsdf* b, float t)
 
 /* The conductor's colour at cos_i = |cos| of the incidence on the (micro)surface:
  * specular_reflectance × its Fresnel term (1 without eta, k). */
-ALWAYS_INLINE float3 conductor_color(__global const Bsdf* b, float cos_i)
+ALWAYS_INLINE float3 conductor_color(__global const Bsdf* b, float3 kd, float cos_i)
 {
-    float3 c = bsdf_reflectance(b);
+    float3 c = kd;
     if (b->fresnel) c *= fresnel_conductor(cos_i, vload3(0, b->cond_eta), vload3(0, b->cond_k));
     return c;
 }
@@ -123,8 +136,8 @@ ALWAYS_INLINE float fresnel_signed(float c, float eta)
  * *pdf: the pdf per solid angle of bsdf_sample from wo continuing along wi: the visible (or full)
  * normal density at m for the viewer, times the lobe's F or 1 − F, times the Jacobian
  * 1/(4 |wi·m|) or η² |wi·m| / (wo·m + η wi·m)². */
-ALWAYS_INLINE float3 rough_dielectric(__global const Bsdf* b, float3 n, float3 wi, float3 wo,
-                                      float* pdf)
+ALWAYS_INLINE float3 rough_dielectric(__global const Bsdf* b, SurfColor c, float3 n, float3 wi,
+                                      float3 wo, float* pdf)
 {
     float co = dot(n, wo), ci = dot(n, wi);
     *pdf = 0.0f;
@@ -142,35 +155,35 @@ ALWAYS_INLINE float3 rough_dielectric(__global const Bsdf* b, float3 n, float3 w
     float pm = mf_pdf(b->distribution, b->alpha, b->visible, s * co, cm, s * om) * 4.0f * s * om;
     if (refl) {
         *pdf = pm * F / (4.0f * fabs(im));
-        return vload3(0, b->spec) * (F * D * G / (4.0f * fabs(co) * fabs(ci)));
+        return c.ks * (F * D * G / (4.0f * fabs(co) * fabs(ci)));
     }
     float den = om + eta * im;
     *pdf = pm * (1.0f - F) * eta * eta * fabs(im) / (den * den);
-    return bsdf_reflectance(b) * ((1.0f - F) * D * G * fabs(om * im) / (fabs(co) * fabs(ci) * den * den));
+    return c.kd * ((1.0f - F) * D * G * fabs(om * im) / (fabs(co) * fabs(ci) * den * den));
 }
 
 /* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
  * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
  * viewer); 0 for the delta BSDFs. */
-ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
+ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, SurfColor c, float3 n, float3 wi, float3 wo)
 {
-    if (b->type == BSDF_ROUGHDIELECTRIC) { float p; return rough_dielectric(b, n, wi, wo, &p); }
+    if (b->type == BSDF_ROUGHDIELECTRIC) { float p; return rough_dielectric(b, c, n, wi, wo, &p); }
     float ci = n.x * wi.x + n.y * wi.y + n.z * wi.z, co = n.x * wo.x + n.y * wo.y + n.z * wo.z;
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
-    if (b->type == BSDF_DIFFUSE) return bsdf_reflectance(b) * INV_PI_F;
+    if (b->type == BSDF_DIFFUSE) return c.kd * INV_PI_F;
     if (b->type != BSDF_ROUGHCONDUCTOR && b->type != BSDF_ROUGHPLASTIC) return (float3)(0.0f);
     float3 m = normalize(wi + wo);
     float o_m = dot(wo, m), cos_m = dot(n, m);
     float g = mf_G1(b->distribution, b->alpha, co, o_m) * mf_G1(b->distribution, b->alpha, ci, o_m);
     float spec = mf_D(b->distribution, b->alpha, cos_m) * g / (4.0f * ci * co);
-    if (b->type == BSDF_ROUGHCONDUCTOR) return conductor_color(b, o_m) * spec;
+    if (b->type == BSDF_ROUGHCONDUCTOR) return conductor_color(b, c.kd, o_m) * spec;
     /* rough plastic (Mitsuba 3): the coating's specular lobe with the dielectric Fresnel term,
      * plus the diffuse base seen through it, R / (1 − R_int) · T(θi) T(θo) / (π η²), with
      * R·R_int in place of R_int where nonlinear */
     float ct;
-    float3 f = vload3(0, b->spec) * (fresnel_dielectric(o_m, b->eta, &ct) * spec);
-    float3 r = bsdf_reflectance(b);
+    float3 f = c.ks * (fresnel_dielectric(o_m, b->eta, &ct) * spec);
+    float3 r = c.kd;
     float3 ri = b->nonlinear ? r * b->internal : (float3)(b->internal);
     float t = plastic_transmittance(b, ci) * plastic_transmittance(b, co);
     return f + r / (1.0f - ri) * (t * INV_PI_F / (b->eta * b->eta));
@@ -180,7 +193,12 @@ ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, float3 n, float3 wi, floa
  * wi; both point away from the surface. 0 for the delta BSDFs. */
 ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3 wo)
 {
-    if (b->type == BSDF_ROUGHDIELECTRIC) { float p; rough_dielectric(b, n, wi, wo, &p); return p; }
+    if (b->type == BSDF_ROUGHDIELECTRIC) {
+        float p;
+        SurfColor one = {(float3)(1.0f), (float3)(1.0f)};
+        rough_dielectric(b, one, n, wi, wo, &p);
+        return p;
+    }
     float ci = dot(n, wi), co = dot(n, wo);
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return 0.0f;
@@ -201,8 +219,8 @@ ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3
  * draw it only for that BSDF, bsdf_wants_u3, so the other materials' random streams stay). */
 ALWAYS_INLINE int bsdf_wants_u3(__global const Bsdf* b) { return b->type == BSDF_ROUGHDIELECTRIC; }
 
-inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, float u2, float u3,
-                       int radiance, float3* d_out, float3* weight)
+inline int bsdf_sample(__global const Bsdf* b, SurfColor c, float3 n, float3 d, float u1, float u2,
+                       float u3, int radiance, float3* d_out, float3* weight)
 {
     float cos_d = dot(n, d);           /* < 0: arriving on the normal (exterior) side */
     if (b->type == BSDF_ROUGHDIELECTRIC) {
@@ -224,10 +242,10 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         float s = 1.0f;
         if (u3 < F) {
             out = 2.0f * v_m * m - wv;
-            tint = vload3(0, b->spec);
+            tint = c.ks;
         } else {
             out = normalize(-wv / eta + (v_m / eta - ct) * m);
-            tint = bsdf_reflectance(b);
+            tint = c.kd;
             if (radiance) s = 1.0f / (eta * eta);
         }
         float cos_out = dot(out, nf);
@@ -282,7 +300,7 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
     }
     if (b->type == BSDF_CONDUCTOR) {
         *d_out = reflect_dir(d, nf);
-        *weight = conductor_color(b, fabs(cos_d));
+        *weight = conductor_color(b, c.kd, fabs(cos_d));
     } else if (b->type == BSDF_ROUGHCONDUCTOR) {
         /* m from the microfacet sampler, for the direction the ray came from; the weight
          * f·cos/pdf is F·G1(in)G1(out)/G1*(in) (visible normals; F·G1(out) for GGX) or
@@ -301,7 +319,7 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
             g *= mf_G1(b->distribution, b->alpha, cos_v, v_m)
                  / mf_G1_exact(b->distribution, b->alpha, cos_v, v_m);
         *d_out = out;
-        *weight = conductor_color(b, v_m) * g;
+        *weight = conductor_color(b, c.kd, v_m) * g;
     } else if (b->type == BSDF_ROUGHPLASTIC) {
         /* one lobe, chosen with plastic_specular_prob (u1 rescaled), then the weight of the
          * mixture: f·cos / (p_s pdf_spec + (1 − p_s) pdf_diffuse), as Mitsuba 3 */
@@ -322,29 +340,30 @@ inline int bsdf_sample(__global const Bsdf* b, float3 n, float3 d, float u1, flo
         float pdf = bsdf_pdf(b, nf, out, wv);
         if (!(cos_out > 0.0f) || !(pdf > 0.0f)) return 0;
         *d_out = out;
-        *weight = bsdf_eval(b, nf, out, wv) * (cos_out / pdf);
+        *weight = bsdf_eval(b, c, nf, out, wv) * (cos_out / pdf);
     } else {
         *d_out = sample_cosine(nf, u1, u2);
-        *weight = bsdf_reflectance(b);
+        *weight = c.kd;
     }
     return 1;
 }
 
-/* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b, geometric normal n):
+/* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b with its parameters c
+ * there, geometric normal n):
  * sample the BSDF (u1, u2 and where it needs one u3, drawn in that order so every compiler gives
  * the same stream),
  * multiply *beta by the weight, switch *medium by the A.4 rule and move *o off the surface along
  * the new *d. Returns 0 if the path is absorbed. radiance: as in bsdf_sample. Shared by the light
  * tracer, the eye chain and the residual path tracer. */
-ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf* b, float3 n,
-                                   float3 x, int radiance, Rng* rng, float3* o, float3* d,
-                                   float3* beta, int* medium)
+ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf* b, SurfColor c,
+                                   float3 n, float3 x, int radiance, Rng* rng, float3* o,
+                                   float3* d, float3* beta, int* medium)
 {
     float u1 = rng_next(rng);
     float u2 = rng_next(rng);
     float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
     float3 d_out, w;
-    if (!bsdf_sample(b, n, *d, u1, u2, u3, radiance, &d_out, &w)) return 0;
+    if (!bsdf_sample(b, c, n, *d, u1, u2, u3, radiance, &d_out, &w)) return 0;
     *beta *= w;
     *medium = medium_after(sh, n, d_out, *medium);
     *o = offset_ray(x, n, d_out);

@@ -13,7 +13,8 @@ __kernel void bsdf_samples(__global const Bsdf* bsdfs, __global const float* in,
     __global const float* q = in + 9 * i;
     float3 nrm = (float3)(q[1], q[2], q[3]), d = (float3)(q[4], q[5], q[6]);
     float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
-    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], 0.5f, 1, &d_out, &w);
+    int ok = bsdf_sample(&bsdfs[(int)q[0]], bsdf_color(&bsdfs[(int)q[0]]), nrm, d, q[7], q[8], 0.5f, 1,
+                         &d_out, &w);
     vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
 }
 
@@ -30,7 +31,8 @@ __kernel void bsdf_samples3(__global const Bsdf* bsdfs, __global const float* in
     float3 d_out = (float3)(0.0f), w = (float3)(0.0f);
     int radiance = q[9] >= 0.0f;
     float u3 = radiance ? q[9] : -1.0f - q[9];
-    int ok = bsdf_sample(&bsdfs[(int)q[0]], nrm, d, q[7], q[8], u3, radiance, &d_out, &w);
+    int ok = bsdf_sample(&bsdfs[(int)q[0]], bsdf_color(&bsdfs[(int)q[0]]), nrm, d, q[7], q[8], u3,
+                         radiance, &d_out, &w);
     vstore8((float8)(d_out, w, (float)ok, 0.0f), i, out);
 }
 
@@ -45,5 +47,5 @@ __kernel void bsdf_evals(__global const Bsdf* bsdfs, __global const float* in, i
     __global const Bsdf* b = &bsdfs[(int)q[0]];
     float3 nrm = (float3)(q[1], q[2], q[3]), wi = (float3)(q[4], q[5], q[6]);
     float3 wo = (float3)(q[7], q[8], q[9]);
-    vstore4((float4)(bsdf_eval(b, nrm, wi, wo), bsdf_pdf(b, nrm, wi, wo)), i, out);
+    vstore4((float4)(bsdf_eval(b, bsdf_color(b), nrm, wi, wo), bsdf_pdf(b, nrm, wi, wo)), i, out);
 }

@@ -26,7 +26,7 @@
 #include "common/scene.h"
 #include "common/rng.h"
 #include "geometry/visibility.h"
-#include "surface/bsdf.h"
+#include "surface/texture.h"
 #include "vrl/estimator.h"
 
 #define RNG_ROULETTE 0x80000000u   /* stream-word flag of the roulette draws */
@@ -393,6 +393,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
         __global const Bsdf* bsdf = &s->bsdfs[sh->bsdf];
         float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
         float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
+        SurfColor col = surf_color(s, bsdf, eh->shape, eh->prim, xs);
         StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
         LVec acc = lv_splat((float3)(0.0f));
         for (int k = 0; k < kvs; ++k) {
@@ -410,7 +411,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
                     /* f_s needs the direction to y, which the sampler picked */
                     float3 yi = (float3)(ya.a[i], yb.a[i], yc.a[i]);
                     float3 wi = (yi - xs) / dd.a[i];
-                    float3 fs = bsdf_eval(bsdf, nrm, wi, wo);
+                    float3 fs = bsdf_eval(bsdf, col, nrm, wi, wo);
                     on = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
                     if (on) {
                         int medium = medium_after(sh, nrm, wi, eh->medium);

@@ -48,6 +48,7 @@ REFERENCES = {
     "disk-fog": ("disk-fog", 32768, {}),
     "tube-fog": ("tube-fog", 262144, {}),  # 32768 spp left the floor beside the ring, lit over its side only, heavy-tailed
     "frosted-fog": ("frosted-fog", 65536, {}),
+    "texture-fog": ("texture-fog", 32768, {}),
 }
 
 

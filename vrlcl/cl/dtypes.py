@@ -25,7 +25,7 @@ def _struct(fields):
 ENUMS = {
     "BSDF_DIFFUSE": 0, "BSDF_CONDUCTOR": 1, "BSDF_DIELECTRIC": 2, "BSDF_NULL": 3,
     "BSDF_THINDIELECTRIC": 4, "BSDF_ROUGHCONDUCTOR": 5, "BSDF_ROUGHPLASTIC": 6,
-    "BSDF_ROUGHDIELECTRIC": 7,
+    "BSDF_ROUGHDIELECTRIC": 7, "BSDF_PLASTIC": 8,
     "MF_BECKMANN": 0, "MF_GGX": 1,
     # cosines of roughplastic's transmittance table (Mitsuba's MI_ROUGH_TRANSMITTANCE_RES)
     "ROUGH_T_RES": 64,
@@ -36,6 +36,9 @@ ENUMS = {
     # the kind of a row of the quadric table (kernels/geometry/intersect.h)
     "QUADRIC_DISK": 0, "QUADRIC_CYLINDER": 1,
     "NO_MEDIUM": -1, "NO_INDEX": -1,
+    # textures (kernels/surface/texture.h): kind, filter and wrap mode (Mitsuba 3's names)
+    "TEX_BITMAP": 0, "TEX_CHECKERBOARD": 1, "FILTER_NEAREST": 0, "FILTER_BILINEAR": 1,
+    "WRAP_REPEAT": 0, "WRAP_MIRROR": 1, "WRAP_CLAMP": 2,
     # VRLs one work-item evaluates at once in vector lanes (kernels/common/lanes.h, float8)
     "PAIR_LANES": 8,
     # the near field (vrlcl/nearfield.py, kernels/vrl/near.h): rows of its VRL geometry, and the
@@ -73,10 +76,23 @@ SHAPE = struct("Shape", [("kind", I), ("bsdf", I), ("interior", I), ("exterior",
 # base's, spec the coating's specular_reflectance, spec_weight Mitsuba's specular sampling weight,
 # internal the coating's internal diffuse reflectance, nonlinear Mitsuba's flag, ext_t the
 # coating's transmittance at the cosines linspace(0, 1, ROUGH_T_RES) (vrlcl/scene/plastic_tables.py).
+# plastic (smooth): eta, spec, spec_weight and nonlinear as roughplastic's, internal the
+# coating's internal diffuse reflectance (Mitsuba's fresnel_diffuse_reflectance(1 / eta)).
+# tex_kd, tex_ks: the Texture (index into the scene's `textures`) that replaces r, g, b resp. spec
+# at each surface point, NO_INDEX where they are constant; r, g, b and spec then hold the
+# texture's mean.
 BSDF = struct("Bsdf", [("type", I), ("twosided", I), ("fresnel", I), ("distribution", I)] + [
     ("r", F), ("g", F), ("b", F), ("eta", F), ("cond_eta", F, (3,)), ("cond_k", F, (3,)),
     ("alpha", F), ("visible", I), ("spec", F, (3,)), ("spec_weight", F), ("internal", F),
-    ("nonlinear", I), ("_pad0", I), ("_pad1", I), ("ext_t", F, (ENUMS["ROUGH_T_RES"],))])
+    ("nonlinear", I), ("tex_kd", I), ("tex_ks", I), ("ext_t", F, (ENUMS["ROUGH_T_RES"],))])
+
+# A texture (Mitsuba 3's bitmap or checkerboard) of uv = to_uv · (u, v, 1) (2×3 row-major, the
+# affine part of its to_uv). Bitmap: width × height linear RGB texels at texels[offset + 3 (row ·
+# width + column)], row 0 the image's top, looked up with `filter` and `wrap`; checkerboard: c0
+# where the fractional parts of u and v are both ≤ 1/2 or both above, else c1.
+TEXTURE = struct("Texture", [("kind", I), ("width", I), ("height", I), ("offset", I),
+                             ("filter", I), ("wrap", I), ("_pad0", I), ("_pad1", I),
+                             ("to_uv", F, (6,)), ("c0", F, (3,)), ("c1", F, (3,))])
 
 # Homogeneous medium. sigma_s = albedo·sigma_t, sigma_t already multiplied by `scale`.
 MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3,)), ("g", F)])
@@ -136,7 +152,7 @@ EYE_SEGMENT = struct("EyeSegment", _xyz("o") + _xyz("d") + [("length", F), ("med
 # geometric normal n, direction wo towards the eye, the medium the chain arrives in, the chain
 # throughput up to x_s (transmittance included), and the number of eye segments of the pixel.
 EYE_HIT = struct("EyeHit", _xyz("p") + _xyz("n") + _xyz("wo") + [("shape", I), ("medium", I),
-                 ("nseg", I)] + [("tr", F), ("tg", F), ("tb", F), ("_pad", I)])
+                 ("nseg", I)] + [("tr", F), ("tg", F), ("tb", F), ("prim", I)])
 
 
 _CTYPE = {np.dtype(F): "float", np.dtype(I): "int", np.dtype(U): "uint"}

@@ -25,14 +25,16 @@ def srgb_to_linear(v):
     return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
 
 
-def read_rgb(path, display, file=None, line=None):
-    """The image at ``path`` as a float64 (H, W, 3) array of linear RGB (row 0 at the top). Errors
-    name ``display`` (the name as the scene gives it) and the scene's ``file`` and ``line``."""
+def read_rgb(path, display, file=None, line=None, decode_srgb=True):
+    """The image at ``path`` as a float64 (H, W, 3) array of linear RGB (row 0 at the top); with
+    ``decode_srgb`` False (a bitmap's ``raw``) PNG, JPEG, BMP and TGA values stay as stored, in
+    [0, 1]. Errors name ``display`` (the name as the scene gives it) and the scene's ``file`` and
+    ``line``."""
     ext = os.path.splitext(path)[1].lower()
     if ext == ".exr":
         rgb = _exr(path, display, file, line)
     elif ext in PILLOW:
-        rgb = _pillow(path, display, file, line)
+        rgb = _pillow(path, display, file, line, decode_srgb)
     else:
         raise VrlclError(f"image '{display}': vrlcl reads OpenEXR, PNG, JPEG, BMP and TGA, not "
                          f"'{ext or 'no extension'}'" + (" (convert RGBE to OpenEXR, e.g. with "
@@ -63,7 +65,7 @@ def _exr(path, display, file, line):
     return np.repeat(img[..., None], 3, axis=-1) if img.ndim == 2 else img
 
 
-def _pillow(path, display, file, line):
+def _pillow(path, display, file, line, decode_srgb=True):
     from PIL import Image
     try:
         with Image.open(path) as im:
@@ -76,5 +78,6 @@ def _pillow(path, display, file, line):
                 a = np.asarray(im, dtype=np.float64) / 255.0
     except OSError as e:
         raise VrlclError(f"image '{display}' cannot be read ({e})", file, line) from None
-    a = srgb_to_linear(a)
+    if decode_srgb:
+        a = srgb_to_linear(a)
     return np.repeat(a[..., None], 3, axis=-1) if a.ndim == 2 else a[..., :3]

@@ -23,6 +23,11 @@ Emitters (dtypes.EMITTER):
     ``medium`` its medium.
 ``emitter_cdf`` is the running CDF of the emitters by power (uniform if every power is 0), last 1.
 
+Textures (kernels/surface/texture.h): the BSDFs' textures in ``textures`` (dtypes.TEXTURE), their
+bitmaps' texels one after another in ``texels``; where any BSDF has a texture, ``tri_uv`` holds
+each BVH slot's corner uv and ``shape_uv`` each shape's world → object map (else both are one
+dummy element: nothing reads them).
+
 OpenCL cannot allocate zero-size buffers: an empty table is uploaded as one zeroed dummy element
 (the counts in SceneInfo say how many are real).
 """
@@ -35,13 +40,14 @@ from ..errors import VrlclError
 from . import model
 from .convex import clear_media
 from .envmap import tables as envmap_tables
-from .plastic_tables import rough_plastic_tables
+from .plastic_tables import fresnel_diffuse_reflectance, rough_plastic_tables
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
               "dielectric": E["BSDF_DIELECTRIC"], "null": E["BSDF_NULL"],
               "thindielectric": E["BSDF_THINDIELECTRIC"], "roughconductor": E["BSDF_ROUGHCONDUCTOR"],
-              "roughplastic": E["BSDF_ROUGHPLASTIC"], "roughdielectric": E["BSDF_ROUGHDIELECTRIC"]}
+              "roughplastic": E["BSDF_ROUGHPLASTIC"], "roughdielectric": E["BSDF_ROUGHDIELECTRIC"],
+              "plastic": E["BSDF_PLASTIC"]}
 MICROFACETS = {"beckmann": E["MF_BECKMANN"], "ggx": E["MF_GGX"]}
 PHASES = {"isotropic": E["PHASE_ISOTROPIC"], "hg": E["PHASE_HG"]}
 LUM = model.LUMINANCE
@@ -85,6 +91,7 @@ class DeviceScene:
         self._bsdfs = {id(b): i for i, b in enumerate(scene.bsdfs)}
         self._flatten_geometry()
         self.shapes = self._shape_table()
+        self.textures, self.texels = self._texture_tables()
         self.bsdfs = self._bsdf_table()
         self.media = self._medium_table()
         self._emitter_tables()
@@ -108,7 +115,7 @@ class DeviceScene:
 
     # --- geometry ---------------------------------------------------------------------------------
     def _flatten_geometry(self):
-        tris, tshape, tface, sph, sshape, quadrics, qshape = [], [], [], [], [], [], []
+        tris, tuv, tshape, tface, sph, sshape, quadrics, qshape = [], [], [], [], [], [], [], []
         self.sphere_of_shape, self.quadric_of_shape = {}, {}
         for si, sh in enumerate(self.scene.shapes):
             if sh.kind == "mesh":
@@ -118,6 +125,13 @@ class DeviceScene:
                 if sh.flip_normals:
                     f = f[:, [0, 2, 1]]
                 tris.append(np.asarray(sh.vertices, dtype=np.float64)[f])
+                if sh.uv is not None:
+                    uv = np.asarray(sh.uv, dtype=np.float64)
+                    tuv.append(uv[:, [0, 2, 1]] if sh.flip_normals else uv)
+                else:                                   # Mitsuba: uv = (b1, b2)
+                    corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+                    tuv.append(np.broadcast_to(corners[[0, 2, 1]] if sh.flip_normals else corners,
+                                               (len(f), 3, 2)))
                 tshape.append(np.full(len(f), si, dtype=np.int32))
                 tface.append(np.arange(len(f), dtype=np.int32))
             elif sh.kind == "sphere":
@@ -132,6 +146,7 @@ class DeviceScene:
             else:
                 raise VrlclError(f"unknown shape kind '{sh.kind}'", *sh.source)
         self.triangles = np.concatenate(tris) if tris else np.zeros((0, 3, 3))
+        self.triangle_uv = np.concatenate(tuv) if tuv else np.zeros((0, 3, 2))
         self.tri_shape_input = np.concatenate(tshape) if tshape else np.zeros(0, np.int32)
         self.tri_face = np.concatenate(tface) if tface else np.zeros(0, np.int32)
         self.spheres = np.array(sph, dtype=np.float64).reshape(-1, 4)
@@ -178,6 +193,47 @@ class DeviceScene:
             t[i]["has_media"] = int(sh.interior is not None or sh.exterior is not None)
         return t
 
+    def _texture_tables(self):
+        """The Texture table and the texels of every BSDF's textures, in ``Scene.bsdfs`` order,
+        each texture once; ``self._texture_index`` maps a texture's id() to its row."""
+        self._texture_index, rows, texels, offset = {}, [], [], 0
+        for b in self.scene.bsdfs:
+            for tex in b.textures.values():
+                if id(tex) in self._texture_index:
+                    continue
+                self._texture_index[id(tex)] = len(rows)
+                t = np.zeros((), dtype=dtypes.TEXTURE)
+                t["to_uv"] = np.asarray(tex.to_uv, np.float64)[:2].reshape(-1)
+                if tex.kind == "checkerboard":
+                    t["kind"] = E["TEX_CHECKERBOARD"]
+                    t["c0"], t["c1"] = _rgb(tex.color0), _rgb(tex.color1)
+                else:
+                    img = np.asarray(tex.image, np.float32)
+                    t["kind"] = E["TEX_BITMAP"]
+                    t["height"], t["width"] = img.shape[:2]
+                    t["offset"] = offset
+                    t["filter"] = E["FILTER_" + tex.filter.upper()]
+                    t["wrap"] = E["WRAP_" + tex.wrap.upper()]
+                    texels.append(img.reshape(-1))
+                    offset += img.size
+                rows.append(t)
+        table = np.array(rows, dtype=dtypes.TEXTURE).reshape(-1)
+        return table, (np.concatenate(texels) if texels else np.zeros(0, np.float32))
+
+    def _uv_tables(self):
+        """(tri_uv per BVH slot, shape_uv per shape) where a BSDF has a texture, else None."""
+        if len(self.textures) == 0:
+            return None, None
+        ti = self.bvh.tri_index
+        tri_uv = np.zeros((len(ti), 3, 2), np.float32)
+        if len(self.triangle_uv):
+            tri_uv[ti >= 0] = self.triangle_uv[ti[ti >= 0]]
+        shape_uv = np.zeros((len(self.scene.shapes), 3, 4), np.float32)
+        for i, sh in enumerate(self.scene.shapes):
+            if sh.to_object is not None:
+                shape_uv[i] = sh.to_object
+        return tri_uv, shape_uv
+
     def _bsdf_table(self):
         bs = self.scene.bsdfs
         t = np.zeros(len(bs), dtype=dtypes.BSDF)
@@ -188,6 +244,11 @@ class DeviceScene:
             t[i]["twosided"] = int(bool(b.twosided))
             r = _rgb(b.reflectance) if b.reflectance is not None else np.zeros(3)
             t[i]["r"], t[i]["g"], t[i]["b"] = r
+            tex = b.textures
+            t[i]["tex_kd"] = self._texture_index[id(tex["reflectance"])] \
+                if "reflectance" in tex else E["NO_INDEX"]
+            t[i]["tex_ks"] = self._texture_index[id(tex["specular_reflectance"])] \
+                if "specular_reflectance" in tex else E["NO_INDEX"]
             t[i]["eta"] = (float(b.int_ior) / float(b.ext_ior)
                            if b.type in ("dielectric", "thindielectric", "roughdielectric") else 1.0)
             if b.type in ("conductor", "roughconductor") and b.eta is not None:
@@ -199,14 +260,21 @@ class DeviceScene:
                 t[i]["visible"] = int(bool(b.sample_visible))
             if b.type == "roughdielectric":      # r, g, b: specular_transmittance
                 t[i]["spec"] = _rgb(b.specular_reflectance)
-            if b.type == "roughplastic":
+            if b.type in ("roughplastic", "plastic"):
                 eta = float(b.int_ior) / float(b.ext_ior)
                 spec = _rgb(b.specular_reflectance)
                 t[i]["eta"], t[i]["spec"], t[i]["nonlinear"] = eta, spec, int(bool(b.nonlinear))
                 # Mitsuba 3: the specular lobe's share of the samples from the mean reflectances
-                total = np.mean(r) + np.mean(spec)
-                t[i]["spec_weight"] = float(np.mean(spec) / total) if total > 0 else 0.5
-                t[i]["ext_t"], t[i]["internal"] = rough_plastic_tables(b.distribution, b.alpha, eta)
+                # (a texture's own mean(): model.Texture.sampling_mean)
+                d_mean, s_mean = (tex[k].sampling_mean() if k in tex else float(np.mean(v))
+                                  for k, v in (("reflectance", r), ("specular_reflectance", spec)))
+                total = d_mean + s_mean
+                t[i]["spec_weight"] = float(s_mean / total) if total > 0 else 0.5
+                if b.type == "plastic":
+                    t[i]["internal"] = fresnel_diffuse_reflectance(1.0 / eta)
+                else:
+                    t[i]["ext_t"], t[i]["internal"] = rough_plastic_tables(b.distribution, b.alpha,
+                                                                           eta)
         return t
 
     def _medium_table(self):
@@ -409,12 +477,18 @@ class DeviceScene:
             "inner_tri_shape": self._buf(self.inner_tri_shape, np.int32),
             "info": self._buf(self.info, dtypes.SCENE_INFO),
             "env": self._buf(self.env_table, np.float32),
+            "textures": self._buf(self.textures, dtypes.TEXTURE),
+            "texels": self._buf(self.texels, np.float32),
         }
+        tri_uv, shape_uv = self._uv_tables()
+        self.buffers["tri_uv"] = self._buf(tri_uv if tri_uv is not None else [], np.float32)
+        self.buffers["shape_uv"] = self._buf(shape_uv if shape_uv is not None else [], np.float32)
         self.camera_buffer = self._buf(self.camera, dtypes.CAMERA)
 
     ARG_ORDER = ("nodes", "tris", "tri_shape", "spheres", "sphere_shape", "quadrics",
                  "quadric_shape", "shapes", "bsdfs", "media", "emitters", "emitter_cdf",
-                 "emit_tris", "inner_nodes", "inner_tris", "inner_tri_shape", "info", "env")
+                 "emit_tris", "inner_nodes", "inner_tris", "inner_tri_shape", "info", "env",
+                 "textures", "texels", "tri_uv", "shape_uv")
 
     def args(self):
         """The buffers in ``SCENE_ARGS`` order."""

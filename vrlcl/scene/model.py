@@ -33,6 +33,38 @@ class Medium:
 
 
 @dataclass(eq=False)
+class Texture:
+    """Mitsuba 3's ``bitmap`` (``image``: (H, W, 3) linear RGB, row 0 the image's top, looked up
+    with ``filter`` "bilinear" | "nearest" and ``wrap`` "repeat" | "mirror" | "clamp") or
+    ``checkerboard`` (``color0`` and ``color1``), at the texture coordinates ``to_uv`` · (u, v, 1)
+    of a surface point (``to_uv`` (3, 3), the affine 2-D part of Mitsuba's to_uv).
+    kernels/surface/texture.h evaluates it."""
+    kind: str                           # "bitmap" | "checkerboard"
+    image: Optional[np.ndarray] = None
+    filter: str = "bilinear"
+    wrap: str = "repeat"
+    to_uv: np.ndarray = field(default_factory=lambda: np.eye(3))
+    color0: np.ndarray = field(default_factory=lambda: np.full(3, 0.4))
+    color1: np.ndarray = field(default_factory=lambda: np.full(3, 0.2))
+    filename: str = ""
+    source: tuple = (None, None)
+
+    def mean(self):
+        """The mean RGB over the texture's unit square: its texels' mean, or the mean of the
+        two colours."""
+        if self.kind == "checkerboard":
+            return 0.5 * (np.asarray(self.color0) + np.asarray(self.color1))
+        return np.asarray(self.image, np.float64).reshape(-1, 3).mean(0)
+
+    def sampling_mean(self):
+        """Mitsuba 3's ``mean()``, which its sampling weights use: a bitmap's mean luminance,
+        a checkerboard's mean over the channels of its two colours (as a constant's)."""
+        if self.kind == "checkerboard":
+            return float(np.mean(self.mean()))
+        return float(np.asarray(self.image, np.float64).reshape(-1, 3).mean(0) @ LUMINANCE)
+
+
+@dataclass(eq=False)
 class Bsdf:
     """``diffuse`` | ``conductor`` | ``roughconductor`` | ``roughplastic`` | ``dielectric`` |
     ``roughdielectric`` | ``thindielectric`` | ``null``. A roughdielectric keeps its
@@ -41,7 +73,9 @@ class Bsdf:
     smooth). A roughconductor has microfacets of ``distribution`` ("beckmann" | "ggx") and
     isotropic roughness ``alpha``, sampled by their visible normals where ``sample_visible``. A
     roughplastic is a diffuse base of ``reflectance`` under a rough dielectric coating of those
-    microfacets (``int_ior`` / ``ext_ior``), its specular lobe × ``specular_reflectance``."""
+    microfacets (``int_ior`` / ``ext_ior``), its specular lobe × ``specular_reflectance``.
+    ``textures`` maps ``"reflectance"`` or ``"specular_reflectance"`` (these fields) to a
+    :class:`Texture` that varies them over the surface; the field then holds the texture's mean."""
     type: str
     reflectance: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
     int_ior: float = 1.5046
@@ -54,6 +88,7 @@ class Bsdf:
     sample_visible: bool = True          # theirs: sample the visible normals
     specular_reflectance: np.ndarray = field(default_factory=lambda: np.ones(3))  # roughplastic
     nonlinear: bool = False              # roughplastic: Mitsuba's nonlinear colour shift
+    textures: dict = field(default_factory=dict)
     id: Optional[str] = None
     source: tuple = (None, None)
 
@@ -97,7 +132,11 @@ class Shape:
     points center + a·axes[0] + b·axes[1] with a² + b² ≤ 1, unit ``normal``, flip_normals
     already applied; vrlcl/scene/shapes.py disk_params) or an open cylinder (``kind ==
     "cylinder"``: the tube of ``radius`` around center + z·axes[0], z ∈ [0, length], axes the
-    orthonormal (axis, e1, e2); normals outwards unless ``flip_normals``)."""
+    orthonormal (axis, e1, e2); normals outwards unless ``flip_normals``).
+    Texture coordinates: a mesh's ``uv`` (m, 3, 2), per corner of each face (None: Mitsuba's
+    default, the barycentric coordinates (b1, b2) of each face); the analytic shapes' ``to_object`` (3, 4),
+    the affine map from world space to the object space of their Mitsuba uv (kernels/surface/
+    texture.h surface_uv)."""
     kind: str
     bsdf: Bsdf
     vertices: Optional[np.ndarray] = None
@@ -107,6 +146,8 @@ class Shape:
     axes: Optional[np.ndarray] = None   # disk: (2, 3); cylinder: (3, 3)
     length: float = 0.0                 # cylinder
     normal: Optional[np.ndarray] = None     # disk: (3,) unit
+    uv: Optional[np.ndarray] = None         # mesh: (m, 3, 2)
+    to_object: Optional[np.ndarray] = None  # sphere, disk, cylinder: (3, 4)
     flip_normals: bool = False
     interior: Optional[Medium] = None
     exterior: Optional[Medium] = None

@@ -109,3 +109,14 @@ def rough_plastic_tables(dist, alpha, eta):
     T = _expectation(ggx, float(alpha), mu, float(eta), False, x, w)
     R = _expectation(ggx, float(alpha), mu, 1.0 / float(eta), True, x, w)
     return T, float(2.0 * np.mean(R * mu))
+
+
+def fresnel_diffuse_reflectance(eta):
+    """Mitsuba 3's fit of the dielectric Fresnel reflectance averaged over the cosine-weighted
+    hemisphere, for relative index ``eta`` (its ``fresnel_diffuse_reflectance``): Egan and
+    Hilgeman's polynomial below 1, d'Eon and Irving's in 1/eta above. The smooth ``plastic``'s
+    internal reflectance is its value at 1/eta."""
+    if eta < 1.0:
+        return -1.4399 * eta * eta + 0.7099 * eta + 0.6681 + 0.0636 / eta
+    x = 1.0 / eta
+    return 0.919317 + x * (-3.4793 + x * (6.75335 + x * (-7.80989 + x * (4.98554 - 1.36881 * x))))

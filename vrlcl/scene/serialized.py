@@ -44,7 +44,8 @@ def _streams(data, shown):
 
 
 def read_serialized(path, shape_index=0, shown=None):
-    """(vertices (n, 3) float64, faces (m, 3) int64) of shape ``shape_index`` of the file."""
+    """(vertices (n, 3) float64, faces (m, 3) int64, uv (n, 2) float64 or None) of shape
+    ``shape_index`` of the file (uv: its texture coordinates, as stored)."""
     shown = shown or path
     try:
         with open(path, "rb") as f:
@@ -68,15 +69,18 @@ def read_serialized(path, shape_index=0, shown=None):
             rs = np.dtype(real).itemsize
             v = np.frombuffer(p, real, 3 * nv, pos).reshape(nv, 3)
             pos += 3 * nv * rs
+            uv = None
             for flag, width in ((HAS_NORMALS, 3), (HAS_TEXCOORDS, 2), (HAS_COLORS, 3)):
                 if flags & flag:
+                    if flag == HAS_TEXCOORDS:
+                        uv = np.frombuffer(p, real, 2 * nv, pos).reshape(nv, 2).astype(np.float64)
                     pos += width * nv * rs
             index = np.uint64 if nv > 0xFFFFFFFF else np.uint32
             faces = np.frombuffer(p, index, 3 * nt, pos).reshape(nt, 3)
         except (struct.error, ValueError) as e:
             raise VrlclError(f"serialized mesh '{shown}', shape {shape_index}, is corrupt "
                              f"({e})") from None
-        return v.astype(np.float64), faces.astype(np.int64)
+        return v.astype(np.float64), faces.astype(np.int64), uv
     raise VrlclError(f"serialized mesh '{shown}' has {count} shape(s); shape_index "
                      f"{shape_index} is out of range")
 

@@ -20,33 +20,30 @@ from . import transform as tf
 # rectangle: [-1,1]^2 in the XY plane, facing +Z
 RECT_VERTICES = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
 RECT_FACES = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+# Mitsuba's rectangle uv, ((x + 1) / 2, (y + 1) / 2), per face corner
+RECT_UV = (RECT_VERTICES[RECT_FACES][..., :2] + 1.0) / 2.0
+# a mesh's default uv without texture coordinates (Mitsuba): the barycentrics (b1, b2)
+BARYCENTRIC_UV = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
 
-# cube: [-1,1]^3, outward normals (4 vertices per face, as Mitsuba's cube, so faces stay separate)
-_CUBE_FACES_AXES = [  # (normal axis, sign)
-    (0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0)]
-
-
-def _cube():
-    verts, faces = [], []
-    for axis, sign in _CUBE_FACES_AXES:
-        u, v = [a for a in range(3) if a != axis]
-        quad = []
-        for cu, cv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-            p = np.zeros(3)
-            p[axis], p[u], p[v] = sign, cu, cv
-            quad.append(p)
-        quad = np.array(quad)
-        base = len(verts) * 4
-        n = np.cross(quad[1] - quad[0], quad[2] - quad[0])
-        tri = [[0, 1, 2], [0, 2, 3]]
-        if n[axis] * sign < 0:
-            tri = [[0, 2, 1], [0, 3, 2]]
-        verts.append(quad)
-        faces.extend([[base + a, base + b, base + c] for a, b, c in tri])
-    return np.concatenate(verts), np.array(faces, dtype=np.int64)
+# cube: [-1,1]^3, outward normals, exactly Mitsuba 3's cube mesh (4 vertices per face, so faces
+# stay separate, and its texture coordinates): per face, corners (a, b, c, d) with uv (0, 1),
+# (1, 1), (1, 0), (0, 0) and triangles (a, b, c), (d, a, c)
+_CUBE_QUADS = [  # the faces' corners, in Mitsuba's order
+    [(1, -1, -1), (1, -1, 1), (-1, -1, 1), (-1, -1, -1)],
+    [(1, 1, -1), (-1, 1, -1), (-1, 1, 1), (1, 1, 1)],
+    [(1, -1, -1), (1, 1, -1), (1, 1, 1), (1, -1, 1)],
+    [(1, -1, 1), (1, 1, 1), (-1, 1, 1), (-1, -1, 1)],
+    [(-1, -1, 1), (-1, 1, 1), (-1, 1, -1), (-1, -1, -1)],
+    [(1, 1, -1), (1, -1, -1), (-1, -1, -1), (-1, 1, -1)]]
+CUBE_VERTICES = np.array(_CUBE_QUADS, dtype=np.float64).reshape(-1, 3)
+CUBE_FACES = np.array([[4 * q + a, 4 * q + b, 4 * q + c] for q in range(6)
+                       for a, b, c in ((0, 1, 2), (3, 0, 2))], dtype=np.int64)
+CUBE_UV = np.tile(np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]), (6, 1))[CUBE_FACES]
 
 
-CUBE_VERTICES, CUBE_FACES = _cube()
+def to_object(m):
+    """The (3, 4) affine inverse of the 4×4 object-to-world ``m`` (world → object)."""
+    return np.linalg.inv(np.asarray(m, np.float64))[:3].copy()
 
 
 def face_normals(vertices, faces):
@@ -64,20 +61,66 @@ def place_mesh(vertices, faces, to_world, flip_normals=False):
     return v, f
 
 
+def read_obj_uv(path, shown, file=None, line=None):
+    """(vertices (n, 3), faces (m, 3), corner uv (m, 3, 2)) of an OBJ file whose faces give
+    texture coordinates (``f v/vt ...``), polygons split into fans in file order as Mitsuba 3
+    does; None when it has no ``vt`` (trimesh then reads it). The uv are as stored (v not
+    flipped)."""
+    with open(path, "rb") as f:
+        text = f.read().decode("utf-8", "replace")
+    if "\nvt " not in text and not text.startswith("vt "):
+        return None
+    v, vt, faces, fuv = [], [], [], []
+    for no, raw in enumerate(text.splitlines(), 1):
+        parts = raw.split()
+        if not parts:
+            continue
+        try:
+            if parts[0] == "v":
+                v.append([float(x) for x in parts[1:4]])
+            elif parts[0] == "vt":
+                vt.append([float(x) for x in parts[1:3]] + [0.0] * (2 - len(parts[1:3])))
+            elif parts[0] == "f":
+                idx = [c.split("/") for c in parts[1:]]
+                pi = [int(c[0]) for c in idx]
+                ti = [int(c[1]) if len(c) > 1 and c[1] else 0 for c in idx]
+                pi = [i - 1 if i > 0 else len(v) + i for i in pi]
+                ti = [i - 1 if i > 0 else (len(vt) + i if i < 0 else -1) for i in ti]
+                for k in range(1, len(pi) - 1):
+                    faces.append([pi[0], pi[k], pi[k + 1]])
+                    fuv.append([ti[0], ti[k], ti[k + 1]])
+        except (ValueError, IndexError):
+            raise VrlclError(f"obj mesh '{shown}', line {no}: cannot read '{raw.strip()}'",
+                             file, line) from None
+    vt = np.array(vt, np.float64).reshape(-1, 2)
+    fuv = np.array(fuv, np.int64).reshape(-1, 3)
+    if len(fuv) and (fuv.max() >= len(vt) or fuv.min() < 0):
+        raise VrlclError(f"obj mesh '{shown}' has faces without texture coordinates or with "
+                         "vt indices out of range", file, line)
+    return (np.array(v, np.float64).reshape(-1, 3), np.array(faces, np.int64).reshape(-1, 3),
+            vt[fuv])
+
+
 def load_mesh_file(path, kind, file=None, line=None, display=None, index=0):
     """Read an obj/ply file with trimesh, keeping vertex and face order (multiple OBJ groups are
-    concatenated), or shape ``index`` of a Mitsuba serialized file (:mod:`.serialized`).
-    Returns (vertices (n,3) float64, faces (m,3) int64) in object space. ``file``/``line``
-    locate the XML element for errors; ``display`` is the name shown."""
+    concatenated; an OBJ with texture coordinates is read by :func:`read_obj_uv`), or shape
+    ``index`` of a Mitsuba serialized file (:mod:`.serialized`). Returns (vertices (n,3) float64,
+    faces (m,3) int64, corner uv (m, 3, 2) float64 or None) in object space, the uv as stored.
+    ``file``/``line`` locate the XML element for errors; ``display`` is the name shown."""
     shown = display or path
     if not os.path.isfile(path):
         raise VrlclError(f"mesh file '{shown}' not found", file, line)
-    if kind == "serialized":
+    uv = None
+    obj_uv = read_obj_uv(path, shown, file, line) if kind == "obj" else None
+    if obj_uv is not None:
+        vertices, faces, uv = obj_uv
+    elif kind == "serialized":
         from .serialized import read_serialized
         try:
-            vertices, faces = read_serialized(path, index, shown)
+            vertices, faces, vuv = read_serialized(path, index, shown)
         except VrlclError as e:
             raise VrlclError(e.message, file, line) from None
+        uv = None if vuv is None else vuv[faces] if len(faces) and faces.max() < len(vuv) else None
     else:
         try:
             import trimesh
@@ -87,13 +130,20 @@ def load_mesh_file(path, kind, file=None, line=None, display=None, index=0):
             raise VrlclError(f"could not read {kind} mesh '{shown}': {e}", file, line) from None
         vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
         faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+        vuv = getattr(getattr(mesh, "visual", None), "uv", None)
+        if vuv is not None and len(vuv) == len(vertices) and faces.ndim == 2 and len(faces) \
+                and faces.max() < len(vertices):
+            uv = np.asarray(vuv, np.float64)[faces]
     if faces.ndim != 2 or len(faces) == 0 or faces.shape[1] != 3:
         raise VrlclError(f"{kind} mesh '{shown}' contains no triangles", file, line)
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise VrlclError(f"{kind} mesh '{shown}' has face indices out of range", file, line)
     if not np.all(np.isfinite(vertices)):
         raise VrlclError(f"{kind} mesh '{shown}' has NaN or infinite vertex positions", file, line)
-    return vertices, faces
+    if uv is not None and not np.all(np.isfinite(uv)):
+        raise VrlclError(f"{kind} mesh '{shown}' has NaN or infinite texture coordinates", file,
+                         line)
+    return vertices, faces, uv
 
 
 def sphere_params(center, radius, to_world, file=None, line=None):

@@ -23,7 +23,8 @@ lists these, and so is every property a plugin does not read):
 =========  ==================================================================================
 shape      obj, ply, serialized (shape_index), rectangle, cube, sphere, disk (an ellipse under
            unequal scales, as in Mitsuba; shear is refused), cylinder (p0, p1, radius; an open
-           tube; shear, unequal scales across its axis and mirroring are refused)
+           tube; shear, unequal scales across its axis and mirroring are refused); all with
+           Mitsuba's texture coordinates (OBJ: v flipped unless flip_tex_coords is false)
 bsdf       diffuse, dielectric, thindielectric, conductor (a named material from Mitsuba 3's
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
@@ -37,14 +38,19 @@ emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_
            (radiance), envmap (filename: OpenEXR, or sRGB PNG, JPEG, BMP, TGA; scale, a rotation
            to_world; mis_compensation read and ignored, it changes only Mitsuba's sampling);
            one environment per scene
+texture    bitmap (filename: OpenEXR, or sRGB PNG, JPEG, BMP, TGA unless raw; filter_type,
+           wrap_mode, to_uv; accel and format read and ignored), checkerboard (color0, color1,
+           to_uv): for a bsdf's reflectance, diffuse_reflectance, specular_reflectance or
+           specular_transmittance, nested or referenced
 medium     homogeneous; phase isotropic, hg
 sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are plastic (smooth), principled, bumpmap/normalmap and anisotropic roughness; the textures (bitmap,
-checkerboard); the projector emitter; RGBE (.hdr) images (convert them to OpenEXR); heterogeneous
-media.
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are plastic (smooth),
+principled, bumpmap/normalmap and anisotropic roughness; textures of anything but a bsdf's
+reflectance-like properties, and textures of textures; the projector emitter; RGBE (.hdr)
+images (convert them to OpenEXR); heterogeneous media.
 
 Every problem raises one :class:`vrlcl.errors.VrlclError` naming the file and line. Suspicious but
 legal scenes (a camera or point light inside a medium it does not name) give a

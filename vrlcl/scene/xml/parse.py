@@ -15,9 +15,10 @@ from .report import err, fmt, warn
 
 # which object tags may be nested (or referenced) inside which
 NESTING = {
-    "scene": ("shape", "bsdf", "medium", "phase", "emitter", "sensor", "integrator"),
+    "scene": ("shape", "bsdf", "texture", "medium", "phase", "emitter", "sensor", "integrator"),
     "shape": ("bsdf", "emitter", "medium"),
-    "bsdf": ("bsdf",),
+    "bsdf": ("bsdf", "texture"),
+    "texture": (),
     "medium": ("phase",),
     "phase": (),
     "emitter": ("medium",),
@@ -31,7 +32,6 @@ PROPERTY_TAGS = ("integer", "float", "boolean", "string", "point", "vector", "rg
                  "transform")
 TRANSFORM_OPS = ("translate", "rotate", "scale", "matrix", "lookat")
 UNSUPPORTED_TAGS = {
-    "texture": "textures are not supported by vrlcl (use a constant <rgb>/<float>)",
     "volume": "volume data (heterogeneous media) is not supported by vrlcl",
     "alias": "<alias> is not supported by vrlcl",
     "path": "<path> is not supported by vrlcl (paths are relative to the scene file)",

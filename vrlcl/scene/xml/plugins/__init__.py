@@ -3,7 +3,7 @@ table beside it: :data:`PLUGINS` maps an object tag and a plugin type name to th
 ``(builder, obj) -> value``, so adding a plugin is one entry here (every other type is an error
 that lists these). Builders read their properties through :class:`..params.Args` and build what
 is nested in them through the :class:`..build.Builder` they get."""
-from . import bsdfs, emitters, integrators, media, sensors, shapes
+from . import bsdfs, emitters, integrators, media, sensors, shapes, textures
 
 PLUGINS = {
     "shape": {"obj": shapes.obj_file, "ply": shapes.ply_file,
@@ -15,6 +15,7 @@ PLUGINS = {
              "roughconductor": bsdfs.roughconductor, "roughplastic": bsdfs.roughplastic,
              "roughdielectric": bsdfs.roughdielectric,
              "twosided": bsdfs.twosided, "null": bsdfs.null},
+    "texture": {"bitmap": textures.bitmap, "checkerboard": textures.checkerboard},
     "medium": {"homogeneous": media.homogeneous},
     "phase": {"isotropic": media.isotropic, "hg": media.hg},
     "emitter": {"area": emitters.area, "point": emitters.point, "spot": emitters.spot,

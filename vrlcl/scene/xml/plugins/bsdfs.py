@@ -42,26 +42,52 @@ class Ior(Param):
         return float(prop.value)
 
 
-def _args(b, obj, params):
-    b.no_kids(obj, f"{obj.desc} cannot contain nested objects (only 'twosided' wraps a bsdf)")
-    return Args(obj, params)
+def _args(b, obj, params, textured=()):
+    """Args of ``obj``; ``textured``: its colour properties that a nested or referenced <texture>
+    may give instead (``args.textures`` maps them to the built textures)."""
+    textures = {}
+    for kid, name, where in b.kids(obj):
+        if kid.tag != "texture" or not textured:
+            if kid.tag == "texture":
+                raise err(f"{obj.desc} has no property that a texture can give", where)
+            raise err(f"{obj.desc} cannot contain nested objects (only 'twosided' wraps a bsdf)",
+                      where)
+        if name not in textured:
+            raise err(f"a texture can give {obj.desc}'s {' or '.join(textured)}, not "
+                      f"'{name}' (name it with name=\"...\")", where)
+        if name in textures or name in obj.props:
+            raise err(f"{obj.desc}'s '{name}' is given twice", where)
+        textures[name] = b.build(kid)
+    args = Args(obj, params)
+    args.textures = textures
+    return args
 
 
-def _bsdf(args, type, **kw):
+def _color(args, name):
+    """(RGB, texture or None) of colour property ``name``: a texture gives its mean as the RGB."""
+    tex = args.textures.get(name)
+    if tex is None:
+        return args[name], None
+    args.asked.append(name)
+    return tex.mean(), tex
+
+
+def _bsdf(args, type, textures=None, **kw):
     args.finish()
-    return model.Bsdf(type, id=args.obj.id, source=args.obj.source, **kw)
+    return model.Bsdf(type, id=args.obj.id, source=args.obj.source,
+                      textures={k: v for k, v in (textures or {}).items() if v is not None}, **kw)
 
 
 DIFFUSE = {"reflectance": Color(0.5)}
 
 
 def diffuse(b, obj):
-    args = _args(b, obj, DIFFUSE)
-    refl = args["reflectance"]
-    if np.any(refl > 1):
+    args = _args(b, obj, DIFFUSE, textured=("reflectance",))
+    refl, tex = _color(args, "reflectance")
+    if tex is None and np.any(refl > 1):
         warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
              obj.file, args.where("reflectance").line, stacklevel=2)
-    return _bsdf(args, "diffuse", reflectance=refl)
+    return _bsdf(args, "diffuse", reflectance=refl, textures={"reflectance": tex})
 
 
 DIELECTRIC = {"int_ior": Ior("bk7"), "ext_ior": Ior("air")}
@@ -107,9 +133,11 @@ def _conductor_ior(args):
 def conductor(b, obj):
     """Mitsuba 3's smooth conductor: ``specular_reflectance`` × the Fresnel reflectance of the
     complex IOR eta + i·k (:func:`_conductor_ior`); material "none" is the perfect mirror."""
-    args = _args(b, obj, CONDUCTOR)
+    args = _args(b, obj, CONDUCTOR, textured=("specular_reflectance",))
     eta, k = _conductor_ior(args)
-    return _bsdf(args, "conductor", reflectance=args["specular_reflectance"], eta=eta, k=k)
+    spec, tex = _color(args, "specular_reflectance")
+    return _bsdf(args, "conductor", reflectance=spec, eta=eta, k=k,
+                 textures={"reflectance": tex})
 
 
 MICROFACET = {"distribution": String("beckmann"), "alpha": Float(0.1), "alpha_u": Float(0.1),
@@ -149,11 +177,12 @@ def roughconductor(b, obj):
     ``alpha`` (:func:`_microfacets`), Smith's separable shadowing (Beckmann's with Mitsuba's
     rational approximation), the conductor's Fresnel term (:func:`_conductor_ior`) ×
     ``specular_reflectance``."""
-    args = _args(b, obj, ROUGHCONDUCTOR)
+    args = _args(b, obj, ROUGHCONDUCTOR, textured=("specular_reflectance",))
     dist, alpha, visible = _microfacets(args, obj)
     eta, k = _conductor_ior(args)
-    return _bsdf(args, "roughconductor", reflectance=args["specular_reflectance"], eta=eta, k=k,
-                 distribution=dist, alpha=alpha, sample_visible=visible)
+    spec, tex = _color(args, "specular_reflectance")
+    return _bsdf(args, "roughconductor", reflectance=spec, eta=eta, k=k, distribution=dist,
+                 alpha=alpha, sample_visible=visible, textures={"reflectance": tex})
 
 
 ROUGHPLASTIC = dict(MICROFACET, int_ior=Ior("polypropylene"), ext_ior=Ior("air"),
@@ -167,19 +196,43 @@ def roughplastic(b, obj):
     coating's specular lobe × ``specular_reflectance``, plus the base seen through it, with the
     coating's transmittance and internal reflectance precomputed as Mitsuba does
     (vrlcl/scene/plastic_tables.py); ``nonlinear`` as in Mitsuba."""
-    args = _args(b, obj, ROUGHPLASTIC)
+    args = _args(b, obj, ROUGHPLASTIC, textured=("diffuse_reflectance", "specular_reflectance"))
     dist, alpha, visible = _microfacets(args, obj)
     if args["int_ior"] == args["ext_ior"]:
         raise err(f"the interior and exterior indices of refraction of {obj.desc} must differ "
                   f"(both {args['int_ior']:g})", args.where("int_ior"))
-    refl = args["diffuse_reflectance"]
-    if np.any(refl > 1):
+    refl, tex = _color(args, "diffuse_reflectance")
+    if tex is None and np.any(refl > 1):
         warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
              obj.file, args.where("diffuse_reflectance").line, stacklevel=2)
-    return _bsdf(args, "roughplastic", reflectance=refl,
-                 specular_reflectance=args["specular_reflectance"], int_ior=args["int_ior"],
+    spec, spec_tex = _color(args, "specular_reflectance")
+    return _bsdf(args, "roughplastic", reflectance=refl, specular_reflectance=spec,
+                 textures={"reflectance": tex, "specular_reflectance": spec_tex},
+                 int_ior=args["int_ior"],
                  ext_ior=args["ext_ior"], nonlinear=bool(args["nonlinear"]), distribution=dist,
                  alpha=alpha, sample_visible=visible)
+
+
+PLASTIC = dict(int_ior=Ior("polypropylene"), ext_ior=Ior("air"), diffuse_reflectance=Color(0.5),
+               specular_reflectance=Color(1.0), nonlinear=Bool(False))
+
+
+def plastic(b, obj):
+    """Mitsuba 3's smooth plastic: a diffuse base (``diffuse_reflectance``) under a smooth
+    dielectric coating (``int_ior`` / ``ext_ior``) that reflects like a mirror by its Fresnel
+    term × ``specular_reflectance`` and passes the rest to the base and back, with Mitsuba's
+    internal reflectance and ``nonlinear``. Its delta lobe makes it part delta, part diffuse:
+    kernels/surface/bsdf.h plastic_lobe."""
+    args = _args(b, obj, PLASTIC, textured=("diffuse_reflectance", "specular_reflectance"))
+    refl, tex = _color(args, "diffuse_reflectance")
+    if tex is None and np.any(refl > 1):
+        warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
+             obj.file, args.where("diffuse_reflectance").line, stacklevel=2)
+    spec, spec_tex = _color(args, "specular_reflectance")
+    return _bsdf(args, "plastic", reflectance=refl, specular_reflectance=spec,
+                 textures={"reflectance": tex, "specular_reflectance": spec_tex},
+                 int_ior=args["int_ior"], ext_ior=args["ext_ior"],
+                 nonlinear=bool(args["nonlinear"]))
 
 
 ROUGHDIELECTRIC = dict(MICROFACET, int_ior=Ior("bk7"), ext_ior=Ior("air"),
@@ -191,13 +244,17 @@ def roughdielectric(b, obj):
     through microfacets (:func:`_microfacets`) between ``int_ior`` and ``ext_ior``, times
     ``specular_reflectance`` and ``specular_transmittance``; two-sided, and the media on its two
     sides are the shape's interior and exterior, as for ``dielectric``."""
-    args = _args(b, obj, ROUGHDIELECTRIC)
+    args = _args(b, obj, ROUGHDIELECTRIC,
+                 textured=("specular_reflectance", "specular_transmittance"))
     dist, alpha, visible = _microfacets(args, obj)
     if args["int_ior"] == args["ext_ior"]:
         raise err(f"the interior and exterior indices of refraction of {obj.desc} must differ "
                   f"(both {args['int_ior']:g})", args.where("int_ior"))
-    return _bsdf(args, "roughdielectric", reflectance=args["specular_transmittance"],
-                 specular_reflectance=args["specular_reflectance"], int_ior=args["int_ior"],
+    trans, trans_tex = _color(args, "specular_transmittance")
+    spec, spec_tex = _color(args, "specular_reflectance")
+    return _bsdf(args, "roughdielectric", reflectance=trans, specular_reflectance=spec,
+                 textures={"reflectance": trans_tex, "specular_reflectance": spec_tex},
+                 int_ior=args["int_ior"],
                  ext_ior=args["ext_ior"], distribution=dist, alpha=alpha, sample_visible=visible)
 
 
@@ -217,6 +274,8 @@ def twosided(b, obj):
                   "front and back materials)", where)
     inner, _, where = kids[0]
     b.check_kid(obj, inner, where)
+    if inner.tag != "bsdf":
+        raise err(f"a twosided bsdf wraps a bsdf, not a <{inner.tag}>", where)
     base = b.build(inner)
     if base.type not in ONE_SIDED or base.twosided:
         raise err(f"a twosided bsdf can only wrap a {', '.join(ONE_SIDED[:-1])} or "

@@ -6,6 +6,7 @@ import numpy as np
 
 from ... import model
 from ... import shapes as shp
+from ... import transform as tf
 from ..params import Args, Bool, Float, Int, Point, String, Transform
 from ..parse import Ref
 from ..report import err
@@ -70,9 +71,15 @@ def _area(geom):
     return 0.5 * np.linalg.norm(shp.face_normals(geom["vertices"], geom["faces"]), axis=1).sum()
 
 
-def _mesh(vertices, faces, to_world, flip):
+def _mesh(vertices, faces, to_world, flip, uv=None):
+    """World-space mesh fields; ``uv`` (m, 3, 2) per face corner, permuted with the faces where
+    flip reverses their winding, and the default (b1, b2) made explicit then."""
     v, f = shp.place_mesh(vertices, faces, to_world, flip)
-    return dict(kind="mesh", vertices=v, faces=f)
+    if flip:
+        if uv is None:
+            uv = np.broadcast_to(shp.BARYCENTRIC_UV, (len(f), 3, 2))
+        uv = np.ascontiguousarray(np.asarray(uv)[:, [0, 2, 1]])
+    return dict(kind="mesh", vertices=v, faces=f, uv=uv)
 
 
 def _mesh_file(b, obj, args, to_world, flip):
@@ -83,12 +90,14 @@ def _mesh_file(b, obj, args, to_world, flip):
         raise err(f"shape_index must be >= 0 (got {index})", args.where("shape_index"))
     fn, path, p = b.named_file(obj, args, "mesh")
     args.ignore_rest()
-    v, f = shp.load_mesh_file(path, obj.type, p.file, p.line, fn, index=index)
-    return _mesh(v, f, to_world, flip)
+    v, f, uv = shp.load_mesh_file(path, obj.type, p.file, p.line, fn, index=index)
+    if uv is not None and obj.type == "obj" and args["flip_tex_coords"]:
+        uv = np.stack([uv[..., 0], 1.0 - uv[..., 1]], axis=-1)       # Mitsuba's default
+    return _mesh(v, f, to_world, flip, uv)
 
 
 PLY = {**SHAPE, "filename": String(None), "face_normals": Bool(False)}   # face_normals ignored
-OBJ = {**PLY, "flip_tex_coords": Bool(True)}                            # ignored
+OBJ = {**PLY, "flip_tex_coords": Bool(True)}
 SERIALIZED = {**PLY, "shape_index": Int(0)}
 
 obj_file = shape(OBJ)(_mesh_file)
@@ -99,13 +108,13 @@ serialized_file = shape(SERIALIZED)(_mesh_file)
 @shape(SHAPE)
 def rectangle(b, obj, args, to_world, flip):
     """[-1, 1]^2 in the XY plane, facing +Z."""
-    return _mesh(shp.RECT_VERTICES, shp.RECT_FACES, to_world, flip)
+    return _mesh(shp.RECT_VERTICES, shp.RECT_FACES, to_world, flip, shp.RECT_UV)
 
 
 @shape(SHAPE)
 def cube(b, obj, args, to_world, flip):
     """[-1, 1]^3, normals outwards."""
-    return _mesh(shp.CUBE_VERTICES, shp.CUBE_FACES, to_world, flip)
+    return _mesh(shp.CUBE_VERTICES, shp.CUBE_FACES, to_world, flip, shp.CUBE_UV)
 
 
 @shape({**SHAPE, "center": Point(), "radius": Float(1.0)})
@@ -116,7 +125,9 @@ def sphere(b, obj, args, to_world, flip):
         raise err(f"sphere radius must be positive (got {radius:g})", args.where("radius"))
     where = args.where("to_world")
     c, r, mirrored = shp.sphere_params(center, radius, to_world, where.file, where.line)
-    return dict(kind="sphere", center=c, radius=r, flip_normals=flip != mirrored)
+    m = to_world @ tf.translate(center) @ tf.scale(radius)
+    return dict(kind="sphere", center=c, radius=r, flip_normals=flip != mirrored,
+                to_object=shp.to_object(m))
 
 
 @shape(SHAPE)
@@ -125,7 +136,7 @@ def disk(b, obj, args, to_world, flip):
     as in Mitsuba 3; shear is an error)."""
     where = args.where("to_world")
     c, axes, n = shp.disk_params(to_world, flip, where.file, where.line)
-    return dict(kind="disk", center=c, axes=axes, normal=n)
+    return dict(kind="disk", center=c, axes=axes, normal=n, to_object=shp.to_object(to_world))
 
 
 @shape({**SHAPE, "p0": Point(), "p1": Point((0.0, 0.0, 1.0)), "radius": Float(1.0)})
@@ -135,4 +146,7 @@ def cylinder(b, obj, args, to_world, flip):
     where = args.where("to_world")
     p0, axes, r, length = shp.cylinder_params(args["p0"], args["p1"], args["radius"], to_world,
                                               where.file, where.line)
-    return dict(kind="cylinder", center=p0, axes=axes, radius=r, length=length, flip_normals=flip)
+    m = np.eye(4)                       # the tube's object space: e1, e2, axis, z ∈ [0, 1]
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = r * axes[1], r * axes[2], length * axes[0], p0
+    return dict(kind="cylinder", center=p0, axes=axes, radius=r, length=length, flip_normals=flip,
+                to_object=shp.to_object(m))
