@@ -154,6 +154,22 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
             L += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]) * w;
         }
         SurfColor c = surf_color(&s, b, hit.shape, hit.prim, x);
+        float3 d_spec, w_lobe;                  /* smooth plastic: its lobe first */
+        int spec = b->type == BSDF_PLASTIC
+            && plastic_lobe(b, c, hit.n, d, rng_next(&rng), &d_spec, &w_lobe);
+        if (b->type == BSDF_PLASTIC) {
+            beta *= w_lobe;
+            if (!(max3(beta) > 0.0f)) break;
+        }
+        if (spec) {                             /* a delta event, as a mirror's */
+            medium = medium_after(sh, hit.n, d_spec, medium);
+            o = offset_ray(x, hit.n, d_spec);
+            d = d_spec;
+            delta = 1;
+            if (++vertices >= max_depth) break;
+            if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;
+            continue;
+        }
         if (bsdf_is_delta(b->type)) {
             if (!surface_continue(sh, b, c, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
             if (b->type != BSDF_NULL) {

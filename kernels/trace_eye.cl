@@ -74,6 +74,19 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             __global const Emitter* em = &s.emitters[sh->emitter];
             le += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
         }
+        /* smooth plastic: its lobe first; the specular one is a delta event of the chain */
+        if (!centre && b->type == BSDF_PLASTIC) {
+            float3 d_out, w;
+            int spec = plastic_lobe(b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, d,
+                                    rng_next(&rng), &d_out, &w);
+            beta *= w;
+            if (spec) {
+                medium = medium_after(sh, hit.n, d_out, medium);
+                o = offset_ray(x, hit.n, d_out);
+                d = d_out;
+                continue;
+            }
+        }
         /* x_s: the first non-delta hit; the slicing pass (centre) stops at the first real,
            non-null surface instead (§6), so pixels seen through glass are sliced where the
            eye enters it, not by wherever the refracted ray ends up */

@@ -117,8 +117,8 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
             __global const Shape* sh = &s.shapes[hit.shape];
             __global const Bsdf* b = &s.bsdfs[sh->bsdf];
             float3 x = o + hit.t * d;
-            if (!surface_continue(sh, b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, x, 0, &rng,
-                                  &o, &d, &beta, &medium))
+            if (!surface_scatter(sh, b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, x, 0, &rng, &o,
+                                 &d, &beta, &medium))
                 break;
             if (b->type == BSDF_NULL) { ++nulls; continue; }  /* null interfaces are no bounce */
         }

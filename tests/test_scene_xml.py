@@ -566,9 +566,9 @@ def test_error_structure(tmp_path, body, match):
 
 
 @pytest.mark.parametrize("body,match", [
-    ('<shape type="cube"><bsdf type="plastic"/></shape> <!--X-->',
-     "unknown bsdf type 'plastic' (supported: diffuse, dielectric, thindielectric, conductor, "
-     "roughconductor, roughplastic, roughdielectric, twosided, null)"),
+    ('<shape type="cube"><bsdf type="principled"/></shape> <!--X-->',
+     "unknown bsdf type 'principled' (supported: diffuse, dielectric, thindielectric, conductor, "
+     "roughconductor, roughplastic, plastic, roughdielectric, twosided, null)"),
     ('<shape type="bsplinecurve"/> <!--X-->', "unknown shape type 'bsplinecurve' (supported: obj, ply, "
      "serialized, rectangle, cube, sphere, disk, cylinder)"),
     ('<emitter type="area_light"/> <!--X-->', "unknown emitter type 'area_light' (supported: area, point, spot, directional, constant, envmap)"),
@@ -698,7 +698,7 @@ def test_error_out_of_range(tmp_path, body, match):
     ('<shape type="sphere"><bsdf type="dielectric">\n<string name="int_ior" value="polycarbonate"/>'
      ' <!--X-->\n</bsdf></shape>', "unknown int_ior 'polycarbonate' (Mitsuba's names: vacuum"),
     ('<shape type="sphere"><bsdf type="twosided"><bsdf type="dielectric"/> <!--X-->\n'
-     '</bsdf></shape>', "can only wrap a diffuse, conductor, roughconductor or roughplastic"),
+     '</bsdf></shape>', "can only wrap a diffuse, conductor, roughconductor, plastic or roughplastic"),
     ('<shape type="cube"><bsdf type="roughconductor">\n<string name="distribution" '
      'value="phong"/> <!--X-->\n</bsdf></shape>', "unknown microfacet distribution 'phong'"),
     ('<shape type="cube"><bsdf type="roughconductor">\n<float name="alpha_u" value="0.1"/> '
@@ -808,8 +808,8 @@ def test_error_empty_mesh(tmp_path):
 
 def test_error_in_included_file(tmp_path):
     inc = ('<scene version="3.0.0">\n  <shape type="cube">\n'
-           '    <bsdf type="plastic"/> <!--X-->\n  </shape>\n</scene>\n')
-    expect_error(tmp_path, '<include filename="inc.xml"/>', "unknown bsdf type 'plastic'",
+           '    <bsdf type="principled"/> <!--X-->\n  </shape>\n</scene>\n')
+    expect_error(tmp_path, '<include filename="inc.xml"/>', "unknown bsdf type 'principled'",
                  file={"inc.xml": inc})
 
 

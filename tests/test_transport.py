@@ -222,6 +222,7 @@ MEDIUM_SCENES = {
     "tube-fog": (96, 8, 64, 150),
     "frosted-fog": (96, 8, 16, 150),
     "texture-fog": (96, 8, 16, 150),
+    "gloss-fog": (96, 8, 64, 150),
 }
 
 

@@ -84,7 +84,7 @@ inline float3 fresnel_conductor(float cos_i, float3 eta, float3 k)
 inline int bsdf_is_delta(int type)
 {
     return type != BSDF_DIFFUSE && type != BSDF_ROUGHCONDUCTOR && type != BSDF_ROUGHPLASTIC
-        && type != BSDF_ROUGHDIELECTRIC;
+        && type != BSDF_ROUGHDIELECTRIC && type != BSDF_PLASTIC;
 }
 
 /* True for the non-delta BSDFs that carry light through the surface (wi and wo on opposite
@@ -172,6 +172,16 @@ ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, SurfColor c, float3 n, fl
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return (float3)(0.0f);
     if (b->type == BSDF_DIFFUSE) return c.kd * INV_PI_F;
+    if (b->type == BSDF_PLASTIC) {
+        /* smooth plastic's diffuse lobe (Mitsuba 3): the base through the coating and back,
+         * R / (1 − R_int) · (1 − F(θi)) (1 − F(θo)) / (π η²), R·R_int in place of R_int where
+         * nonlinear (its specular lobe is delta: plastic_lobe) */
+        float ct;
+        float ti = 1.0f - fresnel_dielectric(ci, b->eta, &ct);
+        float to = 1.0f - fresnel_dielectric(co, b->eta, &ct);
+        float3 ri = b->nonlinear ? c.kd * b->internal : (float3)(b->internal);
+        return c.kd / (1.0f - ri) * (ti * to * INV_PI_F / (b->eta * b->eta));
+    }
     if (b->type != BSDF_ROUGHCONDUCTOR && b->type != BSDF_ROUGHPLASTIC) return (float3)(0.0f);
     float3 m = normalize(wi + wo);
     float o_m = dot(wo, m), cos_m = dot(n, m);
@@ -202,7 +212,8 @@ ALWAYS_INLINE float bsdf_pdf(__global const Bsdf* b, float3 n, float3 wi, float3
     float ci = dot(n, wi), co = dot(n, wo);
     if (b->twosided) { if (co < 0.0f) { ci = -ci; co = -co; n = -n; } }
     if (ci <= 0.0f || co <= 0.0f) return 0.0f;
-    if (b->type == BSDF_DIFFUSE) return ci * INV_PI_F;          /* cosine sampling */
+    if (b->type == BSDF_DIFFUSE || b->type == BSDF_PLASTIC)
+        return ci * INV_PI_F;                                   /* cosine sampling */
     if (b->type != BSDF_ROUGHCONDUCTOR && b->type != BSDF_ROUGHPLASTIC) return 0.0f;
     float3 m = normalize(wi + wo);
     float p = mf_pdf(b->distribution, b->alpha, b->visible, co, dot(n, m), dot(wo, m));
@@ -341,11 +352,46 @@ inline int bsdf_sample(__global const Bsdf* b, SurfColor c, float3 n, float3 d, 
         if (!(cos_out > 0.0f) || !(pdf > 0.0f)) return 0;
         *d_out = out;
         *weight = bsdf_eval(b, c, nf, out, wv) * (cos_out / pdf);
+    } else if (b->type == BSDF_PLASTIC) {                  /* its diffuse lobe: π f */
+        float3 out = sample_cosine(nf, u1, u2);
+        *d_out = out;
+        *weight = bsdf_eval(b, c, nf, out, -d) * PI_F;
     } else {
         *d_out = sample_cosine(nf, u1, u2);
         *weight = c.kd;
     }
     return 1;
+}
+
+/* Smooth plastic's choice between its lobes for a ray arriving along d (Mitsuba 3's plastic):
+ * the specular one with probability p_s = F w / (F w + (1 − F)(1 − w)), F the coating's Fresnel
+ * reflectance at the arrival, w = spec_weight. Returns 1 for it, with *d_out the mirror
+ * direction and *weight = ks F / p_s (a delta event); 0 for the diffuse lobe, with *weight =
+ * 1 / (1 − p_s), after which bsdf_eval, bsdf_pdf and bsdf_sample are that lobe's (the part of
+ * the BSDF with a density). From the back of a one-sided plastic: 0 with *weight 0. The other
+ * BSDFs: 0 with *weight 1. u: one uniform, drawn only for plastic. */
+inline int plastic_lobe(__global const Bsdf* b, SurfColor c, float3 n, float3 d, float u,
+                        float3* d_out, float3* weight)
+{
+    *weight = (float3)(1.0f);
+    if (b->type != BSDF_PLASTIC) return 0;
+    float cos_d = dot(n, d);
+    float3 nf = n;
+    if (cos_d > 0.0f) {
+        if (!b->twosided) { *weight = (float3)(0.0f); return 0; }
+        nf = -n;
+    }
+    float ct;
+    float F = fresnel_dielectric(fabs(cos_d), b->eta, &ct);
+    float ps = F * b->spec_weight, pd = (1.0f - F) * (1.0f - b->spec_weight);
+    ps = ps + pd > 0.0f ? ps / (ps + pd) : 0.0f;
+    if (u < ps) {
+        *d_out = reflect_dir(d, nf);
+        *weight = c.ks * (F / ps);
+        return 1;
+    }
+    *weight = (float3)(1.0f / (1.0f - ps));
+    return 0;
 }
 
 /* Continue a ray that arrived along *d at surface point x (shape sh, BSDF b with its parameters c
@@ -369,4 +415,26 @@ ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf
     *o = offset_ray(x, n, d_out);
     *d = d_out;
     return 1;
+}
+
+/* The whole BSDF at a hit, for the light tracer: smooth plastic's lobe choice (plastic_lobe,
+ * one uniform drawn first) and its mirror reflection or the rest by surface_continue; the other
+ * BSDFs surface_continue alone. Returns 0 if the path is absorbed. */
+ALWAYS_INLINE int surface_scatter(__global const Shape* sh, __global const Bsdf* b, SurfColor c,
+                                  float3 n, float3 x, int radiance, Rng* rng, float3* o,
+                                  float3* d, float3* beta, int* medium)
+{
+    if (b->type == BSDF_PLASTIC) {
+        float3 d_out, w;
+        int spec = plastic_lobe(b, c, n, *d, rng_next(rng), &d_out, &w);
+        *beta *= w;
+        if (!(w.x > 0.0f || w.y > 0.0f || w.z > 0.0f)) return 0;
+        if (spec) {
+            *medium = medium_after(sh, n, d_out, *medium);
+            *o = offset_ray(x, n, d_out);
+            *d = d_out;
+            return 1;
+        }
+    }
+    return surface_continue(sh, b, c, n, x, radiance, rng, o, d, beta, medium);
 }

@@ -49,6 +49,7 @@ REFERENCES = {
     "tube-fog": ("tube-fog", 262144, {}),  # 32768 spp left the floor beside the ring, lit over its side only, heavy-tailed
     "frosted-fog": ("frosted-fog", 65536, {}),
     "texture-fog": ("texture-fog", 32768, {}),
+    "gloss-fog": ("gloss-fog", 32768, {}),
 }
 
 

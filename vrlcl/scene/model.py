@@ -66,14 +66,16 @@ class Texture:
 
 @dataclass(eq=False)
 class Bsdf:
-    """``diffuse`` | ``conductor`` | ``roughconductor`` | ``roughplastic`` | ``dielectric`` |
+    """``diffuse`` | ``conductor`` | ``roughconductor`` | ``plastic`` | ``roughplastic`` |
+    ``dielectric`` |
     ``roughdielectric`` | ``thindielectric`` | ``null``. A roughdielectric keeps its
     ``specular_transmittance`` in ``reflectance``. A conductor with ``eta`` and ``k`` (RGB) reflects
     ``reflectance`` × its Fresnel term; without them its Fresnel term is 1 (a perfect mirror when
     smooth). A roughconductor has microfacets of ``distribution`` ("beckmann" | "ggx") and
     isotropic roughness ``alpha``, sampled by their visible normals where ``sample_visible``. A
     roughplastic is a diffuse base of ``reflectance`` under a rough dielectric coating of those
-    microfacets (``int_ior`` / ``ext_ior``), its specular lobe × ``specular_reflectance``.
+    microfacets (``int_ior`` / ``ext_ior``), its specular lobe × ``specular_reflectance``; a
+    ``plastic`` the same under a smooth coating (no microfacets).
     ``textures`` maps ``"reflectance"`` or ``"specular_reflectance"`` (these fields) to a
     :class:`Texture` that varies them over the surface; the field then holds the texture's mean."""
     type: str

@@ -29,7 +29,8 @@ bsdf       diffuse, dielectric, thindielectric, conductor (a named material from
            table of spectral eta and k reduced to RGB as its RGB mode does, explicit eta and k,
            or material "none", a mirror), roughconductor (beckmann or ggx, isotropic alpha, the
            conductor's materials, sample_visible: the visible normals, or the full
-           distribution), roughplastic (the same microfacets, int_ior, ext_ior,
+           distribution), plastic (smooth: int_ior, ext_ior, diffuse_reflectance,
+           specular_reflectance, nonlinear), roughplastic (the same microfacets, int_ior, ext_ior,
            diffuse_reflectance, specular_reflectance, nonlinear), roughdielectric (the same
            microfacets, int_ior, ext_ior, specular_reflectance, specular_transmittance), twosided,
            null
@@ -47,8 +48,7 @@ sensor     perspective, with hdrfilm; the samplers and rfilters are read and ign
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)
 =========  ==================================================================================
 
-Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are plastic (smooth),
-principled, bumpmap/normalmap and anisotropic roughness; textures of anything but a bsdf's
+Every other Mitsuba 3 plugin is refused; the ones converted scenes use most are principled, bumpmap/normalmap and anisotropic roughness; textures of anything but a bsdf's
 reflectance-like properties, and textures of textures; the projector emitter; RGBE (.hdr)
 images (convert them to OpenEXR); heterogeneous media.
 

@@ -13,6 +13,7 @@ PLUGINS = {
     "bsdf": {"diffuse": bsdfs.diffuse, "dielectric": bsdfs.dielectric,
              "thindielectric": bsdfs.thindielectric, "conductor": bsdfs.conductor,
              "roughconductor": bsdfs.roughconductor, "roughplastic": bsdfs.roughplastic,
+             "plastic": bsdfs.plastic,
              "roughdielectric": bsdfs.roughdielectric,
              "twosided": bsdfs.twosided, "null": bsdfs.null},
     "texture": {"bitmap": textures.bitmap, "checkerboard": textures.checkerboard},

@@ -262,7 +262,7 @@ def null(b, obj):
     return _bsdf(_args(b, obj, {}), "null", reflectance=np.zeros(3))
 
 
-ONE_SIDED = ("diffuse", "conductor", "roughconductor", "roughplastic")
+ONE_SIDED = ("diffuse", "conductor", "roughconductor", "plastic", "roughplastic")
 
 
 def twosided(b, obj):
