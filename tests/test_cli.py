@@ -40,6 +40,7 @@ def test_render_writes_exr_png_and_sidecar(tmp_path):
     (["render", SCENE, "--method", "fixed"], "--beta"),
     (["render", SCENE, "--size", "abc"], "--size"),
     (["render", SCENE, "--device", "no-such-device-xyz"], "no-such-device-xyz"),
+    (["bench", "transport", "scenes/tests/no-such-scene.xml"], "'no-such-scene' (known: "),
 ])
 def test_bad_input_is_one_line_exit_2(args, needle):
     p = vrlcl_cmd(*args)

@@ -29,6 +29,7 @@ run in ``$VRLCL_MITSUBA_PYTHON`` (see :mod:`vrlcl.experiments.pairs`); without M
 skipped with a one-line note.
 """
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -106,7 +107,8 @@ def add_parser(sub):
     d.add_argument("--device")
     t = bs.add_parser("transport", help="test scenes vs their Mitsuba references: mean difference "
                       "and equal-time efficiency against Mitsuba 3 volpath")
-    t.add_argument("scenes", nargs="*", help="names in scenes/tests (default: all with references)")
+    t.add_argument("scenes", nargs="*", help="names in scenes/tests, or their paths (default: all "
+                   "with references)")
     t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
     t.add_argument("--repeats", type=positive(int), default=1, help="runs per scene, other seeds "
                    "(the table shows medians)")
@@ -366,7 +368,13 @@ def _jsonable(x):
 
 
 def _cmd_transport(args):
-    names = args.scenes or transport.reference_scene_names()
+    known = transport.reference_scene_names()
+    # a name, or the scene's path (scenes/tests/NAME.xml), as users type it
+    names = [os.path.splitext(os.path.basename(n))[0] for n in args.scenes] or known
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise VrlclError(f"bench transport: no test scene with a Mitsuba reference named "
+                         f"'{bad[0]}' (known: {', '.join(known)})")
     res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats,
                               direct_samples=args.direct_samples)
     print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "
