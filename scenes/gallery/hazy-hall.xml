@@ -2,10 +2,11 @@
 <!--
     hazy-hall (gallery): the new user's scene of issue 13. A hall filled with thin haze, a spot
     light high on the left wall aimed at a rough gold sphere (roughconductor, GGX, alpha 0.2,
-    Mitsuba's "Au"), a red plastic block (roughplastic at Mitsuba's defaults: Beckmann,
-    alpha 0.1, polypropylene) and a rough copper pillar (GGX, alpha 0.08, "Cu") on a diffuse
-    floor, and a dim skylight panel in the ceiling. The haze shows the spot's cone; the metals
-    and the plastic's coat reflect it and each other. Box pixel filter, so that Mitsuba 3 samples pixels as vrlcl does. The commands
+    Mitsuba's "Au"), a red plastic block (smooth plastic at Mitsuba's defaults: polypropylene)
+    and a rough copper pillar (GGX, alpha 0.08, "Cu") on a floor of stone checks (checkerboard,
+    1 m squares) before a tiled back wall (bitmap textures/tiles.png, nearest, 6 x 4 repeats),
+    and a dim skylight panel in the ceiling. The haze shows the spot's cone; the metals and the
+    plastic's coat reflect it and each other. Box pixel filter, so that Mitsuba 3 samples pixels as vrlcl does. The commands
     are in scenes/README.md (an XML comment cannot hold a double hyphen).
 -->
 <scene version="3.0.0">
@@ -49,11 +50,23 @@
     </shape>
     <shape type="rectangle" id="floor">
         <transform name="to_world"><scale x="3" y="4.5"/><rotate x="1" angle="-90"/><translate z="1.5"/></transform>
-        <bsdf type="diffuse"><rgb name="reflectance" value="0.45, 0.42, 0.38"/></bsdf>
+        <bsdf type="diffuse">
+            <texture type="checkerboard" name="reflectance">
+                <rgb name="color0" value="0.5, 0.47, 0.42"/>
+                <rgb name="color1" value="0.3, 0.28, 0.25"/>
+                <transform name="to_uv"><scale x="3" y="4.5"/></transform>
+            </texture>
+        </bsdf>
     </shape>
     <shape type="rectangle" id="back">
         <transform name="to_world"><scale x="3" y="2"/><translate y="2" z="-3"/></transform>
-        <bsdf type="diffuse"><rgb name="reflectance" value="0.55, 0.55, 0.6"/></bsdf>
+        <bsdf type="diffuse">
+            <texture type="bitmap" name="reflectance">
+                <string name="filename" value="textures/tiles.png"/>
+                <string name="filter_type" value="nearest"/>
+                <transform name="to_uv"><scale x="6" y="4"/></transform>
+            </texture>
+        </bsdf>
     </shape>
     <shape type="rectangle" id="left">
         <transform name="to_world"><scale x="4.5" y="2"/><rotate y="1" angle="90"/><translate x="-3" y="2" z="1.5"/></transform>
@@ -83,7 +96,7 @@
     </shape>
     <shape type="cube" id="block">
         <transform name="to_world"><scale x="0.5" y="0.4" z="0.5"/><rotate y="1" angle="30"/><translate x="-1.4" y="0.4" z="0.2"/></transform>
-        <bsdf type="roughplastic">
+        <bsdf type="plastic">
             <rgb name="diffuse_reflectance" value="0.7, 0.12, 0.08"/>
         </bsdf>
     </shape>

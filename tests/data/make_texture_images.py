@@ -9,7 +9,8 @@ the images that tests/data/make_texture_table.py evaluates with Mitsuba 3's ``bi
 and the textures of scenes/tests/texture-fog.xml:
 
 - scenes/tests/textures/tiles.png (16 × 16 sRGB: a brick-like pattern of warm tiles and grey
-  joints, its rows distinct so that a flipped v shows);
+  joints, its rows distinct so that a flipped v shows), also scenes/gallery/textures/tiles.png
+  for the hazy hall's back wall;
 - scenes/tests/textures/marble.exr (32 × 16 float32: smooth veins between 0.1 and 0.9).
 
     .venv/bin/python tests/data/make_texture_images.py
@@ -38,7 +39,8 @@ def main():
     shade = 150 + 60 * ((x // 8 + y // 4) % 3) + 5 * y
     tiles = np.stack([np.where(joint, 90, shade), np.where(joint, 90, shade * 0.6),
                       np.where(joint, 95, shade * 0.35)], axis=-1)
-    Image.fromarray(np.clip(tiles, 0, 255).astype(np.uint8), "RGB").save(scenes / "tiles.png")
+    for folder in (scenes, ROOT / "scenes" / "gallery" / "textures"):
+        Image.fromarray(np.clip(tiles, 0, 255).astype(np.uint8), "RGB").save(folder / "tiles.png")
     v, u = np.mgrid[0:16, 0:32] / np.array([16.0, 32.0])[:, None, None]
     vein = 0.5 + 0.4 * np.sin(2 * np.pi * (3 * u + 1.5 * v) + 2.0 * np.sin(2 * np.pi * v))
     marble = np.stack([vein, 0.9 * vein + 0.05, 0.8 * vein + 0.1], axis=-1).astype(np.float32)
