@@ -185,9 +185,31 @@ def roughconductor(b, obj):
                  alpha=alpha, sample_visible=visible, textures={"reflectance": tex})
 
 
-ROUGHPLASTIC = dict(MICROFACET, int_ior=Ior("polypropylene"), ext_ior=Ior("air"),
-                    diffuse_reflectance=Color(0.5), specular_reflectance=Color(1.0),
-                    nonlinear=Bool(False))
+PLASTIC = dict(int_ior=Ior("polypropylene"), ext_ior=Ior("air"), diffuse_reflectance=Color(0.5),
+               specular_reflectance=Color(1.0), nonlinear=Bool(False))
+ROUGHPLASTIC = dict(MICROFACET, **PLASTIC)
+
+
+def _plastic_fields(args):
+    """The model.Bsdf fields plastic and roughplastic share: base, coat, indices, nonlinear."""
+    refl, tex = _color(args, "diffuse_reflectance")
+    if tex is None and np.any(refl > 1):
+        warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
+             args.obj.file, args.where("diffuse_reflectance").line, stacklevel=3)
+    spec, spec_tex = _color(args, "specular_reflectance")
+    return dict(reflectance=refl, specular_reflectance=spec, int_ior=args["int_ior"],
+                ext_ior=args["ext_ior"], nonlinear=bool(args["nonlinear"]),
+                textures={"reflectance": tex, "specular_reflectance": spec_tex})
+
+
+def plastic(b, obj):
+    """Mitsuba 3's smooth plastic: a diffuse base (``diffuse_reflectance``) under a smooth
+    dielectric coating (``int_ior`` / ``ext_ior``) that reflects like a mirror by its Fresnel
+    term × ``specular_reflectance`` and passes the rest to the base and back, with Mitsuba's
+    internal reflectance and ``nonlinear``. Its delta lobe makes it part delta, part diffuse:
+    kernels/surface/bsdf.h plastic_lobe."""
+    args = _args(b, obj, PLASTIC, textured=("diffuse_reflectance", "specular_reflectance"))
+    return _bsdf(args, "plastic", **_plastic_fields(args))
 
 
 def roughplastic(b, obj):
@@ -201,38 +223,8 @@ def roughplastic(b, obj):
     if args["int_ior"] == args["ext_ior"]:
         raise err(f"the interior and exterior indices of refraction of {obj.desc} must differ "
                   f"(both {args['int_ior']:g})", args.where("int_ior"))
-    refl, tex = _color(args, "diffuse_reflectance")
-    if tex is None and np.any(refl > 1):
-        warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
-             obj.file, args.where("diffuse_reflectance").line, stacklevel=2)
-    spec, spec_tex = _color(args, "specular_reflectance")
-    return _bsdf(args, "roughplastic", reflectance=refl, specular_reflectance=spec,
-                 textures={"reflectance": tex, "specular_reflectance": spec_tex},
-                 int_ior=args["int_ior"],
-                 ext_ior=args["ext_ior"], nonlinear=bool(args["nonlinear"]), distribution=dist,
-                 alpha=alpha, sample_visible=visible)
-
-
-PLASTIC = dict(int_ior=Ior("polypropylene"), ext_ior=Ior("air"), diffuse_reflectance=Color(0.5),
-               specular_reflectance=Color(1.0), nonlinear=Bool(False))
-
-
-def plastic(b, obj):
-    """Mitsuba 3's smooth plastic: a diffuse base (``diffuse_reflectance``) under a smooth
-    dielectric coating (``int_ior`` / ``ext_ior``) that reflects like a mirror by its Fresnel
-    term × ``specular_reflectance`` and passes the rest to the base and back, with Mitsuba's
-    internal reflectance and ``nonlinear``. Its delta lobe makes it part delta, part diffuse:
-    kernels/surface/bsdf.h plastic_lobe."""
-    args = _args(b, obj, PLASTIC, textured=("diffuse_reflectance", "specular_reflectance"))
-    refl, tex = _color(args, "diffuse_reflectance")
-    if tex is None and np.any(refl > 1):
-        warn(f"diffuse reflectance {fmt(refl)} exceeds 1 (the surface creates energy)",
-             obj.file, args.where("diffuse_reflectance").line, stacklevel=2)
-    spec, spec_tex = _color(args, "specular_reflectance")
-    return _bsdf(args, "plastic", reflectance=refl, specular_reflectance=spec,
-                 textures={"reflectance": tex, "specular_reflectance": spec_tex},
-                 int_ior=args["int_ior"], ext_ior=args["ext_ior"],
-                 nonlinear=bool(args["nonlinear"]))
+    return _bsdf(args, "roughplastic", distribution=dist, alpha=alpha, sample_visible=visible,
+                 **_plastic_fields(args))
 
 
 ROUGHDIELECTRIC = dict(MICROFACET, int_ior=Ior("bk7"), ext_ior=Ior("air"),
