@@ -3,7 +3,8 @@
  * R owns every path that E, D and V do not: with v1 the first non-delta vertex from the eye and v2
  * the next non-delta vertex (or the light), R takes the path when
  *   (a) v2 is a surface vertex reached from v1 by a straight connection (null interfaces allowed),
- *   (b) v1 and v2 are separated by at least one delta event (mirror, dielectric), whatever v2 is
+ *   (b) v1 and v2 are separated by at least one delta event (mirror, dielectric, a smooth
+ *       plastic's coat: its lobe is chosen first at each of its vertices), whatever v2 is
  *       (a medium point: single scattering inside a refractive object; a surface; the light:
  *       caustics),
  * and leaves the others: v2 = the light joined straight (D's) and v2 = a medium point joined

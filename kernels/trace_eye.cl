@@ -1,8 +1,8 @@
 /* Stage: the eye pass (ALGORITHM.md Part A.1, Part B §3 "delta surfaces on the eye path").
  *
  * One work-item per pixel. A camera ray, jittered in the pixel (box filter) unless `centre`,
- * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces) to the
- * first non-delta surface hit x_s (with `centre`, the slicing pass of §6: to the first non-null
+ * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces, a
+ * smooth plastic's coat when its lobe choice takes it) to the first non-delta surface hit x_s (with `centre`, the slicing pass of §6: to the first non-null
  * surface). Inputs: scene, camera, seed/pass/sub (RNG key (seed, pass, pixel, STREAM_EYE, sub);
  * sub > 0: the direct layer's further samples of a pass, vrlcl/direct.py), max_seg.
  * Outputs: segs[pixel * max_seg + k], k < hits[pixel].nseg, the eye segments inside scattering
@@ -75,31 +75,28 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             le += beta * (float3)(em->radiance[0], em->radiance[1], em->radiance[2]);
         }
         /* smooth plastic: its lobe first; the specular one is a delta event of the chain */
-        if (!centre && b->type == BSDF_PLASTIC) {
-            float3 d_out, w;
-            int spec = plastic_lobe(b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, d,
-                                    rng_next(&rng), &d_out, &w);
-            beta *= w;
-            if (spec) {
-                medium = medium_after(sh, hit.n, d_out, medium);
-                o = offset_ray(x, hit.n, d_out);
-                d = d_out;
-                continue;
+        SurfColor c = surf_color(&s, b, hit.shape, hit.prim, x);
+        float3 d_coat, w_lobe;
+        int coat = !centre && b->type == BSDF_PLASTIC
+            && plastic_lobe(b, c, hit.n, d, rng_next(&rng), &d_coat, &w_lobe);
+        if (!centre && b->type == BSDF_PLASTIC) beta *= w_lobe;
+        if (coat) {
+            medium = medium_after(sh, hit.n, d_coat, medium);
+            o = offset_ray(x, hit.n, d_coat);
+            d = d_coat;
+        } else {
+            /* x_s: the first non-delta hit; the slicing pass (centre) stops at the first real,
+               non-null surface instead (§6), so pixels seen through glass are sliced where the
+               eye enters it, not by wherever the refracted ray ends up */
+            if (centre ? b->type != BSDF_NULL : !bsdf_is_delta(b->type)) {
+                eh.shape = hit.shape; eh.prim = hit.prim; eh.medium = medium;
+                eh.px = x.x; eh.py = x.y; eh.pz = x.z;
+                eh.nx = hit.n.x; eh.ny = hit.n.y; eh.nz = hit.n.z;
+                eh.wox = -d.x; eh.woy = -d.y; eh.woz = -d.z;
+                break;
             }
+            if (!surface_continue(sh, b, c, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
         }
-        /* x_s: the first non-delta hit; the slicing pass (centre) stops at the first real,
-           non-null surface instead (§6), so pixels seen through glass are sliced where the
-           eye enters it, not by wherever the refracted ray ends up */
-        if (centre ? b->type != BSDF_NULL : !bsdf_is_delta(b->type)) {
-            eh.shape = hit.shape; eh.prim = hit.prim; eh.medium = medium;
-            eh.px = x.x; eh.py = x.y; eh.pz = x.z;
-            eh.nx = hit.n.x; eh.ny = hit.n.y; eh.nz = hit.n.z;
-            eh.wox = -d.x; eh.woy = -d.y; eh.woz = -d.z;
-            break;
-        }
-        if (!surface_continue(sh, b, surf_color(&s, b, hit.shape, hit.prim, x), hit.n, x, 1, &rng, &o,
-                              &d, &beta, &medium))
-            break;
         if (depth >= 8) {                                    /* Russian roulette on long chains */
             float q = max3(beta);
             q = q < 0.95f ? q : 0.95f;

@@ -94,3 +94,11 @@ def test_exposure_darkens_only_the_png(tmp_path):
         outs[ev] = (imread(out.with_suffix(".png"))[..., :3].mean(), read_exr(out)["beauty"])
     assert outs["-3"][0] < 0.6 * outs["0"][0]
     np.testing.assert_array_equal(outs["-3"][1], outs["0"][1])      # the EXR is not scaled
+
+
+def test_bench_transport_refuses_another_file_of_a_test_scenes_name(tmp_path):
+    other = tmp_path / "fog-ball.xml"
+    other.write_text('<scene version="3.0.0"/>')
+    p = vrlcl_cmd("bench", "transport", str(other))
+    assert p.returncode == 2 and "is not scenes/tests/fog-ball.xml" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr

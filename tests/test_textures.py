@@ -275,3 +275,54 @@ def test_bad_input_is_one_line_error(tmp_path, bsdf, match):
         load_body(tmp_path, f'<shape type="sphere">{bsdf}</shape>')
     assert match in e.value.message and "\n" not in e.value.message, e.value.message
     assert e.value.line is not None
+
+
+def test_analytic_shapes_made_in_python_get_their_uv_frame(dctx, tmp_path):
+    """A sphere, disk and cylinder built through the Python API (no to_object): the same uv as
+    the loader's shapes of the same geometry."""
+    import dataclasses
+    xml = ('<shape type="sphere"><point name="center" x="0.2" y="0" z="0"/><float name="radius" '
+           'value="0.7"/>{b}</shape>'
+           '<shape type="disk"><transform name="to_world"><scale x="0.5" y="0.3"/><translate '
+           'x="-1.5"/></transform>{b}</shape>'
+           '<shape type="cylinder"><point name="p0" x="1.5" y="-0.5" z="0"/><point name="p1" '
+           'x="1.5" y="0.5" z="0"/><float name="radius" value="0.2"/>{b}</shape>').format(b=_TEXTURED)
+    scene = load_body(tmp_path, xml)
+    api = dataclasses.replace(scene, shapes=[dataclasses.replace(s, to_object=None)
+                                             for s in scene.shapes])
+    rng = np.random.default_rng(3)
+    o = np.tile([0.0, 0.0, 4.0], (600, 1))
+    tgt = np.c_[rng.uniform(-2, 2, 600), rng.uniform(-0.8, 0.8, 600), np.zeros(600)]
+    d = (tgt - o) / np.linalg.norm(tgt - o, axis=1, keepdims=True)
+    a, b = TexKernels(dctx, scene).hits(o, d), TexKernels(dctx, api).hits(o, d)
+    assert (a[:, 0] > 0).sum() > 100
+    np.testing.assert_allclose(b, a, atol=2e-5)
+
+
+def test_huge_uv_stay_inside_the_texture(dctx, tmp_path):
+    """Texel indices come from uv folded into one period first: uv of 1e9 or ±inf neither
+    overflow nor read outside the texels; within float precision a period away is the same."""
+    img = np.random.default_rng(1).uniform(0.1, 0.9, (3, 5000, 3)).astype(np.float32)
+    write_exr(tmp_path / "wide.exr", {"beauty": img})
+    for wrap in ("repeat", "mirror", "clamp"):
+        scene = load_body(tmp_path, _diffuse(
+            f'<texture type="bitmap" name="reflectance"><string name="filename" value="wide.exr"/>'
+            f'<string name="wrap_mode" value="{wrap}"/></texture>'))
+        uv = np.array([[1e9, 0.5], [-1e9, 0.5], [np.inf, 0.5], [np.nan, 0.2], [0.3, 3e8],
+                       [0.3001, 0.5], [4.3001, 0.5]], np.float32)
+        got = TexKernels(dctx, scene).texture(uv)
+        assert np.all(np.isfinite(got)) and np.all(got >= 0.1 - 1e-6) and np.all(got <= 0.9 + 1e-6)
+        if wrap != "clamp":
+            np.testing.assert_allclose(got[6], got[5], atol=0.05)   # 4 periods on, 2e-7 · 5000
+
+
+def test_an_obj_with_faces_without_vt_loads_but_cannot_be_textured(tmp_path):
+    (tmp_path / "part.obj").write_text(OBJ.replace("f 1/5 3/3 4/4", "f 1 3 4"))
+    s = load_body(tmp_path, '<shape type="obj"><string name="filename" value="part.obj"/></shape>')
+    assert s.shapes[0].uv is None
+    flipped = load_body(tmp_path, '<shape type="obj"><string name="filename" value="part.obj"/>'
+                                  '<boolean name="flip_normals" value="true"/></shape>').shapes[0]
+    np.testing.assert_array_equal(flipped.uv[0], [[0, 0], [0, 1], [1, 0]])
+    with pytest.raises(VrlclError, match="faces without texture coordinates"):
+        load_body(tmp_path, f'<shape type="obj"><string name="filename" value="part.obj"/>'
+                            f'{_TEXTURED}</shape>')

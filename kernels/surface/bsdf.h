@@ -4,7 +4,9 @@
  * exterior side), the unit propagation direction d of the arriving ray.
  * Non-delta BSDFs (the ends x_s of eye chains, ALGORITHM.md A.1): diffuse, roughconductor,
  * roughplastic and roughdielectric (surface/microfacet.h), with bsdf_eval and bsdf_pdf beside
- * bsdf_sample. diffuse, conductor, roughconductor and roughplastic are one-sided (black from the
+ * bsdf_sample; and the smooth plastic, part delta: plastic_lobe chooses its lobe at a hit, its
+ * coat is a delta event, and bsdf_eval, bsdf_pdf and bsdf_sample are its diffuse lobe's.
+ * diffuse, conductor, roughconductor, plastic and roughplastic are one-sided (black from the
  * back) unless `twosided`; dielectric, roughdielectric, thindielectric and null are two-sided by
  * nature. Light tracing carries importance (no eta² radiance scaling); the eye pass carries
  * radiance (factor (eta_i/eta_t)² on refraction), as in Mitsuba 3, and so does bsdf_eval, which
@@ -52,7 +54,7 @@ inline float3 sample_cosine(float3 n, float u1, float u2)
 
 /* A BSDF's reflectance-like parameters at one surface point: kd its r, g, b (diffuse reflectance,
  * a conductor's specular_reflectance, a rough dielectric's specular_transmittance), ks its spec
- * (specular_reflectance of roughplastic and roughdielectric). Constant, or from the textures that
+ * (specular_reflectance of plastic, roughplastic and roughdielectric). Constant, or from the textures that
  * surface/texture.h surf_color looks up. */
 typedef struct { float3 kd; float3 ks; } SurfColor;
 
@@ -164,7 +166,7 @@ ALWAYS_INLINE float3 rough_dielectric(__global const Bsdf* b, SurfColor c, float
 
 /* The value f (without cosine) of a non-delta BSDF for light arriving from direction wi
  * (pointing away from the surface, towards the light) and leaving towards wo (pointing to the
- * viewer); 0 for the delta BSDFs. */
+ * viewer); 0 for the delta BSDFs; the smooth plastic's diffuse lobe alone. */
 ALWAYS_INLINE float3 bsdf_eval(__global const Bsdf* b, SurfColor c, float3 n, float3 wi, float3 wo)
 {
     if (b->type == BSDF_ROUGHDIELECTRIC) { float p; return rough_dielectric(b, c, n, wi, wo, &p); }

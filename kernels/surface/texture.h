@@ -77,13 +77,25 @@ inline float3 texel(const Scene* s, __global const Texture* t, int i, int j)
                                                   + tex_wrap(i, t->width, t->wrap)));
 }
 
-/* The texture `tex` at texture coordinates uv (before its to_uv). Coordinates are clamped to
- * ±1e6 so that the integer texel indices cannot overflow. */
+/* uv folded into one period of the wrap mode before it becomes texel indices, so that they
+ * stay small at any uv: [0, 1) for repeat, [0, 2) for mirror (its period), [−1, 2] for clamp
+ * (the same texels). Non-finite uv read as 0. */
+inline float tex_fold(float u, int mode)
+{
+    if (!isfinite(u)) return 0.0f;
+    if (mode == WRAP_CLAMP) return clamp(u, -1.0f, 2.0f);
+    float p = mode == WRAP_MIRROR ? 2.0f : 1.0f;
+    return u - p * floor(u / p);
+}
+
+/* The texture `tex` at texture coordinates uv (before its to_uv). */
 inline float3 texture_eval(const Scene* s, int tex, float2 uv)
 {
     __global const Texture* t = &s->textures[tex];
-    float u = clamp(t->to_uv[0] * uv.x + t->to_uv[1] * uv.y + t->to_uv[2], -1e6f, 1e6f);
-    float v = clamp(t->to_uv[3] * uv.x + t->to_uv[4] * uv.y + t->to_uv[5], -1e6f, 1e6f);
+    float u = t->to_uv[0] * uv.x + t->to_uv[1] * uv.y + t->to_uv[2];
+    float v = t->to_uv[3] * uv.x + t->to_uv[4] * uv.y + t->to_uv[5];
+    u = tex_fold(u, t->kind == TEX_CHECKERBOARD ? WRAP_REPEAT : t->wrap);
+    v = tex_fold(v, t->kind == TEX_CHECKERBOARD ? WRAP_REPEAT : t->wrap);
     if (t->kind == TEX_CHECKERBOARD) {
         int a = u - floor(u) > 0.5f, b = v - floor(v) > 0.5f;
         return a == b ? vload3(0, t->c0) : vload3(0, t->c1);

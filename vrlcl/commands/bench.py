@@ -375,6 +375,10 @@ def _cmd_transport(args):
     if bad:
         raise VrlclError(f"bench transport: no test scene with a Mitsuba reference named "
                          f"'{bad[0]}' (known: {', '.join(known)})")
+    for arg, n in zip(args.scenes, names):      # a path must be the test scene itself
+        if os.path.exists(arg) and not os.path.samefile(arg, transport.SCENE_DIR / f"{n}.xml"):
+            raise VrlclError(f"bench transport: '{arg}' is not scenes/tests/{n}.xml; it compares "
+                             "only the test scenes, against their stored Mitsuba references")
     res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats,
                               direct_samples=args.direct_samples)
     print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "

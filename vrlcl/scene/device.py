@@ -41,6 +41,7 @@ from . import model
 from .convex import clear_media
 from .envmap import tables as envmap_tables
 from .plastic_tables import fresnel_diffuse_reflectance, rough_plastic_tables
+from .shapes import object_frame
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
@@ -230,8 +231,8 @@ class DeviceScene:
             tri_uv[ti >= 0] = self.triangle_uv[ti[ti >= 0]]
         shape_uv = np.zeros((len(self.scene.shapes), 3, 4), np.float32)
         for i, sh in enumerate(self.scene.shapes):
-            if sh.to_object is not None:
-                shape_uv[i] = sh.to_object
+            if sh.kind != "mesh":
+                shape_uv[i] = sh.to_object if sh.to_object is not None else object_frame(sh)
         return tri_uv, shape_uv
 
     def _bsdf_table(self):

@@ -46,6 +46,27 @@ def to_object(m):
     return np.linalg.inv(np.asarray(m, np.float64))[:3].copy()
 
 
+def object_frame(shape):
+    """A sphere's, disk's or cylinder's world → object map for its uv (model.Shape.to_object),
+    from its own fields, for shapes made without one (through the Python API): a sphere's
+    object space is then unrotated, as Mitsuba's from ``center`` and ``radius``."""
+    m = np.eye(4)
+    if shape.kind == "sphere":
+        r = abs(float(shape.radius))
+        m[:3, :3] *= r
+        m[:3, 3] = shape.center
+    elif shape.kind == "disk":
+        m[:3, 0], m[:3, 1] = shape.axes
+        m[:3, 2], m[:3, 3] = shape.normal, shape.center
+    elif shape.kind == "cylinder":
+        a, e1, e2 = np.asarray(shape.axes, np.float64)
+        r = abs(float(shape.radius))
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = r * e1, r * e2, shape.length * a, shape.center
+    else:
+        raise ValueError(f"no object frame for a {shape.kind}")
+    return to_object(m)
+
+
 def face_normals(vertices, faces):
     """Unnormalised geometric normals cross(p1-p0, p2-p0), (m,3)."""
     p0, p1, p2 = (vertices[faces[:, k]] for k in range(3))
@@ -61,11 +82,15 @@ def place_mesh(vertices, faces, to_world, flip_normals=False):
     return v, f
 
 
+MISSING = -(1 << 40)        # a face corner without a vt index
+
+
 def read_obj_uv(path, shown, file=None, line=None):
     """(vertices (n, 3), faces (m, 3), corner uv (m, 3, 2)) of an OBJ file whose faces give
     texture coordinates (``f v/vt ...``), polygons split into fans in file order as Mitsuba 3
     does; None when it has no ``vt`` (trimesh then reads it). The uv are as stored (v not
-    flipped)."""
+    flipped); NaN at corners whose face names no vt (the shape plugin refuses them under a
+    texture and drops the uv otherwise)."""
     with open(path, "rb") as f:
         text = f.read().decode("utf-8", "replace")
     if "\nvt " not in text and not text.startswith("vt "):
@@ -85,7 +110,7 @@ def read_obj_uv(path, shown, file=None, line=None):
                 pi = [int(c[0]) for c in idx]
                 ti = [int(c[1]) if len(c) > 1 and c[1] else 0 for c in idx]
                 pi = [i - 1 if i > 0 else len(v) + i for i in pi]
-                ti = [i - 1 if i > 0 else (len(vt) + i if i < 0 else -1) for i in ti]
+                ti = [i - 1 if i > 0 else (len(vt) + i if i < 0 else MISSING) for i in ti]
                 for k in range(1, len(pi) - 1):
                     faces.append([pi[0], pi[k], pi[k + 1]])
                     fuv.append([ti[0], ti[k], ti[k + 1]])
@@ -94,11 +119,11 @@ def read_obj_uv(path, shown, file=None, line=None):
                              file, line) from None
     vt = np.array(vt, np.float64).reshape(-1, 2)
     fuv = np.array(fuv, np.int64).reshape(-1, 3)
-    if len(fuv) and (fuv.max() >= len(vt) or fuv.min() < 0):
-        raise VrlclError(f"obj mesh '{shown}' has faces without texture coordinates or with "
-                         "vt indices out of range", file, line)
-    return (np.array(v, np.float64).reshape(-1, 3), np.array(faces, np.int64).reshape(-1, 3),
-            vt[fuv])
+    given = fuv != MISSING
+    if np.any(fuv[given] >= len(vt)) or np.any(fuv[given] < 0):
+        raise VrlclError(f"obj mesh '{shown}' has vt indices out of range", file, line)
+    uv = np.where(given[..., None], vt[np.where(given, fuv, 0)] if len(vt) else 0.0, np.nan)
+    return np.array(v, np.float64).reshape(-1, 3), np.array(faces, np.int64).reshape(-1, 3), uv
 
 
 def load_mesh_file(path, kind, file=None, line=None, display=None, index=0):
@@ -140,9 +165,9 @@ def load_mesh_file(path, kind, file=None, line=None, display=None, index=0):
         raise VrlclError(f"{kind} mesh '{shown}' has face indices out of range", file, line)
     if not np.all(np.isfinite(vertices)):
         raise VrlclError(f"{kind} mesh '{shown}' has NaN or infinite vertex positions", file, line)
-    if uv is not None and not np.all(np.isfinite(uv)):
-        raise VrlclError(f"{kind} mesh '{shown}' has NaN or infinite texture coordinates", file,
-                         line)
+    if uv is not None and np.any(np.isinf(np.asarray(uv, np.float32))):
+        raise VrlclError(f"{kind} mesh '{shown}' has infinite texture coordinates (or beyond "
+                         "float32)", file, line)
     return vertices, faces, uv
 
 

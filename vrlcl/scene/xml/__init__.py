@@ -41,8 +41,10 @@ emitter    area (nested in a shape), point, spot (intensity, cutoff_angle, beam_
            one environment per scene
 texture    bitmap (filename: OpenEXR, or sRGB PNG, JPEG, BMP, TGA unless raw; filter_type,
            wrap_mode, to_uv; accel and format read and ignored), checkerboard (color0, color1,
-           to_uv): for a bsdf's reflectance, diffuse_reflectance, specular_reflectance or
-           specular_transmittance, nested or referenced
+           to_uv): for diffuse's reflectance, conductor's and roughconductor's
+           specular_reflectance, plastic's and roughplastic's diffuse_reflectance and
+           specular_reflectance, roughdielectric's specular_reflectance and
+           specular_transmittance; nested or referenced
 medium     homogeneous; phase isotropic, hg
 sensor     perspective, with hdrfilm; the samplers and rfilters are read and ignored (vrlcl
            samples each pixel with a box filter: use rfilter box to compare with Mitsuba)

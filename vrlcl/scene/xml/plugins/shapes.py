@@ -63,6 +63,13 @@ def _shape(b, obj, args, geometry):
                   args.where("to_world"))
     if bsdf is None:
         bsdf = b.default_emitter_bsdf if emitter is not None else b.default_bsdf
+    if geom.get("uv") is not None and np.isnan(geom["uv"]).any():
+        if bsdf.textures:       # an OBJ whose faces name no vt: their uv are undefined
+            raise err(f"{obj.desc}'s mesh has faces without texture coordinates, which its "
+                      "bsdf's texture would need", obj)
+        # Mitsuba's default (b1, b2) instead, permuted as _mesh permutes flipped faces
+        geom["uv"] = (np.broadcast_to(shp.BARYCENTRIC_UV[[0, 2, 1]], (len(geom["faces"]), 3, 2))
+                      .copy() if args["flip_normals"] else None)
     return model.Shape(bsdf=bsdf, emitter=emitter, id=obj.id, source=obj.source, **media,
                        **geom)
 
