@@ -118,6 +118,7 @@ class DeviceScene:
     def _flatten_geometry(self):
         tris, tuv, tshape, tface, sph, sshape, quadrics, qshape = [], [], [], [], [], [], [], []
         self.sphere_of_shape, self.quadric_of_shape = {}, {}
+        need_uv = any(b.textures for b in self.scene.bsdfs)     # else no table of corner uv
         for si, sh in enumerate(self.scene.shapes):
             if sh.kind == "mesh":
                 if sh.faces is None or len(sh.faces) == 0:
@@ -126,7 +127,9 @@ class DeviceScene:
                 if sh.flip_normals:
                     f = f[:, [0, 2, 1]]
                 tris.append(np.asarray(sh.vertices, dtype=np.float64)[f])
-                if sh.uv is not None:
+                if not need_uv:
+                    pass
+                elif sh.uv is not None:
                     uv = np.asarray(sh.uv, dtype=np.float64)
                     tuv.append(uv[:, [0, 2, 1]] if sh.flip_normals else uv)
                 else:                                   # Mitsuba: uv = (b1, b2)
