@@ -20,8 +20,9 @@
  *   float3 nee_surface(s, shape, col, x, n, wo, medium, mis, rng)
  *       f_s(wi, wo) · |n·wi| · le_g · T_shadow at a non-delta surface point x (its BSDF's
  *       parameters col there, surface/texture.h surf_color; geometric normal n, wo towards the
- *       viewer, `medium` the medium the path arrived in; a smooth plastic's diffuse lobe). The shadow ray starts at x offset to the side of wi, in the medium on that
- *       side (bsdf.h medium_after, Mitsuba's rule). Returns 0 for delta BSDFs (they cannot do
+ *       viewer, `medium` the medium the path arrived in; a smooth plastic's diffuse lobe). The
+ *       shadow ray starts at x offset to the side of wi, in the medium on that side (bsdf.h
+ *       medium_after, Mitsuba's rule). Returns 0 for delta BSDFs (they cannot do
  *       NEE).
  *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above.
  *   A direction that leaves the scene sees the environment (lights/emitters.h

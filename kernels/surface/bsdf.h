@@ -54,8 +54,8 @@ inline float3 sample_cosine(float3 n, float u1, float u2)
 
 /* A BSDF's reflectance-like parameters at one surface point: kd its r, g, b (diffuse reflectance,
  * a conductor's specular_reflectance, a rough dielectric's specular_transmittance), ks its spec
- * (specular_reflectance of plastic, roughplastic and roughdielectric). Constant, or from the textures that
- * surface/texture.h surf_color looks up. */
+ * (specular_reflectance of plastic, roughplastic and roughdielectric). Constant, or from the
+ * textures that surface/texture.h surf_color looks up. */
 typedef struct { float3 kd; float3 ks; } SurfColor;
 
 /* The constant parameters, textures' means in place of the textures. */
