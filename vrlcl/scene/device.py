@@ -41,7 +41,7 @@ from . import model
 from .convex import clear_media
 from .envmap import tables as envmap_tables
 from .plastic_tables import fresnel_diffuse_reflectance, rough_plastic_tables
-from .shapes import object_frame
+from .shapes import corner_uv, object_frame
 
 E = dtypes.ENUMS
 BSDF_TYPES = {"diffuse": E["BSDF_DIFFUSE"], "conductor": E["BSDF_CONDUCTOR"],
@@ -127,15 +127,8 @@ class DeviceScene:
                 if sh.flip_normals:
                     f = f[:, [0, 2, 1]]
                 tris.append(np.asarray(sh.vertices, dtype=np.float64)[f])
-                if not need_uv:
-                    pass
-                elif sh.uv is not None:
-                    uv = np.asarray(sh.uv, dtype=np.float64)
-                    tuv.append(uv[:, [0, 2, 1]] if sh.flip_normals else uv)
-                else:                                   # Mitsuba: uv = (b1, b2)
-                    corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-                    tuv.append(np.broadcast_to(corners[[0, 2, 1]] if sh.flip_normals else corners,
-                                               (len(f), 3, 2)))
+                if need_uv:
+                    tuv.append(corner_uv(sh.uv, len(f), sh.flip_normals))
                 tshape.append(np.full(len(f), si, dtype=np.int32))
                 tface.append(np.arange(len(f), dtype=np.int32))
             elif sh.kind == "sphere":

@@ -59,9 +59,8 @@ class Texture:
     def sampling_mean(self):
         """Mitsuba 3's ``mean()``, which its sampling weights use: a bitmap's mean luminance,
         a checkerboard's mean over the channels of its two colours (as a constant's)."""
-        if self.kind == "checkerboard":
-            return float(np.mean(self.mean()))
-        return float(np.asarray(self.image, np.float64).reshape(-1, 3).mean(0) @ LUMINANCE)
+        m = self.mean()
+        return float(np.mean(m)) if self.kind == "checkerboard" else float(m @ LUMINANCE)
 
 
 @dataclass(eq=False)
@@ -136,9 +135,9 @@ class Shape:
     "cylinder"``: the tube of ``radius`` around center + z·axes[0], z ∈ [0, length], axes the
     orthonormal (axis, e1, e2); normals outwards unless ``flip_normals``).
     Texture coordinates: a mesh's ``uv`` (m, 3, 2), per corner of each face (None: Mitsuba's
-    default, the barycentric coordinates (b1, b2) of each face); the analytic shapes' ``to_object`` (3, 4),
-    the affine map from world space to the object space of their Mitsuba uv (kernels/surface/
-    texture.h surface_uv)."""
+    default, the barycentric coordinates (b1, b2) of each face); the analytic shapes'
+    ``to_object`` (3, 4), the affine map from world space to the object space of their Mitsuba
+    uv (kernels/surface/texture.h surface_uv)."""
     kind: str
     bsdf: Bsdf
     vertices: Optional[np.ndarray] = None

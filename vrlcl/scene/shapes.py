@@ -41,6 +41,15 @@ CUBE_FACES = np.array([[4 * q + a, 4 * q + b, 4 * q + c] for q in range(6)
 CUBE_UV = np.tile(np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]), (6, 1))[CUBE_FACES]
 
 
+def corner_uv(uv, num_faces, flipped):
+    """A mesh's uv per face corner, (m, 3, 2) float64: ``uv`` as given, or Mitsuba's default
+    (b1, b2) where it is None, with corners 1 and 2 swapped where the faces' winding was
+    reversed (``flipped``: flip_normals), so that each corner keeps its uv."""
+    uv = np.broadcast_to(BARYCENTRIC_UV, (num_faces, 3, 2)) if uv is None else uv
+    uv = np.asarray(uv, np.float64)
+    return np.ascontiguousarray(uv[:, [0, 2, 1]]) if flipped else uv
+
+
 def to_object(m):
     """The (3, 4) affine inverse of the 4×4 object-to-world ``m`` (world → object)."""
     return np.linalg.inv(np.asarray(m, np.float64))[:3].copy()

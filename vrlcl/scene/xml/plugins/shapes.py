@@ -68,8 +68,8 @@ def _shape(b, obj, args, geometry):
             raise err(f"{obj.desc}'s mesh has faces without texture coordinates, which its "
                       "bsdf's texture would need", obj)
         # Mitsuba's default (b1, b2) instead, permuted as _mesh permutes flipped faces
-        geom["uv"] = (np.broadcast_to(shp.BARYCENTRIC_UV[[0, 2, 1]], (len(geom["faces"]), 3, 2))
-                      .copy() if args["flip_normals"] else None)
+        geom["uv"] = (shp.corner_uv(None, len(geom["faces"]), True) if args["flip_normals"]
+                      else None)
     return model.Shape(bsdf=bsdf, emitter=emitter, id=obj.id, source=obj.source, **media,
                        **geom)
 
@@ -82,11 +82,8 @@ def _mesh(vertices, faces, to_world, flip, uv=None):
     """World-space mesh fields; ``uv`` (m, 3, 2) per face corner, permuted with the faces where
     flip reverses their winding, and the default (b1, b2) made explicit then."""
     v, f = shp.place_mesh(vertices, faces, to_world, flip)
-    if flip:
-        if uv is None:
-            uv = np.broadcast_to(shp.BARYCENTRIC_UV, (len(f), 3, 2))
-        uv = np.ascontiguousarray(np.asarray(uv)[:, [0, 2, 1]])
-    return dict(kind="mesh", vertices=v, faces=f, uv=uv)
+    return dict(kind="mesh", vertices=v, faces=f,
+                uv=shp.corner_uv(uv, len(f), True) if flip else uv)
 
 
 def _mesh_file(b, obj, args, to_world, flip):
