@@ -45,16 +45,29 @@ def client():
 
 
 def test_cluster_render_is_the_single_process_render(client):
-    one = _single(6, seed=5)
+    one = _single(16, seed=5)
     r = vrlcl.Renderer(_scene(), seed=5)
-    r.run(passes=6, progress=False, client=client)
-    assert r.film.passes == 6
+    r.run(passes=16, progress=False, client=client)
+    assert r.film.passes == 16
     assert _max_rel(one, r) <= 1e-5
     side = r.sidecar()
-    assert side["passes_per_worker"] and sum(side["passes_per_worker"].values()) == 6
+    # a 24² pass is far shorter than a task's second: after the first passes, tasks of several
+    assert side["cluster_tasks"] < 16
+    assert side["passes_per_worker"] and sum(side["passes_per_worker"].values()) == 16
     assert side["workers"] == len(side["passes_per_worker"])
     assert {p["worker"] for p in side["per_pass"]} <= set(side["passes_per_worker"])
     assert side["seconds"]["cluster"]["merge"] >= 0
+
+
+def test_passes_per_task():
+    assert workers.passes_per_task(None) == 1                  # nothing measured yet
+    assert workers.passes_per_task(0.25) == 4                  # about TASK_SECONDS of passes
+    assert workers.passes_per_task(3.0) == 1
+    assert workers.passes_per_task(1e-6) == workers.MAX_PASSES_PER_TASK
+    assert workers.passes_per_task(0.1, remaining=12, window=3) == 4   # the window stays even
+    assert workers.passes_per_task(0.1, remaining=2, window=3) == 1
+    assert workers.passes_per_task(0.1, seconds_left=0.35) == 3        # no task past the limit
+    assert workers.passes_per_task(0.1, seconds_left=0.01) == 1
 
 
 def test_time_limit_holds_across_the_cluster(client):

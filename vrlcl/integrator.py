@@ -223,6 +223,7 @@ class Renderer:
         self.worker_passes = {}     # passes rendered per worker ("this process" when local)
         self.worker_setup = {}      # seconds each worker took to make its renderer (workers.py)
         self.cluster_seconds = {}   # this process' share of a cluster render: scatter, merge
+        self.cluster_tasks = 0      # Dask tasks those passes came in (workers.py)
         # N_p fixed for the render from a pilot pass (A.5), unless a plan brings it (workers.py)
         t0 = time.perf_counter()
         if plan is not None:
@@ -658,6 +659,7 @@ class Renderer:
             "passes": self.film.passes,
             "workers": len(t["worker_passes"]),           # processes that rendered passes
             "passes_per_worker": t["worker_passes"],
+            "cluster_tasks": self.cluster_tasks,          # Dask tasks of this run's passes
             "light_paths_per_pass": self.num_paths,
             "vrls_total": t["vrls"],
             "pair_evaluations": {"preprocessing": t["n_prep"], "rendering": t["n_rend"],

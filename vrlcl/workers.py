@@ -14,34 +14,43 @@ renderer in this process does the one-time setup (the pilots), and then hands pa
 Dask tasks. Each worker process keeps a :class:`~vrlcl.integrator.Renderer` of its own (its
 OpenCL context, kernels built through its own kernel cache, the scene on its device), made on
 its first pass from a :class:`RenderJob`: the loaded scene model (triangles, materials, camera),
-the settings and the plan, scattered once to every worker. A task renders pass k with
-:meth:`Renderer.render_images` and returns its layer images; this process adds them to the film
-in pass order, so N workers give the image of one process (the same float64 sums in the same
-order, on the same kind of device). With ``auto`` sample counts the counts are chosen when a
-pass is handed out, from the passes merged by then, so they may differ from one process'
-(each pass stays unbiased).
+the settings and the plan, scattered once to every worker. A task renders passes k, k + 1, ...
+with :meth:`Renderer.render_images` and returns their layer images; this process adds them to
+the film in pass order, so N workers give the image of one process (the same float64 sums in the
+same order, on the same kind of device). A task holds about TASK_SECONDS of passes
+(:func:`passes_per_task`, from the passes' times measured by then; the first tasks hold one):
+Dask costs milliseconds of CPU per task on the client and the worker, which on a machine whose
+OpenCL device is its own CPU come out of the passes. With ``auto`` sample counts the counts
+are chosen when a task is handed out, from the passes merged by then, so they may differ from
+one process' (each pass stays unbiased).
 
 * ``passes`` and ``seconds`` hold for the whole cluster: passes are handed out while fewer than
   ``passes`` are out and the time is not up; those already out are then waited for, as one
-  process finishes its pass. At most T + max(1, T // 2) passes (T: the workers' threads) are
-  out or waiting to be merged at once.
-* A worker that dies costs its pass, not the render: the scheduler gives the pass to another
-  worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), or, where the
-  scheduler lost the scattered scene with the worker and cancels the pass, it is shipped again
-  and the pass handed out again. A pass rendered twice is the same pass, so the image stays
-  unbiased and unchanged.
-* Ctrl-C cancels the passes that are out and keeps every finished pass up to the first missing
+  process finishes its pass. At most T + max(1, T // 2) tasks (T: the workers' threads) are
+  out at once; near the end of ``passes`` or ``seconds`` they hold fewer passes.
+* A worker that dies costs its task's passes, not the render: the scheduler gives the task to
+  another worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default), or, where
+  the scheduler lost the scattered scene with the worker and cancels the task, it is shipped
+  again and the task handed out again. A pass rendered twice is the same pass, so the image
+  stays unbiased and unchanged.
+* Ctrl-C cancels the tasks that are out and keeps every finished pass up to the first missing
   one; ``--resume`` then continues on any number of workers.
-* Direct and residual sample counts (``auto`` included) are chosen here when a pass is handed
+* Direct and residual sample counts (``auto`` included) are chosen here when a task is handed
   out, from the passes recorded so far.
 
 What a cluster needs: the same vrlcl version (and its dependencies) in every worker's Python,
-an OpenCL device per worker (PoCL comes with vrlcl). Start the workers with Dask's profiler off
-(``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``; the local cluster does this itself): it
-samples the worker threads every 10 ms, in time taken from the passes. A fresh machine
-compiles the kernels once (about 50 s on 2 cores with PoCL's and vrlcl's caches empty). The scene does not need a shared folder:
-it travels as its loaded model. Only ``vrlcl reference --workers`` (Mitsuba) needs the scene
-file at the same path on every worker, since Mitsuba reads it there.
+an OpenCL device per worker (PoCL comes with vrlcl). Start the scheduler and workers with the
+settings of LOCAL_CLUSTER_CONFIG, as the local cluster does:
+
+    DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False
+    DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s
+    DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL=5s
+
+The profiler samples the worker threads every 10 ms, and the tick and monitors wake every
+process many times a second, in time taken from the passes. A fresh machine compiles the
+kernels once (about 50 s on 2 cores with PoCL's and vrlcl's caches empty). The scene does not
+need a shared folder: it travels as its loaded model. Only ``vrlcl reference --workers``
+(Mitsuba) needs the scene file at the same path on every worker, since Mitsuba reads it there.
 
 ``--device`` per worker: ``gpu`` gives worker i the (i mod n)-th GPU, ``0,2,3`` the (i mod 3)-th
 entry; the index i is the number at the end of the worker's name (LocalCluster names its workers
@@ -57,12 +66,32 @@ import uuid
 from collections import OrderedDict
 from concurrent.futures import CancelledError
 
+import numpy as np
+
 from .errors import VrlclError
 
 log = logging.getLogger("vrlcl")
 
 __all__ = ["connect", "client_from_args", "RenderJob", "run_on_cluster", "render_pass_task",
            "worker_name", "this_worker_device"]
+
+
+# Dask settings of the local cluster (BENCHMARKS.md, "Passes on Dask workers"). On a 2-core
+# machine whose OpenCL device is those same cores, every millisecond Dask spends is taken from
+# the passes:
+# * the statistical profiler samples every worker thread's stack every 10 ms;
+# * the event-loop tick (every 20 ms) and the system and memory monitors (every 0.5 s) of the
+#   scheduler, the nannies and the client cost this process 40 ms of CPU a second while idle,
+#   6 ms at these intervals;
+# * the scheduler sends a worker its next task while it renders one (no queuing on the
+#   scheduler, which cost a round trip per task).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "5s",
+    "distributed.scheduler.worker-saturation": "inf",
+}
 
 
 @contextlib.contextmanager
@@ -86,13 +115,7 @@ def connect(workers=None, scheduler=None, quiet=True):
         if n < 1:
             raise VrlclError("--workers must be at least 1")
         import dask
-        # Dask's statistical profiler samples every worker thread's stack every 10 ms, taking
-        # time from the pass' host work in the task thread (BENCHMARKS.md)
-        # and the scheduler sends a worker its next pass while it renders one (no queuing on
-        # the scheduler, which cost a round trip per pass)
-        with dask.config.set({"distributed.worker.profile.enabled": False,
-                              "distributed.scheduler.worker-saturation": "inf"}), \
-                _sigint_ignored():
+        with dask.config.set(LOCAL_CLUSTER_CONFIG), _sigint_ignored():
             # the worker processes start with Ctrl-C ignored (inherited): a terminal's Ctrl-C
             # reaches the whole process group, and only this process should stop
             cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1,
@@ -210,17 +233,40 @@ def _renderer_for(job):
 
 
 def render_pass_task(job, k, counts):
-    """A Dask task: render pass ``k`` of ``job`` with ``counts`` direct/residual samples on this
-    worker. Returns a dict: pass, images, nonfinite, stats (PassStats), counters (what the pass
-    added to the renderer's NaN/dropped-segment counts), worker, setup (seconds to make the
-    worker's renderer, on its first pass only)."""
+    """A Dask task: render passes ``k, k + 1, ...`` of ``job`` on this worker, one per entry of
+    ``counts`` (each pass' direct/residual samples). Returns a list with a dict per pass: pass,
+    images, nonfinite, stats (PassStats), counters (what the pass added to the renderer's
+    NaN/dropped-segment counts), worker, setup (seconds to make the worker's renderer, on its
+    first pass only)."""
     r, setup = _renderer_for(job)
-    before = r.counters()
-    images, nonfinite, st = r.render_images(k, counts)
-    after = r.counters()
-    return {"pass": k, "images": images, "nonfinite": nonfinite, "stats": st,
-            "counters": {n: after[n] - before[n] for n in after}, "worker": worker_name(),
-            "setup": setup}
+    out = []
+    for i, c in enumerate(counts):
+        before = r.counters()
+        images, nonfinite, st = r.render_images(k + i, c)
+        after = r.counters()
+        out.append({"pass": k + i, "images": images, "nonfinite": nonfinite, "stats": st,
+                    "counters": {n: after[n] - before[n] for n in after},
+                    "worker": worker_name(), "setup": setup if i == 0 else None})
+    return out
+
+
+TASK_SECONDS = 1.0      # a task renders about this long: Dask's ~20 ms per task is then ~2 %
+MAX_PASSES_PER_TASK = 64
+
+
+def passes_per_task(pass_seconds, remaining=None, seconds_left=None, window=1):
+    """How many consecutive passes the next task renders: about TASK_SECONDS of passes, given a
+    pass' measured seconds on a worker (None before one is measured: 1). Fewer where
+    ``remaining`` passes would otherwise leave the ``window`` of tasks unequal at the end, or
+    where a task would run past ``seconds_left`` of the time limit."""
+    if not pass_seconds or pass_seconds <= 0:
+        return 1
+    m = int(TASK_SECONDS / pass_seconds)
+    if remaining is not None:
+        m = min(m, remaining // max(1, window))
+    if seconds_left is not None:
+        m = min(m, int(seconds_left / pass_seconds))
+    return max(1, min(m, MAX_PASSES_PER_TASK))
 
 
 def _shipped_job(renderer, client, device, again=False):
@@ -258,36 +304,41 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
         raise VrlclError("the Dask cluster has no workers (start some with `dask worker "
                          "ADDRESS`)")
     job, job_future = _shipped_job(renderer, client, device)
-    window = threads + max(1, threads // 2)
+    window = threads + max(1, threads // 2)  # tasks out at once: each thread has the next queued
     start, end = renderer.film.passes, (None if passes is None else renderer.film.passes + passes)
-    out, done = {}, {}                       # pass -> future handed out / result not yet merged
+    out, done = {}, {}              # first pass -> (future, passes) handed out; pass -> result
     pending = distributed.as_completed()
     t0 = time.perf_counter()
     bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
                    enable=None if progress is None else bool(progress))
     nxt = start
-    counts_of, tries, shipped_with = {}, {}, {}
+    counts_of, tries, shipped_with, walls = {}, {}, {}, []
     run_id = uuid.uuid4().hex[:8]            # task keys never repeat across runs
 
-    def submit(k):
+    def submit(k, m):
         tries[k] = tries.get(k, 0) + 1
         f = client.submit(render_pass_task, job_future, k, counts_of[k], pure=False,
-                          key=f"vrlcl-pass-{k}-{tries[k]}-{run_id}-{job.key}")
-        out[k] = f
+                          key=f"vrlcl-pass-{k}-{tries[k]}-{m}-{run_id}-{job.key}")
+        out[k] = (f, m)
         shipped_with[k] = job_future
         pending.add(f)
 
     def hand_out():
         nonlocal nxt
-        while (len(out) + len(done) < window and (end is None or nxt < end)
+        while (len(out) < window and (end is None or nxt < end)
                and (seconds is None or time.perf_counter() - t0 < seconds)):
-            counts_of[nxt] = renderer.allocator.counts(nxt)
-            submit(nxt)
-            nxt += 1
+            pass_s = float(np.median(walls)) if walls else None
+            m = passes_per_task(pass_s, None if end is None else end - nxt,
+                                None if seconds is None else seconds - (time.perf_counter() - t0),
+                                window)
+            counts_of[nxt] = [renderer.allocator.counts(nxt + i) for i in range(m)]
+            submit(nxt, m)
+            nxt += m
 
     def merge(res, call=True):
         t = time.perf_counter()
         renderer.add_counters(res["counters"])
+        walls.append(res["stats"].wall)      # the worker's own pass time, before the film
         st = renderer.add_pass(res["images"], res["nonfinite"], res["stats"], worker=res["worker"])
         if res["setup"] is not None:
             renderer.worker_setup[res["worker"]] = res["setup"]
@@ -301,29 +352,33 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
         while renderer.film.passes in done:
             merge(done.pop(renderer.film.passes))
 
+    def finished(k, results):
+        del out[k]
+        renderer.cluster_tasks += 1
+        done.update((res["pass"], res) for res in results)
+
     try:
         with bar:
             hand_out()
             while out:
                 f = next(pending)
-                k = next(p for p, g in out.items() if g is f)
+                k = next(p for p, (g, _) in out.items() if g is f)
                 try:
-                    res = f.result()
+                    results = f.result()
                 except distributed.KilledWorker:
                     raise VrlclError(f"pass {k}: the workers that took it died "
                                      "(distributed.scheduler.allowed-failures times)") from None
                 except CancelledError:
                     # not by us: the scheduler lost the job's copies with dying workers; ship
-                    # it again and render the pass again (the same pass: same seed and index)
+                    # it again and render the passes again (the same passes: same seed, index)
                     if tries[k] >= MAX_TRIES:
                         raise VrlclError(f"pass {k}: lost {MAX_TRIES} times with its workers")
-                    if shipped_with[k] is job_future:    # once per loss, not once per pass
+                    if shipped_with[k] is job_future:    # once per loss, not once per task
                         log.info("pass %d was lost with a worker; shipping the scene again", k)
                         job, job_future = _shipped_job(renderer, client, device, again=True)
-                    submit(k)
+                    submit(k, out[k][1])
                     continue
-                del out[k]
-                done[k] = res
+                finished(k, results)
                 merge_ready()
                 hand_out()
     except BaseException:                    # Ctrl-C or a failed pass: keep what is finished
@@ -332,15 +387,15 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
                 k = renderer.film.passes
                 if k in done:
                     merge(done.pop(k), call=False)
-                elif k in out and out[k].status == "finished":
-                    merge(out.pop(k).result(timeout=10), call=False)
+                elif k in out and out[k][0].status == "finished":
+                    finished(k, out[k][0].result(timeout=10))
                 else:
                     break
         except Exception as e:               # workers gone too (a terminal's Ctrl-C reaches
             log.warning("kept %d passes; the next finished one could not be fetched (%s)",
                         renderer.film.passes, e)     # them as well): keep what is merged
         try:
-            client.cancel(list(out.values()))
+            client.cancel([f for f, _ in out.values()])
         except Exception:
             pass
         raise

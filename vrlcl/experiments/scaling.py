@@ -14,7 +14,10 @@ Reported per configuration, medians over repeats:
 * ``scatter``: seconds to send the scene model, settings and plan to every worker (the first
   one includes the workers' ``import vrlcl``);
 * ``worker_setup``: seconds a worker took to make its renderer (median over workers);
-* ``merge``: seconds per pass this process spent adding a pass to the film.
+* ``merge``: seconds per pass this process spent adding a pass to the film;
+* ``client_cpu``: CPU seconds per pass of this process (every thread: Dask's scheduler, comms
+  and client in its IO loop, and the merge), which on one machine come out of the passes;
+* ``passes_per_task``: passes per Dask task (vrlcl.workers.passes_per_task).
 
 On one machine each PoCL worker already uses every core, so no gain is expected from more
 workers here; the figures are the costs a real cluster would pay.
@@ -27,9 +30,10 @@ __all__ = ["benchmark_workers", "format_workers"]
 
 
 def _timed(renderer, passes, client=None):
-    t0 = time.perf_counter()
+    """(wall seconds, this process' CPU seconds, Dask tasks) of ``passes`` more passes."""
+    t0, c0, k0 = time.perf_counter(), time.process_time(), renderer.cluster_tasks
     renderer.run(passes=passes, progress=False, client=client)
-    return time.perf_counter() - t0
+    return (time.perf_counter() - t0, time.process_time() - c0, renderer.cluster_tasks - k0)
 
 
 def benchmark_workers(scene, counts=(1, 2), passes=8, repeats=3, warm=2, seed=0, **settings):
@@ -46,9 +50,12 @@ def benchmark_workers(scene, counts=(1, 2), passes=8, repeats=3, warm=2, seed=0,
             there.run(passes=max(warm, n), progress=False, client=client)
             merge0 = there.cluster_seconds.get("merge", 0.0)
             for rep in range(repeats):
-                local, cluster = _timed(here, passes), _timed(there, passes, client)
+                (local, _, _), (cluster, cpu, tasks) = (_timed(here, passes),
+                                                        _timed(there, passes, client))
                 runs["local"].append({"seconds": local, "vs_local": 1.0})
-                runs.setdefault(n, []).append({"seconds": cluster, "vs_local": cluster / local})
+                runs.setdefault(n, []).append({"seconds": cluster, "vs_local": cluster / local,
+                                               "client_cpu": cpu / passes,
+                                               "passes_per_task": passes / max(tasks, 1)})
             row = runs[n]
             merge = (there.cluster_seconds["merge"] - merge0) / (repeats * passes)
             setup = float(np.median(list(there.worker_setup.values()) or [0.0]))
@@ -69,11 +76,13 @@ def benchmark_workers(scene, counts=(1, 2), passes=8, repeats=3, warm=2, seed=0,
 def format_workers(res):
     """A Markdown table of :func:`benchmark_workers`' result."""
     lines = ["| configuration | passes/s | s/pass | wall / this process' | scatter s | "
-             "worker setup s | merge ms/pass |", "|---|---|---|---|---|---|---|"]
+             "worker setup s | merge ms/pass | client CPU ms/pass | passes/task |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key, row in res.items():
         name = "this process" if key == "local" else f"{key} worker{'s' if key != 1 else ''}"
-        extra = ("| – | – | – |" if key == "local" else
-                 f"| {row['scatter']:.2f} | {row['worker_setup']:.2f} | {1e3 * row['merge']:.1f} |")
+        extra = ("| – | – | – | – | – |" if key == "local" else
+                 f"| {row['scatter']:.2f} | {row['worker_setup']:.2f} | {1e3 * row['merge']:.1f} "
+                 f"| {1e3 * row['client_cpu']:.1f} | {row['passes_per_task']:.1f} |")
         lines.append(f"| {name} | {row['passes_per_second']:.3f} | {row['seconds_per_pass']:.3f} "
                      f"| {row['vs_local']:.3f} " + extra)
     if 1 in res:
