@@ -2,8 +2,9 @@
  *
  * D owns the paths whose first non-delta vertex v1 (a medium point on an eye segment, or the
  * chain end x_s) is joined to a light point v2 by a straight connection (null interfaces allowed,
- * no delta event). One work-item per pixel; it reads the eye pass' buffers of the same pass
- * (trace_eye.cl: segs[pixel * max_seg + k], k < hits[pixel].nseg, and hits[pixel]).
+ * no delta event). One work-item per pixel; it reads `nsub` samples' chains of an eye pass of the
+ * same pass (trace_eye.cl: for sample j, entry i = j · num_pixels + pixel: segs[i * max_seg + k],
+ * k < hits[i].nseg, hits[i] and, with `emission`, the term E in emitted[3 i + c]).
  *
  * Medium part, on every eye segment x(u) = e + u ω, u ∈ [0, U], in a medium with σs, phase f_p:
  *   L_ss = β_seg ∫_0^U σs f_p(ω·wi) T(u) ∫_A Le T_sh(x(u), y) cos_l / |y − x(u)|² dA(y) du
@@ -23,12 +24,14 @@
  * nee_surface times the chain throughput β_s (which already holds T over the chain), and a
  * BSDF-sampled direction to the light, the two combined by MIS (direct_bsdf_hit).
  *
- * One light sample per segment and at x_s (the host averages further samples, each on an eye
- * pass of its own: vrlcl/direct.py). Output rgb[3·pixel+c] is D only (the eye pass writes E); samples that come out NaN/Inf are left out and counted in
+ * One light sample per segment and at x_s of each sample's chain. Output rgb[3·pixel+c] is the
+ * mean over the nsub samples of D, plus E with `emission` (the film's "direct" layer is E + D);
+ * samples that come out NaN/Inf are left out (still counted in the mean's nsub) and counted in
  * nonfinite[0]. Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.
- * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub), sub the eye pass' (vrlcl/direct.py). */
+ * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub + j) for sample j, as its eye chain's
+ * (vrlcl/direct.py). */
 #include "common/scene.h"
 #include "common/rng.h"
 #include "lights/nee.h"
@@ -122,18 +125,23 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, SurfColor col, float3 x
 inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite(c.z); }
 
 __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
-                     int max_seg, int num_pixels, uint seed, uint pass, uint sub,
+                     __global const float* emitted, int emission, int max_seg, int num_pixels,
+                     uint seed, uint pass, uint sub, int nsub,
                      __global float* rgb, __global int* nonfinite)
 {
     int pix = get_global_id(0);
     if (pix >= num_pixels) return;
     SCENE_INIT(s);
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, sub);
-    EyeHit eh = hits[pix];
     float3 L = (float3)(0.0f);
     int bad = 0;
-    if (s.info.max_depth < 0 || s.info.max_depth >= 2) {
-        __global const EyeSegment* my = segs + (size_t)pix * max_seg;
+    for (int j = 0; j < nsub; ++j) {
+        size_t item = (size_t)j * num_pixels + pix;     /* sample sub + j's eye chain */
+        Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, sub + (uint)j);
+        EyeHit eh = hits[item];
+        if (emission)
+            L += (float3)(emitted[3 * item + 0], emitted[3 * item + 1], emitted[3 * item + 2]);
+        if (s.info.max_depth >= 0 && s.info.max_depth < 2) continue;
+        __global const EyeSegment* my = segs + item * max_seg;
         for (int k = 0; k < eh.nseg; ++k) {
             EyeSegment sg = my[k];
             float3 beta = (float3)(sg.tr, sg.tg, sg.tb);
@@ -151,6 +159,7 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
         }
     }
     if (bad) atomic_add(nonfinite, bad);
+    L /= (float)nsub;
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;
     rgb[3 * pix + 2] = L.z;

@@ -1,18 +1,19 @@
 /* Stage: the eye pass (ALGORITHM.md Part A.1, Part B §3 "delta surfaces on the eye path").
  *
- * One work-item per pixel. A camera ray, jittered in the pixel (box filter) unless `centre`,
+ * One work-item per pixel and sample: work-item i traces sample sub + i / P of pixel i % P (P pixels;
+ * `nsub` samples, so nsub · P work-items; the shared eye pass has nsub = 1). A camera ray, jittered in the pixel (box filter) unless `centre`,
  * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces, a
  * smooth plastic's coat when its lobe choice takes it) to the first non-delta surface hit x_s (with `centre`, the slicing pass of §6: to the first non-null
- * surface). Inputs: scene, camera, seed/pass/sub (RNG key (seed, pass, pixel, STREAM_EYE, sub);
- * sub > 0: the direct layer's further samples of a pass, vrlcl/direct.py), max_seg.
- * Outputs: segs[pixel * max_seg + k], k < hits[pixel].nseg, the eye segments inside scattering
+ * surface). Inputs: scene, camera, seed/pass/sub/nsub (RNG key (seed, pass, pixel, STREAM_EYE,
+ * sub + i / P); sub > 0: the direct layer's further samples of a pass, vrlcl/direct.py), max_seg.
+ * Outputs, indexed by the work-item i (= the pixel when nsub = 1): segs[i * max_seg + k], k < hits[i].nseg, the eye segments inside scattering
  * media (origin, direction, length, medium, chain throughput up to the origin); hits[pixel], the
  * chain's end (shape = -1 if it escaped or was absorbed; throughput includes the transmittance
- * of every piece of the chain); emitted[pixel] (RGB), the emission term E: Le × throughput of
+ * of every piece of the chain); emitted[i] (RGB), the emission term E: Le × throughput of
  * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3; the
  * environment, constant or envmap, when it leaves the scene); counts[0] += the
  * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent);
- * counts[1] += 1 per pixel with gather work (an eye segment or a surface end) whose slice_of
+ * counts[1] += 1 per work-item with gather work (an eye segment or a surface end) whose slice_of
  * entry is < 0: such pixels need the fallback clustering in this pass (§11). */
 #include "common/scene.h"
 #include "common/rng.h"
@@ -26,22 +27,24 @@
 #define MAX_CHAIN 32
 
 __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass, uint sub,
-                        int centre, int max_seg, __global EyeSegment* segs,
+                        int nsub, int centre, int max_seg, __global EyeSegment* segs,
                         __global EyeHit* hits, __global float* emitted,
                         __global const int* slice_of, __global int* counts)
 {
-    int pix = get_global_id(0);
+    int item = get_global_id(0);
     SCENE_INIT(s);
     Camera cam = *cam_in;
-    if (pix >= cam.width * cam.height) return;
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, sub);
+    int P = cam.width * cam.height;
+    if (item >= P * nsub) return;
+    int pix = item % P;
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, sub + (uint)(item / P));
     float jx = centre ? 0.5f : rng_next(&rng), jy = centre ? 0.5f : rng_next(&rng);
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
     float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;
     float3 beta = (float3)(1.0f), le = (float3)(0.0f);
     int nseg = 0;
-    __global EyeSegment* myseg = segs + (size_t)pix * max_seg;
+    __global EyeSegment* myseg = segs + (size_t)item * max_seg;
     EyeHit eh;
     eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh.prim = 0;
     eh.px = eh.py = eh.pz = 0.0f; eh.nx = eh.ny = eh.nz = 0.0f; eh.wox = eh.woy = eh.woz = 0.0f;
@@ -107,6 +110,6 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     eh.nseg = nseg;
     if ((nseg > 0 || eh.shape >= 0) && slice_of[pix] < 0) atomic_inc(counts + 1);
     eh.tr = beta.x; eh.tg = beta.y; eh.tb = beta.z;
-    hits[pix] = eh;
-    emitted[3 * pix + 0] = le.x; emitted[3 * pix + 1] = le.y; emitted[3 * pix + 2] = le.z;
+    hits[item] = eh;
+    emitted[3 * item + 0] = le.x; emitted[3 * item + 1] = le.y; emitted[3 * item + 2] = le.z;
 }

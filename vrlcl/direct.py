@@ -7,12 +7,13 @@ segment, and direct surface lighting at the chain end x_s. It reads an eye pass'
 
 ``samples`` n is the number of independent samples of E + D per pixel and pass, each with its
 own camera ray (as Mitsuba's samples per pixel): the first on the pass' own eye chains (``eye``,
-shared with the VRL layer), the others each on a fresh eye pass of their own (key (seed, pass,
-sub), sub = 1 … n − 1, traced into a second set of eye buffers); the layer is their mean. So
+shared with the VRL layer), the others on eye chains of their own (key (seed, pass, sub), sub =
+1 … n − 1), traced and lit a batch of samples per launch (``BATCH_ITEMS`` pixel samples at most:
+one eye launch and one direct launch per batch, not per sample); the layer is their mean. So
 more samples also average the pixel's jitter and E, which light samples at one chain end cannot.
 
 The film layer ``"direct"`` is E + D. :meth:`DirectLighting.render` returns that complete layer
-(it adds each eye pass' E term) unless ``emission=False``, which returns D alone.
+(the kernel adds each chain's E term) unless ``emission=False``, which returns D alone.
 """
 import numpy as np
 
@@ -20,18 +21,21 @@ from .eyepass import EyePass
 from .stage import PixelStage
 
 
-class MeanPending:
-    """The mean of several launched samples of one stage (stage.Pending's interface): ``events``
-    are every kernel's of them, for the profile."""
+BATCH_ITEMS = 1 << 18     # pixel samples per launch of the further samples (their eye buffers)
 
-    def __init__(self, parts, events):
-        self.parts, self.events, self.event = parts, events, parts[-1].event
+
+class MeanPending:
+    """The mean of several launched parts of one stage (stage.Pending's interface), part i the
+    mean of ``counts[i]`` samples; ``events`` are every kernel's of them, for the profile."""
+
+    def __init__(self, parts, counts, events):
+        self.parts, self.counts, self.events, self.event = parts, counts, events, parts[-1].event
 
     def result(self):
         acc = np.zeros(self.parts[0].result().shape, np.float64)
-        for p in self.parts:
-            acc += p.result()
-        return (acc / len(self.parts)).astype(np.float32)
+        for p, n in zip(self.parts, self.counts):
+            acc += n * p.result().astype(np.float64)
+        return (acc / sum(self.counts)).astype(np.float32)
 
     @property
     def nonfinite(self):
@@ -48,6 +52,7 @@ class DirectLighting(PixelStage):
         if self.samples < 1:
             raise ValueError("DirectLighting: samples must be at least 1")
         self._own_eye = None        # the further samples' eye buffers, made when first needed
+        self._batch = max(1, BATCH_ITEMS // eye.num_pixels)    # further samples per launch
 
     @property
     def dropped_segments(self):
@@ -60,25 +65,27 @@ class DirectLighting(PixelStage):
         ``emission=False``) and the number of NaN/Inf light samples left out."""
         return self.wait(self.enqueue(seed, pass_index, emission, samples))
 
-    def _sample(self, eye, seed, pass_index, sub, emission):
-        # the eye pass' emission is read now, before a later pass can overwrite it
-        emitted = eye.read_emitted() if emission else None
-        return self._launch(eye.segments, eye.hits, np.int32(eye.max_segments),
-                            np.int32(eye.num_pixels), np.uint32(seed), np.uint32(pass_index),
-                            np.uint32(sub),
-                            finish=None if emitted is None else (lambda img: img + emitted))
+    def _sample(self, eye, seed, pass_index, sub, nsub, emission):
+        return self._launch(eye.segments, eye.hits, eye.emitted, np.int32(1 if emission else 0),
+                            np.int32(eye.max_segments), np.int32(eye.num_pixels),
+                            np.uint32(seed), np.uint32(pass_index), np.uint32(sub), np.int32(nsub))
 
     def enqueue(self, seed, pass_index, emission=True, samples=None):
         """render() without waiting: a stage.Pending (a MeanPending for several samples)."""
         n = self.samples if samples is None else int(samples)
-        first = self._sample(self.eye, seed, pass_index, 0, emission)
+        first = self._sample(self.eye, seed, pass_index, 0, 1, emission)
         if n <= 1:
             return first
-        if self._own_eye is None:
-            self._own_eye = EyePass(self.dctx, self.dscene, self.eye.max_segments)
-        parts, events = [first], [first.event]
-        for sub in range(1, n):
-            events.append(self._own_eye.trace(seed, pass_index, sub=sub))
-            parts.append(self._sample(self._own_eye, seed, pass_index, sub, emission))
+        if self._own_eye is None or self._own_eye.samples < min(n - 1, self._batch):
+            grown = EyePass(self.dctx, self.dscene, self.eye.max_segments,
+                            samples=min(n - 1, self._batch))
+            grown.dropped_segments = self.dropped_segments
+            self._own_eye = grown
+        parts, counts, events = [first], [1], [first.event]
+        for sub in range(1, n, self._batch):
+            m = min(self._batch, n - sub)
+            events.append(self._own_eye.trace(seed, pass_index, sub=sub, samples=m))
+            parts.append(self._sample(self._own_eye, seed, pass_index, sub, m, emission))
+            counts.append(m)
             events.append(parts[-1].event)
-        return MeanPending(parts, events)
+        return MeanPending(parts, counts, events)
