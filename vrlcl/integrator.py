@@ -35,6 +35,7 @@ from .nearfield import NearField
 from .matrix import SampleMatrix
 from .progress import Progress
 from .residual import Residual
+from .stage import Black
 from .scene.device import DeviceScene
 
 log = logging.getLogger("vrlcl")
@@ -171,17 +172,6 @@ def _compile_clustering():
     if not clustering.compiled():
         log.warning("compiling the host clustering with numba (first use only, about a minute)")
         log.warning("compiled in %.0f s", clustering.warm_up())
-
-
-class _Black:
-    """A layer with nothing to render (a pass without VRLs), shaped like a stage.Pending."""
-    nonfinite = work = rays = 0
-
-    def __init__(self, h, w):
-        self.img = np.zeros((h, w, 3), np.float32)
-
-    def result(self):
-        return self.img
 
 
 class Renderer:
@@ -530,7 +520,7 @@ class Renderer:
         layers), then the gather enqueued; returns its stage.Pending."""
         s = self.settings
         if N == 0:
-            return _Black(self.height, self.width)
+            return Black(self.height, self.width)
         if pm is None:                      # unclustered: every VRL for every pixel
             offsets = np.array([0, N], np.int32)
             list_vrl = np.arange(N, dtype=np.int32)

@@ -5,10 +5,14 @@ R traces its own jittered camera ray per pixel (RNG stream 5, independent of the
 renders every path that E, D and V do not: v2 a surface joined straight to v1, or v1 and v2
 separated by delta events. See the kernel's top comment for the exact rules. It does not read the
 eye pass' buffers; ``eye`` supplies the camera buffer and the image size.
+
+In a scene whose every shape is a null interface (a medium's boundary, as in fog-ball) R has no
+path: every path from v1 either meets a medium point straight (V's) or a light (D's), and there is
+no delta event or surface vertex to start another. R is then 0 exactly, and no kernel is launched.
 """
 import numpy as np
 
-from .stage import PixelStage
+from .stage import Black, PixelStage
 
 
 class Residual(PixelStage):
@@ -22,6 +26,7 @@ class Residual(PixelStage):
         self.samples = int(samples)
         if self.samples < 1:
             raise ValueError("Residual: samples must be at least 1")
+        self.empty = all(sh.bsdf.type == "null" for sh in dscene.scene.shapes)   # R is 0
 
     def render(self, seed, pass_index, samples=None):
         """The R image of pass ``pass_index`` and the number of NaN/Inf paths left out."""
@@ -30,4 +35,6 @@ class Residual(PixelStage):
     def enqueue(self, seed, pass_index, samples=None):
         """render() without waiting: a stage.Pending."""
         n = self.samples if samples is None else int(samples)
+        if self.empty:
+            return Black(self.eye.height, self.eye.width)
         return self._launch(self.eye.camera, np.uint32(seed), np.uint32(pass_index), np.int32(n))

@@ -53,6 +53,19 @@ class Pending:
         return int(self._counts[3]) if len(self._counts) > 3 else 0
 
 
+class Black:
+    """A layer with nothing to render (a pass without VRLs, a scene where R has no path), shaped
+    like a launched :class:`Pending`: a black image, no kernel, no counts."""
+    nonfinite = work = rays = near = 0
+    event = None
+
+    def __init__(self, h, w):
+        self.img = np.zeros((h, w, 3), np.float32)
+
+    def result(self):
+        return self.img
+
+
 class PixelStage:
     def __init__(self, dctx, dscene, eye, entry, kernel):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
