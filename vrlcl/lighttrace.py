@@ -23,16 +23,25 @@ class LightTracer:
         self.max_vrls = 64          # per path; doubled (and the pass retraced) if a path overflows
         self._nonfinite = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 4)
         self.nonfinite_paths = 0
+        self._bufs = (0, None, None)    # (slots, VRL buffer, counts buffer), kept between passes
+        self.longest = 0                # most VRLs of one path in the last trace
+
+    def _buffers(self, num_paths):
+        slots = max(1, int(num_paths) * self.max_vrls)
+        if self._bufs[0] != slots:
+            ctx = self.dctx.ctx
+            self._bufs = (slots, cl.Buffer(ctx, cl.mem_flags.READ_WRITE, slots * VRL.itemsize),
+                          cl.Buffer(ctx, cl.mem_flags.READ_WRITE, max(1, num_paths) * 4))
+        return self._bufs[1], self._bufs[2]
 
     def trace(self, seed, pass_index, num_paths):
         """Trace ``num_paths`` light paths of pass ``pass_index``; return the VRLs (numpy
         structured array of dtype VRL, powers already divided by ``num_paths``) in
         :func:`spatial_order`."""
-        q, ctx = self.dctx.queue, self.dctx.ctx
+        q = self.dctx.queue
         while True:
             n = int(num_paths) * self.max_vrls
-            vbuf = cl.Buffer(ctx, cl.mem_flags.READ_WRITE, max(1, n) * VRL.itemsize)
-            cbuf = cl.Buffer(ctx, cl.mem_flags.READ_WRITE, max(1, num_paths) * 4)
+            vbuf, cbuf = self._buffers(num_paths)
             cl.enqueue_fill_buffer(q, self._nonfinite, np.int32(0), 0, 4)
             launch(q, self.kernel, num_paths, *self.dscene.args(), np.uint32(seed),
                         np.uint32(pass_index), np.int32(num_paths), np.int32(self.max_vrls),
@@ -43,6 +52,7 @@ class LightTracer:
                 break
             self.max_vrls *= 2      # deterministic RNG: retracing gives the same paths, now whole
             log.debug("light paths overflowed; retracing with %d VRLs per path", self.max_vrls)
+        self.longest = int(counts.max(initial=0))
         allv = np.empty(n, VRL)
         cl.enqueue_copy(q, allv, vbuf)
         nf = np.empty(1, np.int32)
@@ -52,8 +62,12 @@ class LightTracer:
         return spatial_order(allv[slots])
 
     def calibrate(self, seed, target_vrls, pilot_paths=2048):
-        """N_p such that a pass gives about ``target_vrls`` VRLs, from a pilot pass."""
+        """N_p such that a pass gives about ``target_vrls`` VRLs, from a pilot pass. The VRL slots
+        per path become the power of two at or above 1.5 × the pilot's longest path (at least 8),
+        so that a pass allocates and reads back little more than its VRLs; a longer path later
+        only costs that pass a retrace (same paths, more slots)."""
         v = self.trace(seed ^ PILOT_SEED_OFFSET, 0, pilot_paths)
+        self.max_vrls = max(8, 1 << (self.longest + self.longest // 2 - 1).bit_length())
         per_path = len(v) / pilot_paths
         if per_path == 0:
             return 0
