@@ -12,7 +12,9 @@
  * then u equi-angularly towards y (Kulla & Fajardo 2012): with t_y = (y − e)·ω, D = distance from
  * y to the line, θ_a = atan(−t_y/D), θ_b = atan((U − t_y)/D), u = t_y + D tan(θ_a + ξ(θ_b − θ_a)),
  *   pdf(u) = D / ((θ_b − θ_a) |x(u) − y|²),
- * so the 1/|x − y|² cancels and the one-sample estimate is
+ * so the 1/|x − y|² cancels (in an HG medium the angle comes from a piecewise-linear table of
+ * f_p(ω·wi) = f_p(−sin θ) instead, vrl/media.h phase_angle_sample, and (θ_b − θ_a) below becomes
+ * 1/p of the drawn angle), and the one-sample estimate is
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · Le cos_l/pdf_A · (θ_b − θ_a)/D     (area; cos_l one-sided)
  *   β_seg · σs f_p(ω·wi) T(u) · T_sh · I/pdf_e       · (θ_b − θ_a)/D     (point light);
  * a directional light (irradiance E, no distance falloff) takes u uniform on [0, U] instead:
@@ -64,7 +66,18 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
         float ta = atan2(-ty, D), tb = atan2(U - ty, D);
         float dth = tb - ta;
         if (!(dth > 0.0f)) return (float3)(0.0f);
-        u = clamp(ty + D * tan(ta + xi * dth), 0.0f, U);
+        float g = medium_g(m);
+        if (g != 0.0f) {
+            /* HG: the angle from the phase table (media.h phase_angle_sample): f_p(ω·wi) is
+             * f_p(−sin α) of the equi-angular angle α; dth becomes 1 / p(θ) */
+            float ir = 1.0f / sqrt(D * D + ty * ty);
+            float wth;
+            float th = phase_angle_sample(dth, D * ir, -ty * ir, g, xi, &wth);
+            u = clamp(ty + D * tan(ta + th), 0.0f, U);
+            dth = wth;
+        } else {
+            u = clamp(ty + D * tan(ta + xi * dth), 0.0f, U);
+        }
         nl = nee_connect(s, es, e + u * w);
         /* le_g = Le cos_l / (d² pdf_A) and 1/(d² pdf(u)) = dth / D: multiply le_g by d² dth / D */
         w_u = nl.dist * nl.dist * dth / D;

@@ -29,12 +29,14 @@ from vrlcl.cl.dtypes import BSDF, ENUMS, EYE_HIT, EYE_SEGMENT, MEDIUM, SCENE_INF
 
 SEED = 20240611
 H_MIN = 1e-6
-N_CHI2_TESTS = 7 * 2 + 3 + 2           # vv: 7 geometries × (v, joint); vs: 3; free flight: 2
+N_CHI2_TESTS = 7 * 2 + 3 + 2 + 4 + 3 + 3   # vv: 7 geometries × (v, joint); vs: 3; free flight:
+                                            # 2; phase-aware: vv joint 4, vs 3, D's angle 3
 ALPHA = 1e-3 / N_CHI2_TESTS            # Bonferroni
 # Estimator-vs-quadrature comparisons: 5 vv + 3 vs configurations × 3 channels, and the mean and
-# the mean ξ̂² of the pair estimate (luminance) = 26 comparisons. |diff| < 4.5 σ has a two-sided
-# false-alarm rate of 6.8e-6 per comparison, so ≤ 1.8e-4 over all of them (Bonferroni), well
-# inside the 1e-3 family-wise level used for the χ² tests.
+# the mean ξ̂² of the pair estimate (luminance) = 26 comparisons, and the phase-aware samplers'
+# 7 means against the uniform angle's: 33. |diff| < 4.5 σ has a two-sided false-alarm rate of
+# 6.8e-6 per comparison, so ≤ 2.3e-4 over all of them (Bonferroni), well inside the 1e-3
+# family-wise level used for the χ² tests.
 Z_MAX = 4.5
 
 
@@ -212,7 +214,8 @@ def vv_samples(dev):
     names = list(VV_GEOMS)
     geo = np.concatenate([VV_GEOMS[n].geo() for n in names])
     n = N_SAMPLER * len(names)
-    out = _run(d, prg.sample_vv, n, (n, 3), _buf(d, geo), np.int32(N_SAMPLER), np.uint32(SEED))
+    out = _run(d, prg.sample_vv, n, (n, 3), _buf(d, geo), np.int32(N_SAMPLER), np.uint32(SEED),
+               np.float32(0), np.float32(0))
     return {nm: out[i * N_SAMPLER:(i + 1) * N_SAMPLER].astype(np.float64) for i, nm in enumerate(names)}
 
 
@@ -276,8 +279,15 @@ def test_vv_degenerate_inputs_finite(dev):
         VV((0, 0, 0), (1, 0, 0), 1.0, (0.3, 0, 0), (-1, 0, 0), 0.2),     # collinear, opposite
     ]
     geo = np.concatenate([c.geo() for c in cases])
-    out = _run(d, prg.degenerate, len(cases), (len(cases), 5), _buf(d, geo)).astype(np.float64)
+    out = _run(d, prg.degenerate, len(cases), (len(cases), 5), _buf(d, geo),
+               np.float32(0)).astype(np.float64)
     assert np.all(np.isfinite(out)) and np.all(out[:, [0, 3]] >= 0), out
+    for gph in (0.9, -0.95):        # the phase-aware samplers: finite, in range
+        o = _run(d, prg.degenerate, len(cases), (len(cases), 5), _buf(d, geo), np.float32(gph))
+        assert np.all(np.isfinite(o)) and np.all(o[:, [0, 3]] >= 0), (gph, o)
+        assert o[0, 0] == 0 and o[1, 0] == 0
+        assert all(0 <= oi[1] <= c.U and 0 <= oi[2] <= c.L and 0 <= oi[4] <= c.L
+                   for c, oi in zip(cases, o))
     assert out[0, 0] == 0 and out[1, 0] == 0                     # nothing to integrate
     for i, (c, o) in enumerate(zip(cases, out)):
         assert 0 <= o[1] <= c.U and 0 <= o[2] <= c.L and 0 <= o[4] <= c.L
@@ -358,7 +368,8 @@ def vs_samples(dev):
     names = list(VS_GEOMS)
     geo = np.concatenate([VS_GEOMS[n].geo() for n in names])
     n = N_SAMPLER * len(names)
-    out = _run(d, prg.sample_vs, n, (n, 2), _buf(d, geo), np.int32(N_SAMPLER), np.uint32(SEED))
+    out = _run(d, prg.sample_vs, n, (n, 2), _buf(d, geo), np.int32(N_SAMPLER), np.uint32(SEED),
+               np.float32(0))
     return {nm: out[i * N_SAMPLER:(i + 1) * N_SAMPLER].astype(np.float64) for i, nm in enumerate(names)}
 
 
@@ -377,6 +388,218 @@ def test_chi2_vs(vs_samples, name):
     G_ref = 1 / (pv * np.sum((g.xs - y) ** 2, axis=1))
     assert np.quantile(np.abs(G / G_ref - 1), 0.999) < 1e-4
 
+
+# ---------------------------------------------------------------------------------------------
+# phase-aware angles (vrl/pair.h lane_phase_angle, issue 12): the host model of the
+# piecewise-linear angle density, in float64, and χ² tests of the samplers against it
+PHASE_SEGS = 8
+
+
+def pl_table(a0, delta, cos_l, gl, ge):
+    """The table at the PHASE_SEGS + 1 angles a0 + kΔ/PHASE_SEGS (shape (..., PHASE_SEGS + 1)):
+    hg(gl, cos_l(angle)) · hg(ge, −sin(angle)); hg(0, ·) = 1/(4π)."""
+    ang = np.asarray(a0)[..., None] + np.asarray(delta)[..., None] * np.arange(PHASE_SEGS + 1) / PHASE_SEGS
+    return hg(gl, cos_l(ang)) * hg(ge, -np.sin(ang))
+
+
+def pl_cdf(f, frac):
+    """CDF at frac ∈ [0, 1] of the density on [0, 1] through the table f (broadcast over the
+    leading axes of f and frac)."""
+    f, frac = np.broadcast_arrays(f, np.asarray(frac, np.float64)[..., None])
+    frac = frac[..., 0]
+    areas = (f[..., :-1] + f[..., 1:]) / 2
+    cum = np.concatenate([np.zeros(areas.shape[:-1] + (1,)), np.cumsum(areas, -1)], -1)
+    pos = np.clip(frac, 0, 1) * PHASE_SEGS
+    k = np.clip(np.floor(pos).astype(int), 0, PHASE_SEGS - 1)
+    t = pos - k
+    take = lambda a, i: np.take_along_axis(a, i[..., None], -1)[..., 0]
+    fa, fb = take(f, k), take(f, k + 1)
+    return (take(cum, k) + fa * t + (fb - fa) * t * t / 2) / cum[..., -1]
+
+
+def pl_pdf(f, frac):
+    """The density on [0, 1] at frac."""
+    f, frac = np.broadcast_arrays(f, np.asarray(frac, np.float64)[..., None])
+    frac = frac[..., 0]
+    pos = np.clip(frac, 0, 1) * PHASE_SEGS
+    k = np.clip(np.floor(pos).astype(int), 0, PHASE_SEGS - 1)
+    t = pos - k
+    take = lambda a, i: np.take_along_axis(a, i[..., None], -1)[..., 0]
+    fa, fb = take(f, k), take(f, k + 1)
+    return (fa + (fb - fa) * t) / (np.sum(f[..., :-1] + f[..., 1:], -1) / (2 * PHASE_SEGS))
+
+
+class VVPhase(VV):
+    """The vv sampler with the phase-aware u | v: the u-angle α from the foot of y on the eye
+    line drawn from the table of hg(gl, ω_l·ω_yx) · hg(ge, −ω_yx·ω_j) over [α0, α1]."""
+
+    def __init__(self, geom, gl, ge):
+        self.__dict__.update(geom.__dict__)
+        self.gl, self.ge = gl, ge
+
+    def _angles(self, v):
+        ty, D = self.ty_D(v)
+        y = self.s + np.asarray(v, np.float64)[..., None] * self.dl
+        foot = self.e + ty[..., None] * self.w
+        al = np.sum((foot - y) * self.dl, -1) / D
+        bl = self.w @ self.dl
+        a0 = np.arctan(-ty / D)
+        delta = np.arctan((self.U - ty) / D) - a0
+        f = pl_table(a0, delta, lambda ang: np.cos(ang) * al[..., None] + np.sin(ang) * bl,
+                     self.gl, self.ge)
+        return ty, D, a0, delta, f
+
+    def cdf_u(self, u, v):
+        ty, D, a0, delta, f = self._angles(v)
+        return pl_cdf(f, (np.arctan((u - ty) / D) - a0) / delta)
+
+    def pdf_u(self, u, v):
+        ty, D, a0, delta, f = self._angles(v)
+        frac = (np.arctan((u - ty) / D) - a0) / delta
+        return pl_pdf(f, frac) / delta * D / (D ** 2 + (u - ty) ** 2)
+
+
+VV_PHASE = {           # geometry (VV_GEOMS), g of the VRL's medium, g of the eye segment's
+    "generic_fwd": ("generic", 0.8, 0.6),
+    "close_mixed": ("close", 0.9, -0.5),
+    "behind_eye_only": ("behind", 0.0, 0.95),
+    "nearpar_below": ("nearpar_below", -0.7, 0.7),
+}
+
+
+@pytest.fixture(scope="module")
+def vv_phase_samples(dev):
+    d, prg = dev
+    out = {}
+    for i, (nm, (geom, gl, ge)) in enumerate(VV_PHASE.items()):
+        out[nm] = _run(d, prg.sample_vv, N_SAMPLER, (N_SAMPLER, 3), _buf(d, VV_GEOMS[geom].geo()),
+                       np.int32(N_SAMPLER), np.uint32(SEED + 10 + i), np.float32(gl),
+                       np.float32(ge)).astype(np.float64)
+    return out
+
+
+@pytest.mark.parametrize("name", list(VV_PHASE))
+def test_chi2_vv_phase_joint(vv_phase_samples, name):
+    """The joint (v, u) of the phase-aware vv sampler against its pdf p(v) p(u | v): v as before
+    (sinh), u | v from the piecewise-linear table of the two phase functions."""
+    geom, gl, ge = VV_PHASE[name]
+    g = VVPhase(VV_GEOMS[geom], gl, ge)
+    u, v = vv_phase_samples[name][:, 0], vv_phase_samples[name][:, 1]
+    assert np.all(np.isfinite(u)) and u.min() >= 0 and u.max() <= g.U
+    vb, ub = np.linspace(0, g.L, 25), np.linspace(0, g.U, 25)
+    obs = np.histogram2d(v, u, [vb, ub])[0]
+    exp = g.joint_expected(vb, ub, 96)
+    assert abs(exp.sum() - 1) < 1e-9
+    # converged to well under one sample per cell (the table's kinks in u slow it down)
+    assert np.abs(exp - g.joint_expected(vb, ub, 48)).max() * len(u) < 0.5, \
+        "cell quadrature not converged"
+    p, nb = pooled_chisquare(obs, exp * len(u))
+    assert p > ALPHA, f"{name}: p = {p:.3g} over {nb} cells"
+
+
+def _phase_product(g, u, v, G):
+    """f_p(y) f_p(x) G per sample: an unbiased estimate of ∫∫ f_p f_p / ‖x−y‖² du dv."""
+    x = g.e + u[:, None] * g.w
+    y = g.s + v[:, None] * g.dl
+    wyx = (x - y) / np.linalg.norm(x - y, axis=1)[:, None]
+    return hg(g.gl, wyx @ g.dl) * hg(g.ge, -(wyx @ g.w)) * G
+
+
+@pytest.mark.parametrize("name", list(VV_PHASE))
+def test_vv_phase_weight_closed_form(vv_samples, vv_phase_samples, name):
+    """G = 1/(p(v) p(u|v) ‖x−y‖²) with the phase-aware p(u|v), sample by sample; and the
+    sampler does what it is for: f_p(y) f_p(x) G estimates the same integral as with the uniform
+    angle (Z test), with a smaller relative variance."""
+    geom, gl, ge = VV_PHASE[name]
+    g = VVPhase(VV_GEOMS[geom], gl, ge)
+    u, v, G = vv_phase_samples[name].T
+    ya, yu = _phase_product(g, u, v, G), _phase_product(g, *vv_samples[geom].T)
+    se = np.hypot(ya.std() / np.sqrt(len(ya)), yu.std() / np.sqrt(len(yu)))
+    assert abs(ya.mean() - yu.mean()) < Z_MAX * se, (ya.mean(), yu.mean(), se)
+    assert ya.var() / ya.mean() ** 2 < yu.var() / yu.mean() ** 2, \
+        (ya.var() / ya.mean() ** 2, yu.var() / yu.mean() ** 2)
+    x = g.e + u[:, None] * g.w
+    y = g.s + v[:, None] * g.dl
+    d2 = np.sum((x - y) ** 2, axis=1)
+    G_ref = 1.0 / (g.pdf_v(v) * g.pdf_u(u, v) * d2)
+    rel = np.abs(G / G_ref - 1)
+    assert np.all(np.isfinite(G)) and np.all(G > 0)
+    assert np.median(rel) < 1e-4 and np.quantile(rel, 0.999) < 1e-2, \
+        f"{name}: median {np.median(rel):.2e}, 99.9% {np.quantile(rel, .999):.2e}"
+
+
+class VSPhase(VS):
+    """The vs sampler with the phase-aware v: the angle β at x_s drawn from the table of
+    hg(gl, ω_l·ω_{y→x_s}) = hg(gl, −sin β)."""
+
+    def __init__(self, geom, gl):
+        self.__dict__.update(geom.__dict__)
+        self.gl = gl
+        self.f = pl_table(self.b0, self.db, lambda ang: -np.sin(ang), gl, 0.0)
+
+    def cdf(self, v):
+        return pl_cdf(self.f, (np.arctan((np.asarray(v) - self.tx) / self.D) - self.b0) / self.db)
+
+    def inv_cdf(self, q):
+        fr = np.linspace(0, 1, 4097)
+        return self.tx + self.D * np.tan(self.b0 + self.db * np.interp(q, self.cdf_frac(fr), fr))
+
+    def cdf_frac(self, fr):
+        return pl_cdf(self.f, fr)
+
+    def pdf(self, v):
+        frac = (np.arctan((v - self.tx) / self.D) - self.b0) / self.db
+        return pl_pdf(self.f, frac) / self.db * self.D / (self.D ** 2 + (v - self.tx) ** 2)
+
+
+VS_PHASE = {"generic_fwd": ("generic", 0.8), "touching_back": ("touching", -0.6),
+            "far_fwd": ("far", 0.95)}
+
+
+@pytest.mark.parametrize("name", list(VS_PHASE))
+def test_chi2_vs_phase(dev, vs_samples, name):
+    """The phase-aware vs sampler against its pdf (χ²), its weight sample by sample, and
+    f_p(y) G against the uniform angle's: the same mean (Z test), a smaller relative variance."""
+    d, prg = dev
+    geom, gl = VS_PHASE[name]
+    g = VSPhase(VS_GEOMS[geom], gl)
+    v, G = _run(d, prg.sample_vs, N_SAMPLER, (N_SAMPLER, 2), _buf(d, VS_GEOMS[geom].geo()),
+                np.int32(N_SAMPLER),
+                np.uint32(SEED + 20), np.float32(gl)).astype(np.float64).T
+    assert np.all(np.isfinite(v)) and v.min() >= 0 and v.max() <= g.L
+    edges = mixed_edges(g.L, g.inv_cdf)
+    obs = np.histogram(v, edges)[0]
+    p, nb = pooled_chisquare(obs, np.diff(g.cdf(edges)) * len(v))
+    assert p > ALPHA, f"{name}: p = {p:.3g} over {nb} bins"
+    y = g.s + v[:, None] * g.dl
+    G_ref = 1 / (g.pdf(v) * np.sum((g.xs - y) ** 2, axis=1))
+    assert np.quantile(np.abs(G / G_ref - 1), 0.999) < 1e-3
+
+    def fpG(v, G):
+        y = g.s + v[:, None] * g.dl
+        wyx = (g.xs - y) / np.linalg.norm(g.xs - y, axis=1)[:, None]
+        return hg(gl, wyx @ g.dl) * G
+    ya, yu = fpG(v, G), fpG(*vs_samples[geom].T)
+    se = np.hypot(ya.std() / np.sqrt(len(ya)), yu.std() / np.sqrt(len(yu)))
+    assert abs(ya.mean() - yu.mean()) < Z_MAX * se, (ya.mean(), yu.mean(), se)
+    assert ya.var() / ya.mean() ** 2 < yu.var() / yu.mean() ** 2
+
+
+
+@pytest.mark.parametrize("a0, delta, g", [(-1.2, 2.0, 0.7), (0.3, 0.9, -0.9), (-1.5, 3.1, 0.95)])
+def test_chi2_phase_angle_scalar(dev, a0, delta, g):
+    """D's scalar phase-aware angle (media.h phase_angle_sample, direct.cl) against the same
+    piecewise-linear model: the angle by χ², 1/p(θ) sample by sample."""
+    d, prg = dev
+    th, w = _run(d, prg.phase_angle, N_SAMPLER, (N_SAMPLER, 2), np.float32(a0), np.float32(delta),
+                 np.float32(g), np.uint32(SEED + 30)).astype(np.float64).T
+    assert np.all(np.isfinite(th)) and th.min() >= 0 and th.max() <= delta * (1 + 1e-6)
+    f = pl_table(a0, delta, lambda ang: np.zeros_like(ang), 0.0, g)     # hg(g, −sin)
+    edges = np.linspace(0, 1, 65)
+    obs = np.histogram(th / delta, edges)[0]
+    p, nb = pooled_chisquare(obs, np.diff(pl_cdf(f, edges)) * len(th))
+    assert p > ALPHA, f"p = {p:.3g} over {nb} bins"
+    assert np.quantile(np.abs(w * pl_pdf(f, th / delta) / delta - 1), 0.999) < 1e-3
 
 # ---------------------------------------------------------------------------------------------
 # estimator vs quadrature

@@ -33,8 +33,10 @@ inline void lane_uniforms(uint seed, int gid, uint tag, int k, LaneF* u)
 }
 
 /* Geometry records for the sampler tests, 16 floats each:
- * vv: s[3] d[3] len e[3] w[3] U h_min pad; out: u, v, G per sample. */
-__kernel void sample_vv(__global const float* geo, int nper, uint seed, __global float* out)
+ * vv: s[3] d[3] len e[3] w[3] U h_min pad; out: u, v, G per sample. gl, ge: the HG parameters of
+ * the VRL's and the eye segment's media (both 0: the isotropic sampler; else phase-aware u | v). */
+__kernel void sample_vv(__global const float* geo, int nper, uint seed, float gl, float ge,
+                        __global float* out)
 {
     int gid = get_global_id(0), lane = gid % PAIR_LANES;
     __global const float* g = geo + 16 * (gid / nper);
@@ -42,22 +44,24 @@ __kernel void sample_vv(__global const float* geo, int nper, uint seed, __global
     LaneF xi[2], u, v, G;
     lane_uniforms(seed, gid, 1, 2, xi);
     LVec x, y;
-    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], xi[0].v,
-                         xi[1].v, &x, &y, &u.v, &v.v);
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14],
+                         gl != 0.0f || ge != 0.0f, lane_f(gl), ge, xi[0].v, xi[1].v, &x, &y, &u.v,
+                         &v.v);
     out[3 * gid] = u.a[lane];
     out[3 * gid + 1] = v.a[lane];
     out[3 * gid + 2] = G.a[lane];
 }
 
-/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample. */
-__kernel void sample_vs(__global const float* geo, int nper, uint seed, __global float* out)
+/* vs: s[3] d[3] len xs[3] h_min pad...; out: v, G per sample; gl as for sample_vv. */
+__kernel void sample_vs(__global const float* geo, int nper, uint seed, float gl,
+                        __global float* out)
 {
     int gid = get_global_id(0), lane = gid % PAIR_LANES;
     __global const float* g = geo + 16 * (gid / nper);
     VrlLanes l = lanes_geom(ld3(g), ld3(g + 3), g[6]);
     LaneF xi, v, G;
     lane_uniforms(seed, gid, 2, 1, &xi);
-    G.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[10], xi.v, &v.v);
+    G.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[10], gl != 0.0f, lane_f(gl), xi.v, &v.v);
     out[2 * gid] = v.a[lane];
     out[2 * gid + 1] = G.a[lane];
 }
@@ -289,8 +293,8 @@ __kernel void vv_throughput_philox(__global const Vrl* vrls, int nvrl, __global 
 
 /* One vv and one vs sample per record for degenerate inputs (16 floats as for sample_vv; the vs
  * sample goes to the eye origin e), in all lanes with lane 0 reported: out = G_vv, u, v, G_vs,
- * v_vs. */
-__kernel void degenerate(__global const float* geo, __global float* out)
+ * v_vs. gph: the HG parameter of both media (0: the isotropic samplers). */
+__kernel void degenerate(__global const float* geo, float gph, __global float* out)
 {
     int gid = get_global_id(0);
     __global const float* g = geo + 16 * gid;
@@ -298,9 +302,10 @@ __kernel void degenerate(__global const float* geo, __global float* out)
     LaneF xi[2], u, v, G, Gs, vs;
     lane_uniforms(1, gid, 10, 2, xi);
     LVec x, y;
-    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], xi[0].v,
-                         xi[1].v, &x, &y, &u.v, &v.v);
-    Gs.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[14], xi[0].v, &vs.v);
+    int hg = gph != 0.0f;
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], hg,
+                         lane_f(gph), gph, xi[0].v, xi[1].v, &x, &y, &u.v, &v.v);
+    Gs.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[14], hg, lane_f(gph), xi[0].v, &vs.v);
     __global float* o = out + 5 * gid;
     o[0] = G.a[0];
     o[1] = u.a[0];
@@ -332,4 +337,16 @@ __kernel void rng_lanes_words(uint seed, uint pass, uint a, uint b, __global con
         for (int w = 0; w < W; ++w)
             out[(size_t)(PAIR_LANES * gid + i) * 2 * W + W + w] = as_float(rng_u32(&r));
     }
+}
+
+/* D's scalar phase-aware angle (vrl/media.h phase_angle_sample): out = θ, 1/p(θ) per work-item,
+ * for the angle range [a0, a0 + delta] and HG parameter g. */
+__kernel void phase_angle(float a0, float delta, float g, uint seed, __global float* out)
+{
+    int gid = get_global_id(0);
+    Rng r = rng_init(seed, 0, gid, 11, 0);
+    float w;
+    float th = phase_angle_sample(delta, cos(a0), sin(a0), g, rng_next(&r), &w);
+    out[2 * gid] = th;
+    out[2 * gid + 1] = w;
 }

@@ -55,8 +55,10 @@
  *   T_l(v)  short-VRL factor T(v)/P_surv(v) of the VRL's medium (§3; media.h short_vrl_factor).
  *   T(u)    transmittance along the eye segment from its origin to x, in the segment's medium.
  *   T(U_j)  and the delta-chain throughput: EyeSegment.t* / EyeHit.t* (EyeHit.t* includes T(U_j)).
- *   f_p     phase_eval(g, cos) (media.h): 1/(4π) for isotropic media, HG otherwise (the sampling
- *           is not phase-aware, §4.3 NOTE2, §15.14: HG only changes the weight).
+ *   f_p     phase_eval(g, cos) (media.h): 1/(4π) for isotropic media, HG otherwise. This scalar
+ *           reference samples as if isotropic (§4.3 NOTE2, §15.14: HG only changes the weight);
+ *           the renderer's lane form (vrl/pair.h) draws the equi-angular angles of an HG pair
+ *           from a table of its phase functions instead ("Phase-aware angles" there).
  *   T_conn·V  transmittance and visibility of the connection x↔y, which may cross null interfaces
  *           between media: NOT computed here; the caller multiplies them in (shadow-ray code).
  * vrl_vv_unoccluded_factor / vrl_vs_unoccluded_factor return everything but T_conn·V, in RGB.

@@ -102,3 +102,39 @@ VRL_INLINE float phase_eval(float g, float cos_theta)
 {
     return g == 0.0f ? INV_4PI_F : phase_hg(g, cos_theta);
 }
+
+/* Phase-aware equi-angular sampling (issue 12; vrl/pair.h has the lane form and the derivation):
+ * an angle θ ∈ [0, Δ] from the start angle (cos c0, sin s0) drawn from the piecewise-linear
+ * density through phase_hg(g, −sin(start + kΔ/PHASE_SEGS)), k = 0 … PHASE_SEGS, with an exact
+ * pdf. Returns θ and *w = 1 / p(θ), p the density of θ on [0, Δ]: the factor that replaces Δ
+ * in an equi-angular weight (uniform θ: *w = Δ). Used by D's single scattering (direct.cl): the phase cosine at
+ * x(u) towards a light point is −sin α of the equi-angular angle α. */
+#define PHASE_SEGS 8
+
+VRL_INLINE float phase_angle_sample(float delta, float c0, float s0, float g, float xi, float* w)
+{
+    float cd;
+    float sd = vm_sincos(delta * (1.0f / PHASE_SEGS), &cd);
+    float f[PHASE_SEGS + 1];
+    float ca = c0, sa = s0, tot = 0.0f;
+    for (int k = 0; k <= PHASE_SEGS; ++k) {
+        f[k] = phase_hg(g, -sa);
+        float cn = ca * cd - sa * sd;
+        sa = sa * cd + ca * sd;
+        ca = cn;
+    }
+    for (int k = 0; k < PHASE_SEGS; ++k) tot += f[k] + f[k + 1];
+    float target = xi * tot, cum = 0.0f;
+    int k = 0;
+    while (k < PHASE_SEGS - 1 && cum + f[k] + f[k + 1] <= target) {
+        cum += f[k] + f[k + 1];
+        ++k;
+    }
+    float fa = f[k], fb = f[k + 1];
+    float r = (target - cum) / (fa + fb);
+    r = r > 0.0f ? (r < 1.0f ? r : 1.0f) : 0.0f;
+    float t = r * (fa + fb) / (fa + vm_sqrt(fa * fa + (fb * fb - fa * fa) * r));
+    t = t < 1.0f ? t : 1.0f;
+    *w = delta * tot / ((2.0f * PHASE_SEGS) * (fa + (fb - fa) * t));
+    return (k + t) * delta * (1.0f / PHASE_SEGS);
+}

@@ -157,22 +157,102 @@ ALWAYS_INLINE LVec lane_short_vrl_factor(const VrlLanes* L, lfloat v)
 }
 
 /* equiangular_sample (estimator.h) per lane. */
-ALWAYS_INLINE lfloat lane_equiangular(lfloat tp, lfloat D, lfloat L, lfloat xi, lfloat* delta)
+/* Equi-angular sampling per lane (estimator.h equiangular_sample), in two halves: the angle
+ * Δ = α1 − α0 that [0, L] subtends from a point at distance D from the line, whose foot is at tp;
+ * and the t ∈ [0, L] at angle θ ∈ [0, Δ] from α0 (uniform θ = ξΔ gives Kulla–Fajardo's pdf). */
+ALWAYS_INLINE lfloat lane_equiangular_delta(lfloat tp, lfloat D, lfloat L)
 {
-    lfloat D2 = D * D;
-    lfloat da = lane_atan2p(L * D, D2 - tp * (L - tp));
-    lfloat c;
-    lfloat sn = lane_sincos(xi * da, &c);
-    lfloat t = sn * (D2 + tp * tp) / (D * c + tp * sn);
-    t = lane_min(lane_max(t, lane_f(0.0f)), L);
-    *delta = da;
-    return t;
+    return lane_atan2p(L * D, D * D - tp * (L - tp));
 }
 
-/* vrl_sample_vv (estimator.h, §4.1 steps 1–5) per lane, against one eye segment (e, w, U). */
+ALWAYS_INLINE lfloat lane_equiangular_at(lfloat tp, lfloat D, lfloat L, lfloat theta)
+{
+    lfloat c;
+    lfloat sn = lane_sincos(theta, &c);
+    lfloat t = sn * (D * D + tp * tp) / (D * c + tp * sn);
+    return lane_min(lane_max(t, lane_f(0.0f)), L);
+}
+
+ALWAYS_INLINE lfloat lane_equiangular(lfloat tp, lfloat D, lfloat L, lfloat xi, lfloat* delta)
+{
+    lfloat da = lane_equiangular_delta(tp, D, L);
+    *delta = da;
+    return lane_equiangular_at(tp, D, L, xi * da);
+}
+
+/* ---- Phase-aware angles (issue 12; ALGORITHM.md §4.3, §15.14) -----------------------------------
+ * In an HG medium the integrand is not flat in the equi-angular angle: the phase functions
+ * vary by up to ((1+|g|)/(1−|g|))³ along it. Each phase term is a function of that angle alone:
+ *   vv, u | v: with α the angle at y from the foot of y on the eye line, x(u) − y ∝
+ *     cos α n̂ + sin α ω_j (n̂ the unit vector from y to that foot), so
+ *     f_p(y) = f_p,l(ω_l · ω_yx) = f_p,l(a cos α + b sin α), a = ω_l·n̂, b = ω_l·ω_j, and
+ *     f_p(x) = f_p,e(−ω_yx · ω_j) = f_p,e(−sin α);
+ *   vs, v: with β the angle at x_s from the foot of x_s on the VRL line, ω_l · ω_{y→x_s} = −sin β,
+ *     so f_p(y) = f_p,l(−sin β).
+ * The angle is then drawn from the piecewise-linear density through that product at
+ * PHASE_SEGS + 1 evenly spaced angles (Novák et al. 2012's angular-domain sampling, with an exact
+ * pdf), instead of uniformly; the weight G takes 1/pdf of the drawn angle (the uniform case's Δ
+ * becomes Δ · inv_pdf), and the estimator still multiplies the exact phase values, so it stays
+ * unbiased whatever the table (its values are all > 0 where the integrand may be). Isotropic
+ * lanes (g = 0) give a flat table, i.e. the uniform angle; a batch with no HG medium skips it. */
+/* PHASE_SEGS: vrl/media.h (its scalar phase_angle_sample is the same sampler for one phase
+ * function, in D's single scattering). */
+
+/* s ∈ [0, 1] drawn with the density through f[0 .. PHASE_SEGS] (f[k] at s = k / PHASE_SEGS,
+ * all > 0) normalised to 1, from one uniform xi; *inv_pdf = 1 / p(s). Branch-free: the segment
+ * is the last k whose cumulative area lies at or below xi's share. */
+ALWAYS_INLINE lfloat lane_pl_sample(const lfloat* f, lfloat xi, lfloat* inv_pdf)
+{
+    lfloat tot = lane_f(0.0f);
+    for (int k = 0; k < PHASE_SEGS; ++k) tot += f[k] + f[k + 1];     /* 2 · PHASE_SEGS · area */
+    lfloat target = xi * tot, cum = lane_f(0.0f);
+    lfloat fa = f[0], fb = f[1], c0 = cum, kk = lane_f(0.0f);
+    for (int k = 1; k < PHASE_SEGS; ++k) {
+        cum += f[k - 1] + f[k];
+        lint in = cum <= target;
+        fa = lane_sel(in, f[k], fa);
+        fb = lane_sel(in, f[k + 1], fb);
+        c0 = lane_sel(in, cum, c0);
+        kk = lane_sel(in, lane_f((float)k), kk);
+    }
+    /* inside the piece: the linear density fa + (fb − fa) t on [0, 1], its CDF solved for t in
+     * the form without cancellation (fa = fb gives t = r) */
+    lfloat r = lane_min(lane_max((target - c0) / (fa + fb), lane_f(0.0f)), lane_f(1.0f));
+    lfloat t = r * (fa + fb) / (fa + lane_sqrt(fa * fa + (fb * fb - fa * fa) * r));
+    t = lane_min(t, lane_f(1.0f));
+    *inv_pdf = tot / ((2.0f * PHASE_SEGS) * (fa + (fb - fa) * t));
+    return (kk + t) * (1.0f / PHASE_SEGS);
+}
+
+/* The angle θ ∈ [0, Δ] (from the start angle) of a phase-aware equi-angular sample: the table
+ * is f_p,l(gl, a cos + b sin) · f_p,e(ge, −sin) at the angles start + kΔ/PHASE_SEGS, (c0, s0) the
+ * cosine and sine of the start angle (see above for a, b). Returns θ, and *w = Δ · inv_pdf =
+ * 1 / p(θ), the factor that takes Δ's place in G (uniform θ: Δ). */
+ALWAYS_INLINE lfloat lane_phase_angle(lfloat delta, lfloat c0, lfloat s0, lfloat al, lfloat bl,
+                                      lfloat gl, float ge, lfloat xi, lfloat* w)
+{
+    lfloat cd;
+    lfloat sd = lane_sincos(delta * (1.0f / PHASE_SEGS), &cd);
+    lfloat f[PHASE_SEGS + 1];
+    lfloat ca = c0, sa = s0;
+    for (int k = 0; k <= PHASE_SEGS; ++k) {
+        f[k] = lane_phase(gl, ca * al + sa * bl) * lane_phase(lane_f(ge), -sa);
+        lfloat cn = ca * cd - sa * sd;
+        sa = sa * cd + ca * sd;
+        ca = cn;
+    }
+    lfloat inv;
+    lfloat s = lane_pl_sample(f, xi, &inv);
+    *w = delta * inv;
+    return s * delta;
+}
+
+/* vrl_sample_vv (estimator.h, §4.1 steps 1–5) per lane, against one eye segment (e, w, U). With
+ * `hg`, u | v takes the phase-aware angle (above) for the VRL lanes' HG parameters gl and the eye
+ * segment medium's ge. */
 ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, float h_min,
-                                    lfloat xi1, lfloat xi2, LVec* x, LVec* y, lfloat* u_out,
-                                    lfloat* v_out)
+                                    int hg, lfloat gl, float ge, lfloat xi1, lfloat xi2, LVec* x,
+                                    LVec* y, lfloat* u_out, lfloat* v_out)
 {
     LVec w0 = lv_sub(e, l->s);
     LVec c = lv_cross(w, l->d);
@@ -209,8 +289,19 @@ ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, 
     lfloat Dd = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
     D = lane_sel(par, Dd, D);
     lfloat da;
-    lfloat u = lane_equiangular(ty, D, lane_f(U), xi2, &da);
-    /* step 4/5: the closed-form weight */
+    lfloat u;
+    if (hg) {
+        /* α0 from the foot of y on the eye line: cos α0 = D/r, sin α0 = −t_y/r */
+        lfloat ir = 1.0f / lane_sqrt(D * D + ty * ty);
+        lfloat al = lv_dot(l->d, lv_sub(lv_madd(e, ty, w), yy)) / D;    /* ω_l · n̂ */
+        lfloat bl = lv_dot(l->d, w);                                   /* ω_l · ω_j */
+        lfloat dl = lane_equiangular_delta(ty, D, lane_f(U));
+        lfloat th = lane_phase_angle(dl, D * ir, -ty * ir, al, bl, gl, ge, xi2, &da);
+        u = lane_equiangular_at(ty, D, lane_f(U), th);
+    } else {
+        u = lane_equiangular(ty, D, lane_f(U), xi2, &da);
+    }
+    /* step 4/5: the closed-form weight (da: Δα, or 1 / p(α) with the phase) */
     lfloat G = lane_sel(par, l->len * da / D, dA * da * ist);
     *x = lv_madd(e, u, w);
     *y = yy;
@@ -228,10 +319,11 @@ ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, EyeSegment seg, 
     LVec w = lv_splat((float3)(seg.dx, seg.dy, seg.dz));
     lfloat u, v;
     LVec xx, yy;
-    lfloat G = lane_sample_vv(l, e, w, seg.length, h_min, xi1, xi2, &xx, &yy, &u, &v);
+    float ge = medium_g(me);
+    lfloat G = lane_sample_vv(l, e, w, seg.length, h_min, l->any_hg || ge != 0.0f, l->g, ge, xi1,
+                              xi2, &xx, &yy, &u, &v);
     LVec dxy = lv_sub(xx, yy);
     lfloat d = lane_sqrt(lv_dot(dxy, dxy));
-    float ge = medium_g(me);
     lfloat fp = lane_f(INV_4PI_F * INV_4PI_F);
     if (l->any_hg || ge != 0.0f) {
         lint pos = d > 0.0f;
@@ -249,16 +341,28 @@ ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, EyeSegment seg, 
     return f;
 }
 
-/* vrl_sample_vs (estimator.h, §4.2) per lane: v equi-angular towards xs; returns
- * G_s = Δβ / D_s = 1/(p(v) ‖xs−y‖²) and v. */
-ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, lfloat xi, lfloat* v)
+/* vrl_sample_vs (estimator.h, §4.2) per lane: v equi-angular towards xs, with `hg` by the
+ * phase-aware angle (above) for the lanes' gl; returns G_s = 1/(p(v) ‖xs−y‖²) (Δβ / D_s when
+ * uniform in β) and v. */
+ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, int hg, lfloat gl,
+                                    lfloat xi, lfloat* v)
 {
     LVec dd = lv_sub(xs, l->s);
     lfloat tx = lv_dot(dd, l->d);
     LVec cr = lv_cross(dd, l->d);
     lfloat Ds = lane_max(lane_sqrt(lv_dot(cr, cr)), lane_f(h_min));
     lfloat db;
-    *v = lane_equiangular(tx, Ds, l->len, xi, &db);
+    if (hg) {
+        /* β0 from the foot of xs on the VRL line: cos β0 = D_s/r, sin β0 = −t_x/r; the phase
+         * cosine ω_l · ω_{y→x_s} = −sin β is the vv form with a = 0, b = −1 and ge = 0 */
+        lfloat ir = 1.0f / lane_sqrt(Ds * Ds + tx * tx);
+        lfloat dl = lane_equiangular_delta(tx, Ds, l->len);
+        lfloat th = lane_phase_angle(dl, Ds * ir, -tx * ir, lane_f(0.0f), lane_f(-1.0f), gl, 0.0f,
+                                     xi, &db);
+        *v = lane_equiangular_at(tx, Ds, l->len, th);
+    } else {
+        *v = lane_equiangular(tx, Ds, l->len, xi, &db);
+    }
     return db / Ds;
 }
 
@@ -273,7 +377,7 @@ ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hi
     LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
     float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
     lfloat v;
-    lfloat G = lane_sample_vs(l, xs, h_min, xi, &v);
+    lfloat G = lane_sample_vs(l, xs, h_min, l->any_hg, l->g, xi, &v);
     LVec yy = lv_madd(l->s, v, l->d);
     LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
     lfloat d = lane_sqrt(lv_dot(dxy, dxy));
