@@ -12,7 +12,9 @@
  * of every piece of the chain); emitted[i] (RGB), the emission term E: Le × throughput of
  * every emitter the chain reaches (area lights one-sided, as in Mitsuba 3; the
  * environment, constant or envmap, when it leaves the scene); counts[0] += the
- * pieces in scattering media beyond max_seg, which V and D then miss (reported, not silent);
+ * pieces in scattering media beyond max_seg. A chain with n > max_seg such pieces keeps max_seg of
+ * them by reservoir sampling, each piece with probability max_seg / n, their throughput weighted
+ * by n / max_seg: V and D stay unbiased, a little noisier there (reported in the sidecar);
  * counts[1] += 1 per work-item with gather work (an eye segment or a surface end) whose slice_of
  * entry is < 0: such pixels need the fallback clustering in this pass (§11). */
 #include "common/scene.h"
@@ -43,7 +45,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;
     float3 beta = (float3)(1.0f), le = (float3)(0.0f);
-    int nseg = 0;
+    int nseg = 0, npiece = 0;   /* segments kept, pieces in scattering media met */
     __global EyeSegment* myseg = segs + (size_t)item * max_seg;
     EyeHit eh;
     eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh.prim = 0;
@@ -57,12 +59,23 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             Medium m = s.media[medium];
             float3 ss = medium_sigma_s(m);
             int scatters = ss.x > 0.0f || ss.y > 0.0f || ss.z > 0.0f;
-            if (scatters && nseg == max_seg) atomic_inc(counts);
-            if (scatters && nseg < max_seg) {
-                __global EyeSegment* sg = myseg + nseg++;
-                sg->ox = o.x; sg->oy = o.y; sg->oz = o.z; sg->dx = d.x; sg->dy = d.y; sg->dz = d.z;
-                sg->length = t; sg->medium = medium; sg->tr = beta.x; sg->tg = beta.y; sg->tb = beta.z;
-                sg->pixel = pix;
+            if (scatters) {
+                /* reservoir sampling (Vitter's algorithm R): once max_seg slots are full, the
+                   n-th piece takes a random slot with probability max_seg / n, so that every
+                   piece of the chain ends up kept with probability max_seg / n_total */
+                int slot = nseg;
+                if (++npiece > max_seg) {
+                    slot = (int)(rng_next(&rng) * (float)npiece);
+                    slot = min(slot, npiece - 1);
+                } else {
+                    ++nseg;
+                }
+                if (slot < max_seg) {
+                    __global EyeSegment* sg = myseg + slot;
+                    sg->ox = o.x; sg->oy = o.y; sg->oz = o.z; sg->dx = d.x; sg->dy = d.y; sg->dz = d.z;
+                    sg->length = t; sg->medium = medium; sg->tr = beta.x; sg->tg = beta.y; sg->tb = beta.z;
+                    sg->pixel = pix;
+                }
             }
             beta *= hom_transmittance(medium_sigma_t(m), t);
         }
@@ -106,6 +119,15 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
             if (rng_next(&rng) >= q) { beta = (float3)(0.0f); break; }
             beta /= q;
         }
+    }
+    if (npiece > max_seg) {
+        /* the kept pieces stand for all of them (Horvitz–Thompson weight n / max_seg): V and D
+           sum their terms over the segments, so the sum stays unbiased */
+        float wk = (float)npiece / (float)max_seg;
+        for (int k = 0; k < max_seg; ++k) {
+            myseg[k].tr *= wk; myseg[k].tg *= wk; myseg[k].tb *= wk;
+        }
+        atomic_add(counts, npiece - max_seg);
     }
     eh.nseg = nseg;
     if ((nseg > 0 || eh.shape >= 0) && slice_of[pix] < 0) atomic_inc(counts + 1);

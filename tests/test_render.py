@@ -226,16 +226,49 @@ def test_pixels_that_see_nothing_cost_no_pairs(dctx):
     assert np.all(b.film.mean("vrl")[~work.reshape(24, 24)] == 0)
 
 
-def test_dropped_eye_segments_are_counted_not_silent():
-    """A chain with more pieces in media than --max-segments keeps loses the rest for V and D:
-    the sidecar must say how many (a dense medium behind glass has several pieces per pixel)."""
-    scene = vrlcl.load_scene(str(Path(CORNELL).parent / "tests" / "glass-medium.xml"))
-    few = Renderer(scene, Settings(method="adaptive", vrls=50, max_segments=1, components=("vrl",)))
-    few.run(passes=1, progress=False)
-    assert few.sidecar()["eye_segments_dropped"] > 0
-    enough = Renderer(scene, Settings(method="adaptive", vrls=50, components=("vrl",)))
-    enough.run(passes=1, progress=False)
-    assert enough.sidecar()["eye_segments_dropped"] == 0
+SLABS_XML = """<scene version="3.0.0">
+    <sensor type="perspective">
+        <float name="fov" value="20"/>
+        <transform name="to_world"><lookat origin="0, 0, 8" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="12"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <medium type="homogeneous" id="fog">
+        <float name="sigma_t" value="1.2"/><float name="albedo" value="0.8"/>
+    </medium>
+    <shape type="cube"><transform name="to_world"><scale x="1" y="1" z="0.25"/>
+        <translate z="1.5"/></transform><bsdf type="null"/><ref name="interior" id="fog"/></shape>
+    <shape type="cube"><transform name="to_world"><scale x="1" y="1" z="0.25"/></transform>
+        <bsdf type="null"/><ref name="interior" id="fog"/></shape>
+    <shape type="cube"><transform name="to_world"><scale x="1" y="1" z="0.25"/>
+        <translate z="-1.5"/></transform><bsdf type="null"/><ref name="interior" id="fog"/></shape>
+    <emitter type="point"><point name="position" x="2.5" y="1" z="0"/>
+        <rgb name="intensity" value="20, 20, 20"/></emitter>
+</scene>"""
+
+
+def test_eye_segments_beyond_max_segments_are_thinned_unbiased(tmp_path):
+    """Every eye ray through three separate fog slabs in vacuum has three segments. With
+    max_segments = 1 the eye pass keeps one of them at random, weighted by 3, so D + V keep the
+    mean of max_segments = 3 (a Z test on the per-pass image means, which are independent across
+    passes); the sidecar counts the segments thinned. Dropping the two others instead (as before)
+    loses about half of the image."""
+    path = tmp_path / "slabs.xml"
+    path.write_text(SLABS_XML)
+    means, thinned = {}, {}
+    for ms in (1, 3):
+        r = Renderer(vrlcl.load_scene(path), Settings(method="adaptive", vrls=40, max_segments=ms,
+                                                      seed=20 + ms, components=("direct", "vrl")))
+        per_pass = []
+        r.run(passes=60, progress=False, callback=lambda rr, st: per_pass.append(
+            sum(img.mean() for img in rr.last_pass_images.values())))
+        per_pass = np.array(per_pass)
+        means[ms] = (per_pass.mean(), per_pass.std(ddof=1) / np.sqrt(len(per_pass)))
+        thinned[ms] = r.sidecar()["eye_segments_thinned"]
+    assert thinned[1] > 0 and thinned[3] == 0
+    (m1, s1), (m3, s3) = means[1], means[3]
+    assert s3 < 0.05 * m3, "too noisy to be a test"
+    assert abs(m1 - m3) < 4.5 * np.hypot(s1, s3), (means, thinned)
 
 
 SPOT_FLOOR_XML = """<scene version="3.0.0">

@@ -55,10 +55,10 @@ class DirectLighting(PixelStage):
         self._batch = max(1, BATCH_ITEMS // eye.num_pixels)    # further samples per launch
 
     @property
-    def dropped_segments(self):
+    def thinned_segments(self):
         """Eye segments beyond max_segments in the further samples' eye passes (the first
         sample's are the shared eye pass')."""
-        return self._own_eye.dropped_segments if self._own_eye is not None else 0
+        return self._own_eye.thinned_segments if self._own_eye is not None else 0
 
     def render(self, seed, pass_index, emission=True, samples=None):
         """The E + D image of the pass whose eye chains are in ``eye`` (D only with
@@ -79,7 +79,7 @@ class DirectLighting(PixelStage):
         if self._own_eye is None or self._own_eye.samples < min(n - 1, self._batch):
             grown = EyePass(self.dctx, self.dscene, self.eye.max_segments,
                             samples=min(n - 1, self._batch))
-            grown.dropped_segments = self.dropped_segments
+            grown.thinned_segments = self.thinned_segments
             self._own_eye = grown
         parts, counts, events = [first], [1], [first.event]
         for sub in range(1, n, self._batch):

@@ -36,7 +36,7 @@ class EyePass:
         self.kernel = dctx.program("trace_eye.cl").kernel("trace_eye")
         self._counts = cl.Buffer(dctx.ctx, mf.READ_WRITE, 8)
         self.set_slices(np.zeros(self.num_pixels, np.int32))
-        self._dropped = 0           # eye segments beyond max_segments, over all passes
+        self._thinned = 0           # eye segments beyond max_segments (thinned), over all passes
         self._pending, self._last_counts = [], np.zeros(2, np.int32)   # counts not yet read
 
     def set_slices(self, slice_id):
@@ -69,21 +69,22 @@ class EyePass:
     def _collect(self):
         for copy, counts in self._pending:
             copy.wait()
-            self._dropped += int(counts[0])
+            self._thinned += int(counts[0])
             self._last_counts = counts
         self._pending = []
         return self._last_counts
 
     @property
-    def dropped_segments(self):
-        """Eye segments beyond max_segments, over all passes traced (waits for the last)."""
+    def thinned_segments(self):
+        """Eye segments beyond max_segments, over all passes traced (waits for the last); a
+        chain with more keeps a random max_segments of them, reweighted (trace_eye.cl)."""
         self._collect()
-        return self._dropped
+        return self._thinned
 
-    @dropped_segments.setter
-    def dropped_segments(self, value):
+    @thinned_segments.setter
+    def thinned_segments(self, value):
         self._collect()
-        self._dropped = int(value)
+        self._thinned = int(value)
 
     def unsliced_work(self):
         """Pixels of the last pass without a slice that have gather work (waits for the pass)."""

@@ -57,7 +57,8 @@ class Settings:
                                 # κ = max(k_vv, k_vs)/gather_k where the clustering reads it)
     visibility_rr: float = 0.5  # gather: roulette on the shadow ray of a connection below this
                                 # × the pixel's mean unoccluded contribution (vrl/pair.h; 0 = off)
-    max_segments: int = 8       # eye segments per pixel kept for the VRL estimator
+    max_segments: int = 8       # eye segments per pixel kept for V and D (more: a random,
+                                # reweighted max_segments of them, unbiased; trace_eye.cl)
     debiased_cost: bool = False # §8's debiased cluster cost instead of ALVRL's plug-in form
     defensive: float = 0.2      # ε of the representatives' defensive mixture (C.2): p_l =
                                 # (1 − ε) w_l/W_C + ε/|C|, every weight at most |C|/ε
@@ -307,7 +308,7 @@ class Renderer:
         s = self.settings
         self.eye.trace(s.seed, 0, centre=True)
         hits = self.eye.read_hits()
-        self.eye.dropped_segments = 0       # count render passes only
+        self.eye.thinned_segments = 0       # count render passes only
         pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
         nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
         valid = hits["shape"] >= 0
@@ -590,13 +591,13 @@ class Renderer:
         return self
 
     # --- results ----------------------------------------------------------------------------------
-    COUNTERS = ("light_paths", "matrix_entries", "gather_pairs", "eye_segments_dropped")
+    COUNTERS = ("light_paths", "matrix_entries", "gather_pairs", "eye_segments_thinned")
 
     def counters(self):
-        """NaN/Inf samples left out per stage and eye segments dropped, over this object's life."""
+        """NaN/Inf samples left out per stage and eye segments thinned, over this object's life."""
         return dict(zip(self.COUNTERS, (
             self.nonfinite_paths, self.matrix.nonfinite if self.matrix else 0,
-            self.gather.nonfinite if self.gather else 0, self.dropped_segments)))
+            self.gather.nonfinite if self.gather else 0, self.thinned_segments)))
 
     def add_counters(self, delta):
         """Add the counters of passes rendered elsewhere (workers.py)."""
@@ -606,13 +607,14 @@ class Renderer:
             self.matrix.nonfinite += delta["matrix_entries"]
         if self.gather:
             self.gather.nonfinite += delta["gather_pairs"]
-        self.eye.dropped_segments = self.eye.dropped_segments + delta["eye_segments_dropped"]
+        self.eye.thinned_segments = self.eye.thinned_segments + delta["eye_segments_thinned"]
 
     @property
-    def dropped_segments(self):
-        """Eye segments beyond the eye pass' max_segments (which V and D then miss), over the
-        passes: the shared eye pass' and the direct layer's further samples'."""
-        return self.eye.dropped_segments + (self.direct.dropped_segments if self.direct else 0)
+    def thinned_segments(self):
+        """Eye segments beyond the eye pass' max_segments, over the passes (the shared eye pass'
+        and the direct layer's further samples'): a chain with more keeps max_segments of them
+        at random, weighted to stand for all (trace_eye.cl), so V and D stay unbiased."""
+        return self.eye.thinned_segments + (self.direct.thinned_segments if self.direct else 0)
 
     @property
     def nonfinite_paths(self):
@@ -664,7 +666,7 @@ class Renderer:
             "slicing": self.slicing_info,
             "samples": self.allocator.report(),
             "tail": self.film.tail(),
-            "eye_segments_dropped": self.dropped_segments,
+            "eye_segments_thinned": self.thinned_segments,
             "nonfinite": {"film": self.film.stats(), "light_paths": self.nonfinite_paths,
                           "matrix_entries": self.matrix.nonfinite if self.matrix else 0,
                           "gather_pairs": self.gather.nonfinite if self.gather else 0},

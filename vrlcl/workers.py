@@ -236,7 +236,7 @@ def render_pass_task(job, k, counts):
     """A Dask task: render passes ``k, k + 1, ...`` of ``job`` on this worker, one per entry of
     ``counts`` (each pass' direct/residual samples). Returns a list with a dict per pass: pass,
     images, nonfinite, stats (PassStats), counters (what the pass added to the renderer's
-    NaN/dropped-segment counts), worker, setup (seconds to make the worker's renderer, on its
+    NaN/thinned-segment counts), worker, setup (seconds to make the worker's renderer, on its
     first pass only)."""
     r, setup = _renderer_for(job)
     out = []

@@ -129,8 +129,9 @@ def run(args):
     if nf:
         print(f"vrlcl: warning: {nf} NaN/Inf samples were counted and left out (see the sidecar)",
               file=sys.stderr)
-    if renderer.dropped_segments:
-        print(f"vrlcl: warning: {renderer.dropped_segments} eye segments beyond the "
-              f"{renderer.settings.max_segments} kept per pixel were left out of the vrl and direct "
-              "terms (long delta chains through media)", file=sys.stderr)
+    if renderer.thinned_segments:
+        print(f"vrlcl: note: {renderer.thinned_segments} eye segments beyond the "
+              f"{renderer.settings.max_segments} kept per pixel (long delta chains through media) "
+              "were thinned at random and reweighted: unbiased, a little noisier there",
+              file=sys.stderr)
     return EXIT_INTERRUPTED if interrupted else 0
