@@ -29,7 +29,8 @@
  * One light sample per segment and at x_s of each sample's chain. Output rgb[3·pixel+c] is the
  * mean over the nsub samples of D, plus E with `emission` (the film's "direct" layer is E + D);
  * samples that come out NaN/Inf are left out (still counted in the mean's nsub) and counted in
- * nonfinite[0]. Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
+ * nonfinite[0]; nonfinite[2] += the ray queries cast (one per segment, two at x_s), the cost that
+ * vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the eye pass' counts). Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.
  * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub + j) for sample j, as its eye chain's
@@ -146,7 +147,7 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
     if (pix >= num_pixels) return;
     SCENE_INIT(s);
     float3 L = (float3)(0.0f);
-    int bad = 0;
+    int bad = 0, rays = 0;
     for (int j = 0; j < nsub; ++j) {
         size_t item = (size_t)j * num_pixels + pix;     /* sample sub + j's eye chain */
         Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, sub + (uint)j);
@@ -154,6 +155,7 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
         if (emission)
             L += (float3)(emitted[3 * item + 0], emitted[3 * item + 1], emitted[3 * item + 2]);
         if (s.info.max_depth >= 0 && s.info.max_depth < 2) continue;
+        rays += eh.nseg + (eh.shape >= 0 ? 2 : 0);      /* a connection per segment; NEE + BSDF at x_s */
         __global const EyeSegment* my = segs + item * max_seg;
         for (int k = 0; k < eh.nseg; ++k) {
             EyeSegment sg = my[k];
@@ -172,6 +174,7 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
         }
     }
     if (bad) atomic_add(nonfinite, bad);
+    atomic_add(nonfinite + 2, rays);
     L /= (float)nsub;
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;

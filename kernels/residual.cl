@@ -42,7 +42,9 @@
  *     after n vertices needs n < M, NEE at the n-th vertex needs n < M. M = −1: unlimited.
  *  5. Russian roulette after rr_depth vertices: q = min(max_c β_c, 0.95).
  * `samples` paths per pixel and pass are averaged. Output rgb[3·pixel + c] (W/(m² sr)); a
- * non-finite path is left out and counted in nonfinite[0] (the mean still divides by `samples`).
+ * non-finite path is left out and counted in nonfinite[0] (the mean still divides by `samples`);
+ * nonfinite[2] += the ray queries cast (closest hits and NEE connections), the cost that
+ * vrlcl/allocation.py weighs the layer's samples by.
  * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples. Rays leaving the scene inside an unbounded
  * medium are cut at the scene's bounding sphere (A.4), as in the other stages. */
 #include "common/scene.h"
@@ -77,7 +79,7 @@ inline int res_roulette(float3* beta, int vertices, int rr_depth, Rng* rng)
 }
 
 /* One residual path through pixel pix (see the top comment). */
-inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
+inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp, int* rays)
 {
     Scene s = *sp;
     Rng rng = *rngp;
@@ -99,6 +101,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
     for (int ev = 0; ev < RES_MAX_EVENTS; ++ev) {
         Hit hit;
         int found = scene_intersect(&s, o, d, INFINITY, &hit);
+        ++*rays;
         float t_surf = found ? hit.t : (medium != NO_MEDIUM ? scene_exit_distance(&s, o, d) : 0.0f);
         if (!found && medium == NO_MEDIUM) {                         /* escaped */
             /* the environment, by the same rules as an emitter surface hit (below) */
@@ -121,8 +124,10 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
                     float3 x = o + t * d;
                     if (++vertices >= max_depth) break;
                     float g = medium_g(m);
-                    if (have_v1)                                     /* v_k, k >= 2: NEE */
+                    if (have_v1) {                                   /* v_k, k >= 2: NEE */
                         L += beta * nee_medium(&s, x, d, medium, g, 1, &rng);
+                        ++*rays;
+                    }
                     mis_vertex = have_v1;
                     first_conn = !have_v1;                           /* v1 here: v1 -> v2 next */
                     have_v1 = 1;
@@ -183,7 +188,10 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp)
         /* a non-delta surface vertex: x_s (= v1) or v_k, k >= 2 */
         if (++vertices >= max_depth) break;
         float3 wo = -d;
-        if (have_v1) L += beta * nee_surface(&s, hit.shape, c, x, hit.n, wo, medium, 1, &rng);
+        if (have_v1) {
+            L += beta * nee_surface(&s, hit.shape, c, x, hit.n, wo, medium, 1, &rng);
+            ++*rays;
+        }
         mis_vertex = have_v1;
         first_conn = !have_v1;
         have_v1 = 1;
@@ -205,14 +213,15 @@ __kernel void residual(SCENE_ARGS, __global const Camera* cam_in, uint seed, uin
     Camera cam = *cam_in;
     if (pix >= cam.width * cam.height) return;
     float3 L = (float3)(0.0f);
-    int bad = 0;
+    int bad = 0, rays = 0;
     for (int j = 0; j < samples; ++j) {
         Rng rng = rng_init(seed, pass, (uint)pix, STREAM_RESIDUAL, (uint)j);
-        float3 c = residual_path(&s, cam, pix, &rng);
+        float3 c = residual_path(&s, cam, pix, &rng, &rays);
         if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c; else ++bad;
     }
     L /= (float)(samples > 0 ? samples : 1);
     if (bad) atomic_add(nonfinite, bad);
+    atomic_add(nonfinite + 2, rays);
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;
     rgb[3 * pix + 2] = L.z;

@@ -16,7 +16,8 @@
  * them by reservoir sampling, each piece with probability max_seg / n, their throughput weighted
  * by n / max_seg: V and D stay unbiased, a little noisier there (reported in the sidecar);
  * counts[1] += 1 per work-item with gather work (an eye segment or a surface end) whose slice_of
- * entry is < 0: such pixels need the fallback clustering in this pass (§11). */
+ * entry is < 0: such pixels need the fallback clustering in this pass (§11); counts[2] += the
+ * chain's ray queries (vrlcl/allocation.py's cost of a direct sample's own chain). */
 #include "common/scene.h"
 #include "common/rng.h"
 #include "common/camera.h"
@@ -51,9 +52,11 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     eh.shape = -1; eh.nseg = 0; eh.medium = medium; eh.prim = 0;
     eh.px = eh.py = eh.pz = 0.0f; eh.nx = eh.ny = eh.nz = 0.0f; eh.wox = eh.woy = eh.woz = 0.0f;
 
+    int rays = 0;
     for (int depth = 0; depth < MAX_CHAIN; ++depth) {
         Hit hit;
         int found = scene_intersect(&s, o, d, INFINITY, &hit);
+        ++rays;
         float t = found ? hit.t : (medium != NO_MEDIUM ? scene_exit_distance(&s, o, d) : 0.0f);
         if (medium != NO_MEDIUM && t > 0.0f) {
             Medium m = s.media[medium];
@@ -129,6 +132,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
         }
         atomic_add(counts, npiece - max_seg);
     }
+    atomic_add(counts + 2, rays);
     eh.nseg = nseg;
     if ((nseg > 0 || eh.shape >= 0) && slice_of[pix] < 0) atomic_inc(counts + 1);
     eh.tr = beta.x; eh.tg = beta.y; eh.tb = beta.z;

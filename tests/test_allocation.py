@@ -1,6 +1,7 @@
-"""Samples per layer and pass (vrlcl/allocation.py): the variance and cost models are fitted
-correctly, the chosen counts are the model's optimum, the allocation never changes what the film
-converges to, and the sidecar reports it."""
+"""Samples per layer and pass (vrlcl/allocation.py): the chosen counts are the model's optimum
+under its floor and cost cap, the model is measured from the pilot passes, the choice is
+reproducible, the allocation never changes what the film converges to, and the sidecar reports
+it."""
 import subprocess
 import sys
 from pathlib import Path
@@ -9,98 +10,103 @@ import numpy as np
 import pytest
 
 from vrlcl import allocation
-from vrlcl.allocation import LayerModel, SampleAllocator, best_counts
+from vrlcl.allocation import SampleAllocator, best_counts
 
 
-def _pass_image(rng, n, a, b, shape=(32, 32, 3), mu=0.5):
-    """A layer's pass image with n samples: variance a + b/n per pixel around mu."""
-    return mu + rng.normal(0.0, np.sqrt(a + b / n), shape)
+def _pass_image(rng, n, b, shape=(32, 32, 3), mu=0.5):
+    """A layer's pass image with n samples: variance b/n per pixel around mu."""
+    return mu + rng.normal(0.0, np.sqrt(b / n), shape)
 
 
-def test_layer_model_recovers_variance_and_cost():
-    rng = np.random.default_rng(1)
-    m = LayerModel()
-    a, b, t0, c = 0.02, 0.3, 0.01, 0.005
-    for p in range(40):
-        n = (1, 4, 16)[p % 3]
-        m.add(_pass_image(rng, n, a, b), n, t0 + c * n)
-    fa, fb, ft0, fc = m.fit()
-    # 13 passes per count over 3072 pixel values: variances to about 2 %
-    assert fa == pytest.approx(a, rel=0.2, abs=0.005)
-    assert fb == pytest.approx(b, rel=0.05)
-    assert (ft0, fc) == pytest.approx((t0, c), rel=1e-6)
+def _product(models, v, c, counts):
+    return ((v + sum(models[k][0] / counts[k] for k in models))
+            * (c + sum(models[k][1] * counts[k] for k in models)))
 
 
-def test_one_count_is_not_enough_to_fit():
-    m = LayerModel()
-    rng = np.random.default_rng(2)
-    for _ in range(5):
-        m.add(_pass_image(rng, 4, 0.1, 0.1), 4, 0.1)
-    assert m.fit() is None
+def test_best_counts_is_the_grid_optimum_within_the_floor_and_the_cost_cap():
+    models = {"direct": (0.5, 1000.0), "residual": (0.05, 3000.0)}
+    v_fixed, c_fixed = 0.005, 20000.0
+    grid = [{"direct": nd, "residual": nr} for nd in allocation.CHOICES for nr in allocation.CHOICES]
+    got = best_counts(models, v_fixed, c_fixed)
+    assert got == min(grid, key=lambda x: _product(models, v_fixed, c_fixed, x))
+    floor = {"direct": 1, "residual": 4}
+    got = best_counts(models, v_fixed, c_fixed, floor=floor, max_cost=40000.0)
+    ok = [x for x in grid if x["residual"] >= 4
+          and c_fixed + 1000.0 * x["direct"] + 3000.0 * x["residual"] <= 40000.0]
+    assert got == min(ok, key=lambda x: _product(models, v_fixed, c_fixed, x))
+    # a layer whose samples average nothing away (b = 0) keeps its floor
+    assert best_counts({"direct": (0.0, 50.0)}, 0.1, 100.0, floor={"direct": 1})["direct"] == 1
+    # a floor that alone exceeds the cap is kept
+    assert best_counts(models, 0.0, 1e6, floor=floor, max_cost=1.0) == floor
 
 
-def test_best_counts_is_the_grid_optimum():
-    models = {"direct": (0.01, 0.5, 0.0, 0.01), "residual": (0.0, 0.05, 0.0, 0.02)}
-    v_fixed, c_fixed = 0.005, 0.1
-    got = best_counts(models, v_fixed, c_fixed, tie=0.0)
-
-    def product(nd, nr):
-        var = v_fixed + 0.01 + 0.5 / nd + 0.05 / nr
-        return var * (c_fixed + 0.01 * nd + 0.02 * nr)
-    brute = min(((nd, nr) for nd in allocation.CHOICES for nr in allocation.CHOICES),
-                key=lambda x: product(*x))
-    assert (got["direct"], got["residual"]) == brute
-    # with a tie margin: the cheapest counts within it
-    near = [x for x in ((nd, nr) for nd in allocation.CHOICES for nr in allocation.CHOICES)
-            if product(*x) <= 1.05 * product(*brute)]
-    cheap = best_counts(models, v_fixed, c_fixed, tie=0.05)
-    assert (cheap["direct"], cheap["residual"]) == min(near, key=lambda x: 0.01 * x[0] + 0.02 * x[1])
-    # a layer whose samples average nothing away (b = 0) gets one sample
-    assert best_counts({"direct": (0.3, 0.0, 0.0, 0.05)}, 0.0, 0.1)["direct"] == 1
-
-
-def test_allocator_calibrates_then_picks_the_true_models_optimum():
+def test_calibration_measures_the_model_and_picks_its_optimum():
+    """Pilot passes at the defaults of layers with known per-sample variances and ray counts:
+    the allocator recovers them (variances to a few per cent over 8 × 3072 pixel values) and
+    chooses what the true model would."""
     rng = np.random.default_rng(3)
-    true = {"direct": (0.02, 0.4, 0.0, 0.01), "residual": (0.005, 0.05, 0.0, 0.03)}
+    true = {"direct": (0.4, 900.0), "residual": (0.05, 2500.0)}
+    v_vrl, c_fixed = 0.01, 30000.0
     al = SampleAllocator({"direct": "auto", "residual": "auto"})
-    seen = []
-    for p in range(30):
+    assert al.counts() == allocation.DEFAULTS
+    pilots = []
+    for _ in range(8):
         counts = al.counts()
-        seen.append(counts)
-        images = {k: _pass_image(rng, counts[k], *true[k][:2]) for k in counts}
-        images["vrl"] = _pass_image(rng, 1, 0.01, 0.0)
-        seconds = {k: true[k][2] + true[k][3] * counts[k] for k in counts}
-        al.record(images, counts, seconds, wall=0.1 + sum(seconds.values()))
-    # calibration alternates the two counts of each layer
-    assert [tuple(c.values()) for c in seen[:4]] == [(1, 4), (2, 8), (1, 4), (2, 8)]
-    assert all(seen[p] == seen[p % 2] for p in range(allocation.CALIBRATION))
-    assert seen[-1] == best_counts(true, 0.01, 0.1)
+        images = {k: _pass_image(rng, counts[k], true[k][0]) for k in counts}
+        images["vrl"] = _pass_image(rng, 1, v_vrl)
+        queries = {k: true[k][1] * counts[k] for k in counts}
+        queries["fixed"] = c_fixed
+        pilots.append((images, counts, queries))
+    al.calibrate(pilots)
+    m = al.model["per_sample"]
+    for k in true:
+        assert m[k]["variance"] == pytest.approx(true[k][0], rel=0.08)
+        assert m[k]["rays"] == pytest.approx(true[k][1])
+    assert al.model["fixed"]["variance"] == pytest.approx(v_vrl, rel=0.08)
+    default_cost = c_fixed + sum(true[k][1] * allocation.DEFAULTS[k] for k in true)
+    expect = best_counts(true, v_vrl, c_fixed, floor=allocation.DEFAULTS,
+                         max_cost=allocation.MAX_COST_RATIO * default_cost)
+    assert al.chosen == expect and al.counts() == expect
+    assert expect != allocation.DEFAULTS           # the test would notice a choice not made
     rep = al.report()
-    assert rep["per_pass"] == seen[-1] and rep["calibration_passes"] == allocation.CALIBRATION
-    assert set(rep["model"]) == {"direct", "residual"}
+    assert rep["per_pass"] == expect and rep["pilot_passes"] == 8
 
 
-def test_fixed_counts_are_kept():
+def test_fixed_counts_are_kept_and_count_as_fixed_cost():
     al = SampleAllocator({"direct": "auto", "residual": 32})
     rng = np.random.default_rng(4)
-    for _ in range(12):
+    pilots = []
+    for _ in range(4):
         counts = al.counts()
         assert counts["residual"] == 32
-        images = {"direct": _pass_image(rng, counts["direct"], 0.0, 0.5),
-                  "residual": _pass_image(rng, 32, 0.0, 0.5), "vrl": _pass_image(rng, 1, 0.01, 0)}
-        al.record(images, counts, {"direct": 0.01 * counts["direct"], "residual": 0.3}, wall=0.5)
+        images = {"direct": _pass_image(rng, counts["direct"], 0.5),
+                  "residual": _pass_image(rng, 32, 0.5), "vrl": _pass_image(rng, 1, 0.01)}
+        pilots.append((images, counts, {"direct": 100.0 * counts["direct"], "residual": 3200.0,
+                                        "fixed": 1000.0}))
+    al.calibrate(pilots)
+    assert al.counts()["residual"] == 32
+    assert al.model["fixed"]["rays"] == pytest.approx(4200.0)
     assert al.counts()["direct"] > 1          # cheap and noisy: more direct samples
 
 
-def test_auto_counts_render_the_same_image_as_fixed_counts(dctx):
-    """Unbiased: the film of a render whose counts change after calibration converges to the
-    same image as one with fixed counts. Image means from per-pass means (the pixels of a pass
-    share their VRLs), independent seeds, the whole pipeline with all three layers."""
+def test_calibration_passes_scale_with_the_film():
+    assert allocation.calibration_passes(48 * 48) == 8
+    assert allocation.calibration_passes(256 * 256) == 2
+    assert allocation.calibration_passes(64 * 64) == 8
+    assert allocation.calibration_passes(200 * 200) == 4
+
+
+def test_auto_counts_render_the_same_image_as_fixed_counts_and_reproducibly(dctx):
+    """Unbiased: the film of a render whose counts were chosen by the pilot converges to the
+    same image as one with the default counts (image means from per-pass means, since the pixels
+    of a pass share their VRLs; independent seeds; the whole pipeline with all three layers).
+    Reproducible: the same seed chooses the same counts and renders the same image."""
     from vrlcl.integrator import Renderer, Settings
     from vrlcl.scene.xml import load_scene
     scene = _root() / "scenes" / "cornell-fog.xml"
-    means = {}
+    means, auto_images = {}, []
     for name, kw, seed in (("auto", dict(direct_samples="auto", residual_samples="auto"), 1),
+                           ("auto", dict(direct_samples="auto", residual_samples="auto"), 1),
                            ("fixed", dict(direct_samples=1, residual_samples=4), 2)):
         sc = load_scene(scene)
         sc.camera.width = sc.camera.height = 24
@@ -109,13 +115,17 @@ def test_auto_counts_render_the_same_image_as_fixed_counts(dctx):
         r.run(passes=40, progress=False,
               callback=lambda rr, st: per_pass.append(sum(im.mean() for im in rr.last_pass_images.values())))
         means[name] = (np.mean(per_pass), np.std(per_pass, ddof=1) / np.sqrt(len(per_pass)))
-        if name == "auto":                 # the models were fitted and the counts chosen
+        if name == "auto":                 # the pilots measured the model and chose
             rep = r.sidecar()["samples"]
             assert rep["requested"] == {"direct": "auto", "residual": "auto"}
-            assert set(rep["model"]) == {"direct", "residual"}
-            assert r.allocator.chosen is not None
+            assert set(rep["model"]["per_sample"]) == {"direct", "residual"}
+            assert rep["chosen"] == r.allocator.counts() and rep["pilot_passes"] == 8
+            assert r.film.passes == 40     # the pilots are not in the film
+            auto_images.append((rep["chosen"], r.film.beauty()))
     (ma, sa), (mf, sf) = means["auto"], means["fixed"]
     assert abs(ma - mf) < 4.0 * np.hypot(sa, sf), means
+    assert auto_images[0][0] == auto_images[1][0]
+    assert np.array_equal(auto_images[0][1], auto_images[1][1])
 
 
 def test_direct_samples_each_take_their_own_camera_ray(dctx):

@@ -59,6 +59,20 @@ def test_cluster_render_is_the_single_process_render(client):
     assert side["seconds"]["cluster"]["merge"] >= 0
 
 
+def test_cluster_render_with_auto_samples_is_the_single_process_render(client):
+    """The pilots' choice of sample counts travels with the plan: the workers render the same
+    passes with the same counts."""
+    kw = dict(seed=6, direct_samples="auto", residual_samples="auto")
+    one = vrlcl.Renderer(_scene(), **kw)
+    one.run(passes=6, progress=False)
+    r = vrlcl.Renderer(_scene(), **kw)
+    r.run(passes=6, progress=False, client=client)
+    assert r.allocator.chosen == one.allocator.chosen is not None
+    assert {tuple(sorted(p["samples"].items())) for p in r.sidecar()["per_pass"]} == \
+        {tuple(sorted(one.allocator.counts().items()))}
+    assert _max_rel(one, r) <= 1e-5
+
+
 def test_passes_per_task():
     assert workers.passes_per_task(None) == 1                  # nothing measured yet
     assert workers.passes_per_task(0.25) == 4                  # about TASK_SECONDS of passes

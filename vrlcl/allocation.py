@@ -1,207 +1,147 @@
-"""Samples per layer and pass (issue 12): spend each pass where the error is.
+"""Samples per layer and pass (issue 12): spend each pass where the error is, reproducibly.
 
-The beauty is the sum of independent layer estimates (ALGORITHM.md A.3): E + D (``direct``), V
-(``vrl``) and R (``residual``). With ``n`` samples per pixel (direct: each a camera ray of its
-own with its light sample, vrlcl/direct.py; residual: paths), a layer's pass image has a
-variance, mean over pixels,
+The beauty is the sum of layer estimates (ALGORITHM.md A.3): E + D (``direct``), V (``vrl``) and
+R (``residual``). With ``n`` samples per pixel (direct: each a camera ray of its own with its light
+sample, vrlcl/direct.py; residual: paths), both layers' samples are independent, so a layer's pass
+image has a variance, mean over pixels and channels, of
 
-    var_i(n) = a_i + b_i / n
+    var_i(n) = b_i / n
 
-(``a_i``: the part common to all n samples of a pass, about 0 where they are independent, as
-both layers' are; ``b_i``: the part that more samples average away) and costs
-``t_i(n) = t0_i + c_i · n`` device seconds. The VRL layer, the eye pass and the film are fixed
-per pass. The image's MSE after time T is
-V(n) · C(n) / T with V = v_vrl + Σ var_i(n_i) and C = c_fixed + Σ t_i(n_i), so the renderer
-chooses, before every pass, the counts in {1, 2, 4, …, MAX_SAMPLES} that minimise V · C (of
-those within TIE of the minimum, the cheapest).
+and costs ``r_i · n`` ray queries, counted on the device (the kernels' counts[2]). The VRL layer
+and the shared eye pass are fixed per pass: variance v_0, cost c_0 rays, their pairs counted as
+PAIR_COST rays each (the pair math next to a ray query; CONVENTIONS.md's rates). The image's MSE
+after a fixed budget is then proportional to
 
-Measuring a and b needs two sample counts: the first CALIBRATION passes alternate between the
-fixed defaults (1 direct sample, 4 residual paths) and twice as many (never fewer: a heavy-tailed
-layer, caustics, stays sampled while it is measured). Every
-count a render uses keeps its own per-pixel running sums, so var_i(n) is the unbiased variance
-between the passes of that count; a, b (≥ 0) and t0, c (≥ 0) are least-squares fits over the
-counts used, weighted by their passes.
+    (v_0 + Σ b_i / n_i) · (c_0 + Σ r_i n_i),
 
-Unbiased: a pass' layer image is an unbiased estimate whatever its count, and the counts of pass k
-depend only on passes before k, so the film's average over passes stays unbiased (and so does
-the film's variance of the mean, Σ(x_p − x̄)²/(P(P−1)), for independent passes of unequal
-variance). A layer given a fixed count (``--residual-samples 32``) keeps it.
+and the renderer picks the counts in {1, 2, 4, …, MAX_SAMPLES} that minimise it.
 
-Measured (BENCHMARKS.md): it wins where a cheap layer is noisy (the box: 4 direct samples, 1.25×
-in wall × variance) and loses where the residual is heavy-tailed (the brain, 0.76×): a few passes
-underestimate a heavy tail's variance, so the fit makes its samples look cheaper to drop than they
-are. That is why "auto" is not the default.
+**When.** Before the first pass, the renderer renders ``calibration_passes(P)`` pilot passes at
+the defaults (1 direct sample, 4 residual paths), keyed apart from the render's passes and left
+out of the film; b_i is their between-pass variance times the count, r_i and c_0 their mean ray
+counts. The counts chosen from them are kept for the whole render, so every pass of the film has
+the same variance and the film's equal weights are the right ones. They never fall below the
+defaults: a few passes underestimate a heavy-tailed layer's variance (the brain's residual,
+caustics), and that error can only argue for fewer samples, which the floor refuses. Nor do they
+make a pass cost more than MAX_COST_RATIO times a default pass, so that passes stay short enough
+for a progressive preview and for ``--time``.
+
+**Reproducible.** Variances and ray counts are functions of the seeded pilot passes alone, not of
+the clock, so a render with the same seed chooses the same counts on any machine; a cluster's
+workers get the choice with the render's plan (workers.py).
+
+**Unbiased.** The counts are fixed before the first pass of the film, so every pass is an
+unbiased estimate and the film's mean stays unbiased.
+
+A layer given a fixed count (``--residual-samples 32``) keeps it, and counts as fixed cost.
 """
 import numpy as np
 
-CALIBRATION = 8                     # passes alternating between the two calibration counts
-TIE = 0.05                          # counts within 5 % of the lowest predicted V·C: the cheapest
+CALIBRATION_PIXEL_PASSES = 1 << 17    # pilot pixel-passes: 8 passes at 128², 2 at 256²
 MAX_SAMPLES = 64
 CHOICES = tuple(2 ** i for i in range(7))        # 1 … 64
-START = {"direct": (1, 2), "residual": (4, 8)}   # calibration counts, alternating
+DEFAULTS = {"direct": 1, "residual": 4}          # the calibration counts, and the floor
+PAIR_COST = 0.1                     # one pair evaluation's cost in ray queries
+MAX_COST_RATIO = 8.0                # a pass costs at most this × a pass at the defaults
 
 
-class _Group:
-    """Running per-pixel sums of the pass images of one sample count."""
+def calibration_passes(pixels):
+    """Pilot passes for a film of ``pixels`` pixels: 2 … 8, about 2^17 pixel-passes."""
+    return int(min(8, max(2, -(-CALIBRATION_PIXEL_PASSES // max(int(pixels), 1)))))
 
-    def __init__(self, shape):
-        self.n = 0
-        self.s1 = np.zeros(shape)
-        self.s2 = np.zeros(shape)
-        self.seconds = []
 
-    def add(self, img, seconds):
+def best_counts(models, v_fixed, c_fixed, floor=None, max_cost=None, choices=CHOICES):
+    """{layer: n} over ``choices`` (at least ``floor[layer]``, total cost at most ``max_cost``)
+    minimising (v_fixed + Σ b / n)(c_fixed + Σ r n), for ``models`` = {layer: (b, r)}; of equal
+    products, the cheapest."""
+    names = list(models)
+    floor = floor or {}
+    n = np.asarray(choices, np.float64)
+    grids = np.meshgrid(*([n] * len(names)), indexing="ij")
+    var = v_fixed + sum(models[k][0] / g for k, g in zip(names, grids))
+    cost = c_fixed + sum(models[k][1] * g for k, g in zip(names, grids))
+    allowed = np.ones(var.shape, bool)
+    for k, g in zip(names, grids):
+        allowed &= g >= floor.get(k, 1)
+    if max_cost is not None:
+        allowed &= cost <= max_cost * (1 + 1e-12)
+    if not allowed.any():                       # the floor alone costs more: take the floor
+        return {k: int(floor.get(k, 1)) for k in names}
+    prod = np.where(allowed, var * cost, np.inf)
+    best = np.flatnonzero(prod == prod.min())
+    i = best[np.argmin(cost.ravel()[best])]
+    idx = np.unravel_index(i, var.shape)
+    return {k: int(n[j]) for k, j in zip(names, idx)}
+
+
+class _Sums:
+    """Running per-pixel sums of one layer's pilot pass images."""
+
+    def __init__(self):
+        self.n, self.s1, self.s2 = 0, 0.0, 0.0
+
+    def add(self, img):
+        img = np.asarray(img, np.float64)
         self.n += 1
-        self.s1 += img
-        self.s2 += img * img
-        if seconds is not None:
-            self.seconds.append(seconds)
+        self.s1 = self.s1 + img
+        self.s2 = self.s2 + img * img
 
     def variance(self):
-        """Unbiased variance between this count's passes, mean over pixels and channels."""
+        """Unbiased variance between the passes, mean over pixels and channels."""
         m = self.s1 / self.n
         return float(np.mean(np.maximum(self.s2 - self.n * m * m, 0.0)) / (self.n - 1))
 
 
-def _fit_nonneg(x, y, w):
-    """(p, q) ≥ 0 minimising Σ w (y − p − q x)²."""
-    x, y, w = (np.asarray(v, np.float64) for v in (x, y, w))
-    best = None
-    for fix in (None, "p", "q"):
-        if fix is None and len(set(x)) < 2:
-            continue
-        if fix is None:
-            A = np.stack([np.ones_like(x), x], 1) * np.sqrt(w)[:, None]
-            p, q = np.linalg.lstsq(A, y * np.sqrt(w), rcond=None)[0]
-        elif fix == "p":
-            p, q = 0.0, float(np.sum(w * x * y) / max(np.sum(w * x * x), 1e-300))
-        else:
-            p, q = float(np.sum(w * y) / np.sum(w)), 0.0
-        if p < 0 or q < 0:
-            continue
-        err = float(np.sum(w * (y - p - q * x) ** 2))
-        if best is None or err < best[0]:
-            best = (err, float(p), float(q))
-    return (best[1], best[2]) if best else (0.0, 0.0)
-
-
-class LayerModel:
-    """var(n) = a + b/n and t(n) = t0 + c·n of one layer, from its passes grouped by count."""
-
-    def __init__(self):
-        self.groups = {}
-
-    def add(self, img, n, seconds):
-        img = np.asarray(img, np.float64)
-        self.groups.setdefault(int(n), _Group(img.shape)).add(img, seconds)
-
-    def fit(self):
-        """(a, b, t0, c), or None until two counts have two passes each."""
-        g = {n: gr for n, gr in self.groups.items() if gr.n >= 2}
-        if len(g) < 2:
-            return None
-        ns = sorted(g)
-        a, b = _fit_nonneg([1.0 / n for n in ns], [g[n].variance() for n in ns],
-                           [g[n].n - 1 for n in ns])
-        tn = [n for n in ns if g[n].seconds]
-        t0, c = _fit_nonneg(tn, [np.median(g[n].seconds) for n in tn], [len(g[n].seconds) for n in tn])
-        return a, b, t0, c
-
-    def measured(self):
-        """(variance, median seconds) of one pass at the most used count, or None (for the VRL
-        layer and a fixed-count layer)."""
-        n = max(self.groups, key=lambda k: self.groups[k].n)
-        g = self.groups[n]
-        if g.n < 2:
-            return None
-        return g.variance(), float(np.median(g.seconds)) if g.seconds else 0.0
-
-
-def best_counts(models, v_fixed, c_fixed, choices=CHOICES, tie=TIE):
-    """{layer: n} over ``choices`` minimising (v_fixed + Σ a + b/n)(c_fixed + Σ t0 + c n), for
-    ``models`` = {layer: (a, b, t0, c)}; of the counts within ``tie`` of the lowest product, the
-    cheapest (the product is flat near its minimum, and the fits are noisy: fewer samples cost
-    less time for about the same error)."""
-    names = list(models)
-    n = np.asarray(choices, np.float64)
-    grids = np.meshgrid(*([n] * len(names)), indexing="ij")
-    var = v_fixed + sum(models[k][0] + models[k][1] / g for k, g in zip(names, grids))
-    cost = c_fixed + sum(models[k][2] + models[k][3] * g for k, g in zip(names, grids))
-    prod = var * cost
-    near = prod <= (1.0 + tie) * prod.min()
-    idx = np.unravel_index(np.argmin(np.where(near, cost, np.inf)), var.shape)
-    return {k: int(n[i]) for k, i in zip(names, idx)}
-
-
 class SampleAllocator:
-    """Chooses the direct and residual sample counts of each pass (see the module doc).
+    """The direct and residual sample counts of a render's passes (see the module doc).
 
     ``requested``: {layer: int or "auto"} for the layers the render has. ``counts()`` gives the
-    counts of the next pass; ``record(images, counts, seconds, wall)`` takes a rendered pass (its
-    per-layer images, the counts it used, its stage seconds and its wall time)."""
+    counts of every pass: the defaults for "auto" layers until :meth:`calibrate` has chosen.
+    ``calibrate(pilots)`` takes the pilot passes, each (per-layer images, the counts used, ray
+    queries per layer with ``fixed`` for the eye pass and the VRL layer)."""
 
     def __init__(self, requested):
         self.requested = dict(requested)
         self.auto = [k for k, v in self.requested.items() if v == "auto"]
         self.fixed = {k: int(v) for k, v in self.requested.items() if v != "auto"}
-        self.models = {k: LayerModel() for k in ("direct", "vrl", "residual")}
-        self.fixed_seconds = []
-        self.chosen = None               # counts chosen after the calibration
-        self.history = []                # (first pass, counts) whenever the counts change
-        self._last = None
+        self.chosen = None               # counts chosen by the calibration
+        self.model = None                # what the choice was made from
+        self.pilot_passes = 0
 
     def restore(self, chosen):
-        """Continue a resumed render with the counts it had chosen (its passes' images are not
-        kept, so the models start again from this process' passes)."""
+        """Take the counts chosen elsewhere (a resumed render's, a cluster's plan)."""
         if chosen:
             self.chosen = {k: int(v) for k, v in chosen.items() if k in self.auto}
 
-    def counts(self, index=None):
-        """The counts of the next pass, or of pass ``index`` when passes are handed out before
-        the earlier ones are recorded (workers.py); either way they depend only on recorded
-        passes, so every pass stays unbiased."""
-        p = len(self.fixed_seconds) if index is None else int(index)
-        if self.chosen is None:
-            out = {k: START[k][p % 2] for k in self.auto}
-        else:
-            out = dict(self.chosen)
+    def counts(self):
+        out = {k: (self.chosen or DEFAULTS)[k] for k in self.auto}
         out.update(self.fixed)
-        if out != self._last:
-            self.history.append((p, dict(out)))
-            self._last = dict(out)
         return out
 
-    def record(self, images, counts, seconds, wall):
-        if not self.auto:               # fixed counts (the default): nothing to measure
-            return
-        layer_seconds = 0.0
-        for name, img in images.items():
-            t = seconds.get(name) if name in counts else None
-            self.models[name].add(img, counts.get(name, 1), t)
-            layer_seconds += t or 0.0
-        self.fixed_seconds.append(max(wall - layer_seconds, 0.0))
-        if len(self.fixed_seconds) < CALIBRATION:
-            return
-        fits = {k: self.models[k].fit() for k in self.auto}
-        fixed = [self.models[k].measured() for k in ["vrl"] + list(self.fixed)
-                 if self.models[k].groups]
-        if any(f is None for f in fits.values()) or any(m is None for m in fixed):
-            return
-        v_fixed = sum(m[0] for m in fixed)
-        c_fixed = float(np.median(self.fixed_seconds)) + sum(m[1] for m in fixed)
-        self.chosen = best_counts(fits, v_fixed, c_fixed)
+    def calibrate(self, pilots):
+        """Choose the auto layers' counts from the pilot passes (at least two)."""
+        sums, rays = {}, {}
+        for images, counts, queries in pilots:
+            for name, img in images.items():
+                sums.setdefault(name, _Sums()).add(img)
+            for name, r in queries.items():
+                rays[name] = rays.get(name, 0.0) + float(r) / len(pilots)
+        counts = pilots[-1][1]
+        var = {k: s.variance() for k, s in sums.items()}
+        models = {k: (var.get(k, 0.0) * counts[k], rays.get(k, 0.0) / counts[k]) for k in self.auto}
+        v_fixed = sum(v for k, v in var.items() if k not in self.auto)
+        c_fixed = sum(r for k, r in rays.items() if k not in self.auto)
+        default_cost = c_fixed + sum(r * counts[k] for k, (b, r) in models.items())
+        self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS,
+                                  max_cost=MAX_COST_RATIO * default_cost)
+        self.pilot_passes = len(pilots)
+        self.model = {"per_sample": {k: {"variance": b, "rays": r} for k, (b, r) in models.items()},
+                      "fixed": {"variance": v_fixed, "rays": c_fixed}}
 
     def report(self):
-        """The sidecar's ``samples``: what was requested, the counts of the last pass, when they
-        changed, and the fitted models."""
-        out = {"requested": self.requested, "per_pass": self._last,
-               "changes": [{"from_pass": p, "counts": c} for p, c in self.history],
-               "calibration_passes": CALIBRATION if self.auto else 0}
-        for name, m in self.models.items():
-            f = m.fit() if name in self.auto else None
-            if f is not None:
-                out.setdefault("model", {})[name] = {"a": f[0], "b": f[1], "t0": f[2], "c": f[3]}
-            elif m.groups and m.measured() is not None:
-                out.setdefault("measured", {})[name] = dict(zip(("variance", "seconds"), m.measured()))
-        out["fixed_seconds"] = float(np.median(self.fixed_seconds)) if self.fixed_seconds else None
+        """The sidecar's ``samples``: what was requested, the counts of every pass and, for
+        "auto", the pilot passes and the model the choice came from."""
+        out = {"requested": self.requested, "per_pass": self.counts()}
+        if self.auto:
+            out.update(chosen=self.chosen, pilot_passes=self.pilot_passes, model=self.model)
         return out

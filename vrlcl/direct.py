@@ -41,6 +41,10 @@ class MeanPending:
     def nonfinite(self):
         return sum(p.nonfinite for p in self.parts)
 
+    @property
+    def rays(self):
+        return sum(p.rays for p in self.parts)
+
 
 class DirectLighting(PixelStage):
     """``DirectLighting(dctx, dscene, eye, samples=1)``; ``render(seed, pass_index)`` ->
@@ -52,13 +56,25 @@ class DirectLighting(PixelStage):
         if self.samples < 1:
             raise ValueError("DirectLighting: samples must be at least 1")
         self._own_eye = None        # the further samples' eye buffers, made when first needed
+        self._rays_before = 0
         self._batch = max(1, BATCH_ITEMS // eye.num_pixels)    # further samples per launch
+
+    @property
+    def eye_rays(self):
+        """Ray queries of the further samples' eye chains so far (the first's are the shared
+        eye pass')."""
+        return self._rays_before + (self._own_eye.rays if self._own_eye is not None else 0)
 
     @property
     def thinned_segments(self):
         """Eye segments beyond max_segments in the further samples' eye passes (the first
         sample's are the shared eye pass')."""
         return self._own_eye.thinned_segments if self._own_eye is not None else 0
+
+    @thinned_segments.setter
+    def thinned_segments(self, value):
+        if self._own_eye is not None:
+            self._own_eye.thinned_segments = value
 
     def render(self, seed, pass_index, emission=True, samples=None):
         """The E + D image of the pass whose eye chains are in ``eye`` (D only with
@@ -80,6 +96,7 @@ class DirectLighting(PixelStage):
             grown = EyePass(self.dctx, self.dscene, self.eye.max_segments,
                             samples=min(n - 1, self._batch))
             grown.thinned_segments = self.thinned_segments
+            self._rays_before = self.eye_rays       # the smaller buffers' chains
             self._own_eye = grown
         parts, counts, events = [first], [1], [first.event]
         for sub in range(1, n, self._batch):

@@ -34,10 +34,11 @@ class EyePass:
         self.hits = cl.Buffer(dctx.ctx, mf.READ_WRITE, n * EYE_HIT.itemsize)
         self.emitted = cl.Buffer(dctx.ctx, mf.READ_WRITE, n * 3 * 4)
         self.kernel = dctx.program("trace_eye.cl").kernel("trace_eye")
-        self._counts = cl.Buffer(dctx.ctx, mf.READ_WRITE, 8)
+        self._counts = cl.Buffer(dctx.ctx, mf.READ_WRITE, 12)
         self.set_slices(np.zeros(self.num_pixels, np.int32))
         self._thinned = 0           # eye segments beyond max_segments (thinned), over all passes
-        self._pending, self._last_counts = [], np.zeros(2, np.int32)   # counts not yet read
+        self._pending, self._last_counts = [], np.zeros(3, np.int32)   # counts not yet read
+        self._rays = 0              # ray queries of every chain traced
 
     def set_slices(self, slice_id):
         """The slice of every pixel (-1: none), uploaded once per render: the eye pass counts
@@ -53,7 +54,7 @@ class EyePass:
         if not 1 <= samples <= self.samples:
             raise ValueError(f"EyePass: {samples} samples for buffers of {self.samples}")
         q = self.dctx.queue
-        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 8)
+        cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 12)
         ev = launch(q, self.kernel, self.num_pixels * samples, *self.dscene.args(), self.camera,
                     np.uint32(seed), np.uint32(STREAM_CENTRE_PASS if centre else pass_index),
                     np.uint32(sub), np.int32(samples), np.int32(1 if centre else 0),
@@ -61,7 +62,7 @@ class EyePass:
                     self.segments, self.hits, self.emitted, self.slice_of, self._counts)
         if len(self._pending) >= 32:        # read long-finished counts, so the list stays short
             self._collect()
-        counts = np.zeros(2, np.int32)
+        counts = np.zeros(3, np.int32)
         self._pending.append((cl.enqueue_copy(q, counts, self._counts, is_blocking=False), counts))
         self.event = ev
         return ev
@@ -70,6 +71,7 @@ class EyePass:
         for copy, counts in self._pending:
             copy.wait()
             self._thinned += int(counts[0])
+            self._rays += int(counts[2])
             self._last_counts = counts
         self._pending = []
         return self._last_counts
@@ -85,6 +87,12 @@ class EyePass:
     def thinned_segments(self, value):
         self._collect()
         self._thinned = int(value)
+
+    @property
+    def rays(self):
+        """Ray queries of every chain traced so far (waits for the last)."""
+        self._collect()
+        return self._rays
 
     def unsliced_work(self):
         """Pixels of the last pass without a slice that have gather work (waits for the pass)."""

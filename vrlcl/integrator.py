@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import imageio, slicing
-from .allocation import SampleAllocator
+from .allocation import PAIR_COST, SampleAllocator, calibration_passes
 from .cl import DeviceContext
 from .cl.device import read_only_buffer
 from .cl.dtypes import PAIR_LANES
@@ -74,8 +74,9 @@ class Settings:
     direct_samples: object = 1          # samples per pixel and pass of the direct layer, each
                                         # with its own camera ray (vrlcl/direct.py),
     residual_samples: object = 4        # residual paths per pixel and pass (caustics are
-                                        # heavy-tailed); "auto": chosen per pass from the measured
-                                        # variance and time of each layer (allocation.py)
+                                        # heavy-tailed); "auto": chosen for the render by pilot
+                                        # passes from each layer's variance and ray queries
+                                        # (allocation.py; reproducible)
 
     def validate(self):
         if self.method not in METHODS:
@@ -121,6 +122,7 @@ class PassStats:
     n_near: int = 0             # gather pairs of the near field (part of n_rend; vrl/near.h)
     rows: int = 0               # representative rows of the sample matrix (with work or not)
     samples: dict = field(default_factory=dict)   # direct / residual samples of the pass
+    queries: dict = field(default_factory=dict)   # ray queries per layer (allocation.py's cost)
     mean_clusters: float = 0.0
     c_estimate: float = 0.0
     wall: float = 0.0           # the whole pass, host and device, seconds
@@ -242,13 +244,20 @@ class Renderer:
             self.lane_cost, lane_times = self._measure_lane_cost()
             self._choose_slices(lane_times)
         self.setup_seconds["slices"] = time.perf_counter() - t0
+        if plan is not None:
+            self.allocator.restore(plan.get("samples_chosen"))
+        elif self.allocator.auto:
+            t0 = time.perf_counter()
+            self._calibrate_samples()
+            self.setup_seconds["samples"] = time.perf_counter() - t0
 
     def plan(self):
         """What a copy of this renderer on another process needs to render the same passes
-        (``Renderer(scene, settings, plan=...)``, used by :mod:`vrlcl.workers`): N_p and the
-        slicing, so that the pilots are not rerun there and every worker slices alike."""
+        (``Renderer(scene, settings, plan=...)``, used by :mod:`vrlcl.workers`): N_p, the
+        slicing and the sample counts, so that the pilots are not rerun there and every worker
+        slices and samples alike."""
         return {"num_paths": self.num_paths, "slice_id": self.slice_id, "alpha": self.alpha,
-                "slicing": self.slicing_info}
+                "slicing": self.slicing_info, "samples_chosen": self.allocator.chosen}
 
     # --- slices, α (§6, §7, C.3) ------------------------------------------------------------------
     PILOT_PASS = 0xFFFFFFFE     # the pass index of the pilot (render passes count up from 0)
@@ -422,6 +431,31 @@ class Renderer:
                     clusters_per_pixel=float(costs[best][1]))
         return levels[best[0]], best[1]
 
+    # --- samples per layer (allocation.py) ---------------------------------------------------------
+    SAMPLES_PILOT_PASS = 0xFFFFFF00     # pilot j is pass SAMPLES_PILOT_PASS - j (not the film's)
+
+    def _calibrate_samples(self):
+        """Render the sample allocator's pilot passes at the default counts, outside the film,
+        and let it choose the counts of every pass (allocation.py)."""
+        pilots = []
+        for j in range(calibration_passes(self.width * self.height)):
+            images, _, st = self.render_images(self.SAMPLES_PILOT_PASS - j, self.allocator.counts())
+            pilots.append((images, st.samples, st.queries))
+        self.allocator.calibrate(pilots)
+        self._forget_pilot_counts()
+        log.info("samples per pass: %s (from %d pilot passes)", self.allocator.chosen, len(pilots))
+
+    def _forget_pilot_counts(self):
+        """The counters that report render passes only (NaN/Inf samples, thinned segments)."""
+        self.eye.thinned_segments = 0
+        for stage in (self.direct, self.residual, self.matrix, self.gather):
+            if stage is not None:
+                stage.nonfinite = 0
+        if self.direct is not None:
+            self.direct.thinned_segments = 0
+        if self.lights is not None:
+            self.lights.nonfinite_paths = 0
+
     # --- one pass ---------------------------------------------------------------------------------
     def render_pass(self):
         """Render one pass and add it to the film; returns its :class:`PassStats`.
@@ -441,6 +475,7 @@ class Renderer:
         seed = self.settings.seed
         clock = _Clock()
         st = PassStats()
+        rays0 = (self.eye.rays, self.direct.eye_rays if self.direct is not None else 0)
         # light tracing first: its host part (read-back, ordering, uploads) then waits for its
         # own kernel only, not for the eye pass queued before it
         N = self._trace_vrls(seed, k, clock, st) if "vrl" in self.layers else 0
@@ -462,10 +497,23 @@ class Renderer:
         if "vrl" in pending and st.vrls:
             st.n_rend, st.rays_rend = pending["vrl"].work, pending["vrl"].rays
             st.n_near = pending["vrl"].near
+        st.queries = self._queries(st, pending, rays0)
         st.seconds = clock.finish()
         st.wall = time.perf_counter() - t_pass
         st.samples = dict(counts)
         return images, nonfinite, st
+
+    def _queries(self, st, pending, rays0):
+        """Ray queries per layer of the pass just rendered: what the allocator weighs samples
+        by. ``fixed``: the shared eye pass and the VRL layer (its shadow rays, its pairs at
+        allocation.PAIR_COST each, a light-tracing query per path and per VRL)."""
+        q = {"fixed": (self.eye.rays - rays0[0]) + st.rays_prep + st.rays_rend
+             + PAIR_COST * (st.n_prep + st.n_rend) + (self.num_paths + st.vrls if st.vrls else 0)}
+        if "direct" in pending:
+            q["direct"] = pending["direct"].rays + self.direct.eye_rays - rays0[1]
+        if "residual" in pending:
+            q["residual"] = pending["residual"].rays
+        return q
 
     def add_pass(self, images, nonfinite, st, worker="this process"):
         """Add the next pass (rendered by :meth:`render_images`, here or by ``worker``) to the
@@ -476,7 +524,6 @@ class Renderer:
         st.seconds["film"] = st.seconds.get("film", 0.0) + film
         st.wall += film
         self.last_pass_images = images      # this pass' own estimate per layer (H, W, 3)
-        self.allocator.record(images, st.samples, st.seconds, st.wall)
         st.worker = worker
         self.history.append(st)
         self.worker_passes[worker] = self.worker_passes.get(worker, 0) + 1

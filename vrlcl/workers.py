@@ -331,7 +331,7 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
             m = passes_per_task(pass_s, None if end is None else end - nxt,
                                 None if seconds is None else seconds - (time.perf_counter() - t0),
                                 window)
-            counts_of[nxt] = [renderer.allocator.counts(nxt + i) for i in range(m)]
+            counts_of[nxt] = [renderer.allocator.counts() for _ in range(m)]
             submit(nxt, m)
             nxt += m
 

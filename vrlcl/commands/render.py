@@ -55,7 +55,8 @@ def add_parser(sub):
     r.add_argument("--direct-samples", type=auto_or(int), default=1,
                    help="samples per pixel and pass in the direct layer, each with its own "
                         "camera ray (default 1), or "
-                        "auto: chosen per pass from the measured variance and time of each layer")
+                        "auto: chosen for the render by pilot passes from each layer's measured "
+                        "variance and ray cost (reproducible)")
     r.add_argument("--residual-samples", type=auto_or(int), default=4,
                    help="residual paths per pixel and pass (default 4), or auto (as above)")
     r.add_argument("--components", default="direct,vrl,residual",
