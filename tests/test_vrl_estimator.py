@@ -373,15 +373,20 @@ def vs_samples(dev):
     return {nm: out[i * N_SAMPLER:(i + 1) * N_SAMPLER].astype(np.float64) for i, nm in enumerate(names)}
 
 
-@pytest.mark.parametrize("name", list(VS_GEOMS))
-def test_chi2_vs(vs_samples, name):
-    g = VS_GEOMS[name]
-    v, G = vs_samples[name].T
+def _chi2_vs_samples(g, v, name):
+    """χ² of vs samples v against the model g's CDF, on mixed uniform/quantile bins."""
     assert np.all(np.isfinite(v)) and v.min() >= 0 and v.max() <= g.L
     edges = mixed_edges(g.L, g.inv_cdf)
     obs = np.histogram(v, edges)[0]
     p, nb = pooled_chisquare(obs, np.diff(g.cdf(edges)) * len(v))
     assert p > ALPHA, f"{name}: p = {p:.3g} over {nb} bins"
+
+
+@pytest.mark.parametrize("name", list(VS_GEOMS))
+def test_chi2_vs(vs_samples, name):
+    g = VS_GEOMS[name]
+    v, G = vs_samples[name].T
+    _chi2_vs_samples(g, v, name)
     # weight: G_s = Δβ / D_s = 1 / (p(v) ‖xs − y‖²)
     y = g.s + v[:, None] * g.dl
     pv = g.D / (g.db * np.sum((g.xs - y) ** 2, axis=1))
@@ -564,13 +569,8 @@ def test_chi2_vs_phase(dev, vs_samples, name):
     geom, gl = VS_PHASE[name]
     g = VSPhase(VS_GEOMS[geom], gl)
     v, G = _run(d, prg.sample_vs, N_SAMPLER, (N_SAMPLER, 2), _buf(d, VS_GEOMS[geom].geo()),
-                np.int32(N_SAMPLER),
-                np.uint32(SEED + 20), np.float32(gl)).astype(np.float64).T
-    assert np.all(np.isfinite(v)) and v.min() >= 0 and v.max() <= g.L
-    edges = mixed_edges(g.L, g.inv_cdf)
-    obs = np.histogram(v, edges)[0]
-    p, nb = pooled_chisquare(obs, np.diff(g.cdf(edges)) * len(v))
-    assert p > ALPHA, f"{name}: p = {p:.3g} over {nb} bins"
+                np.int32(N_SAMPLER), np.uint32(SEED + 20), np.float32(gl)).astype(np.float64).T
+    _chi2_vs_samples(g, v, name)
     y = g.s + v[:, None] * g.dl
     G_ref = 1 / (g.pdf(v) * np.sum((g.xs - y) ** 2, axis=1))
     assert np.quantile(np.abs(G / G_ref - 1), 0.999) < 1e-3
@@ -583,7 +583,6 @@ def test_chi2_vs_phase(dev, vs_samples, name):
     se = np.hypot(ya.std() / np.sqrt(len(ya)), yu.std() / np.sqrt(len(yu)))
     assert abs(ya.mean() - yu.mean()) < Z_MAX * se, (ya.mean(), yu.mean(), se)
     assert ya.var() / ya.mean() ** 2 < yu.var() / yu.mean() ** 2
-
 
 
 @pytest.mark.parametrize("a0, delta, g", [(-1.2, 2.0, 0.7), (0.3, 0.9, -0.9), (-1.5, 3.1, 0.95)])
