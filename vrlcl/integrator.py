@@ -71,12 +71,11 @@ class Settings:
                                 # pay: BENCHMARKS.md); "auto": timed on the device at setup (the
                                 # image then depends on the timing); 0: pairs, the paper's
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
-    direct_samples: object = 1          # samples per pixel and pass of the direct layer, each
-                                        # with its own camera ray (vrlcl/direct.py),
-    residual_samples: object = 4        # residual paths per pixel and pass (caustics are
-                                        # heavy-tailed); "auto": chosen for the render by pilot
-                                        # passes from each layer's variance and ray queries
-                                        # (allocation.py; reproducible)
+    direct_samples: object = "auto"     # samples per pixel and pass of the direct layer, each
+                                        # with its own camera ray (vrlcl/direct.py), at least 1,
+    residual_samples: object = "auto"   # and residual paths, at least 4; "auto": chosen for the
+                                        # render by pilot passes from each layer's variance and
+                                        # ray queries (allocation.py; reproducible)
 
     def validate(self):
         if self.method not in METHODS:

@@ -156,7 +156,6 @@ ALWAYS_INLINE LVec lane_short_vrl_factor(const VrlLanes* L, lfloat v)
     return T;
 }
 
-/* equiangular_sample (estimator.h) per lane. */
 /* Equi-angular sampling per lane (estimator.h equiangular_sample), in two halves: the angle
  * Δ = α1 − α0 that [0, L] subtends from a point at distance D from the line, whose foot is at tp;
  * and the t ∈ [0, L] at angle θ ∈ [0, Δ] from α0 (uniform θ = ξΔ gives Kulla–Fajardo's pdf). */

@@ -112,9 +112,11 @@ def add_parser(sub):
     t.add_argument("--seconds", type=float, default=20.0, help="render time per scene and renderer")
     t.add_argument("--repeats", type=positive(int), default=1, help="runs per scene, other seeds "
                    "(the table shows medians)")
-    t.add_argument("--direct-samples", type=auto_or(int), default=1,
+    t.add_argument("--direct-samples", type=auto_or(int), default="auto",
                    help="vrlcl's direct samples per pixel and pass, each with its own camera ray "
-                        "(default 1, the render's), or auto")
+                        "(default auto, the render's)")
+    t.add_argument("--residual-samples", type=auto_or(int), default="auto",
+                   help="vrlcl's residual paths per pixel and pass (default auto, the render's)")
     t.add_argument("--json")
     t.add_argument("--device")
     w = bs.add_parser("workers", help="passes/s in this process and on local Dask clusters of "
@@ -380,7 +382,8 @@ def _cmd_transport(args):
             raise VrlclError(f"bench transport: '{arg}' is not scenes/tests/{n}.xml; it compares "
                              "only the test scenes, against their stored Mitsuba references")
     res = transport.transport(names, seconds=args.seconds, device=args.device, repeats=args.repeats,
-                              direct_samples=args.direct_samples)
+                              direct_samples=args.direct_samples,
+                              residual_samples=args.residual_samples)
     print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "
           f"vrlcl), above 1: vrlcl wins")
     print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "

@@ -52,13 +52,12 @@ def add_parser(sub):
                         "pairs, in the clusters' stopping rule (default 0: cost in pairs, the paper's; "
                         "timed 0.4-1 on PoCL, where counting it did not pay; auto: timed at "
                         "setup, so that the image depends on the timing)")
-    r.add_argument("--direct-samples", type=auto_or(int), default=1,
+    r.add_argument("--direct-samples", type=auto_or(int), default="auto",
                    help="samples per pixel and pass in the direct layer, each with its own "
-                        "camera ray (default 1), or "
-                        "auto: chosen for the render by pilot passes from each layer's measured "
-                        "variance and ray cost (reproducible)")
-    r.add_argument("--residual-samples", type=auto_or(int), default=4,
-                   help="residual paths per pixel and pass (default 4), or auto (as above)")
+                        "camera ray; default auto: chosen for the render by pilot passes from "
+                        "each layer's measured variance and ray cost (reproducible, at least 1)")
+    r.add_argument("--residual-samples", type=auto_or(int), default="auto",
+                   help="residual paths per pixel and pass; default auto (as above, at least 4)")
     r.add_argument("--components", default="direct,vrl,residual",
                    help="terms to render, comma-separated (default direct,vrl,residual; "
                         "e.g. vrl for the convergence experiments)")

@@ -28,14 +28,16 @@ def _mse(img, ref, ref_var):
     return float(np.mean((img - ref) ** 2) - np.mean(ref_var))
 
 
-def transport(names, seconds=20.0, device=None, repeats=1, direct_samples=1):
+def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto",
+              residual_samples="auto"):
     """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
     difference from the reference per channel, and the equal-time efficiency
     (MSE × seconds of Mitsuba 3 volpath) / (MSE × seconds of vrlcl, adaptive, every layer), both
     rendered now in one run, ``repeats`` times with other seeds; vrlcl's seconds are its passes'
     wall time (host and device), Mitsuba's its render time. Rows hold the medians over repeats
     (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used.
-    ``direct_samples``: vrlcl's direct samples per pixel and pass (Settings)."""
+    ``direct_samples``, ``residual_samples``: vrlcl's samples per pixel and pass (Settings; the
+    pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds)."""
     import tempfile
     from .. import imageio
     from ..integrator import Renderer, Settings
@@ -53,7 +55,8 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples=1):
         reps = []
         for rep in range(repeats):
             r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77 + rep,
-                                                 direct_samples=direct_samples), device=device)
+                                                 direct_samples=direct_samples,
+                                                 residual_samples=residual_samples), device=device)
             r.render_pass()                              # warm-up: first-launch compiles
             r.film = type(r.film)(r.width, r.height, layers=r.layers)
             r.history.clear()
