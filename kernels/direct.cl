@@ -29,8 +29,9 @@
  * One light sample per segment and at x_s of each sample's chain. Output rgb[3·pixel+c] is the
  * mean over the nsub samples of D, plus E with `emission` (the film's "direct" layer is E + D);
  * samples that come out NaN/Inf are left out (still counted in the mean's nsub) and counted in
- * nonfinite[0]; nonfinite[2] += the ray queries cast (one per segment, two at x_s), the cost that
- * vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the eye pass' counts). Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
+ * counts[0]; counts[2] += the ray queries cast (one per segment, two at x_s), the cost that
+ * vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the eye pass' counts).
+ * Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.
  * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub + j) for sample j, as its eye chain's
@@ -141,7 +142,7 @@ inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite
 __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
                      __global const float* emitted, int emission, int max_seg, int num_pixels,
                      uint seed, uint pass, uint sub, int nsub,
-                     __global float* rgb, __global int* nonfinite)
+                     __global float* rgb, __global int* counts)
 {
     int pix = get_global_id(0);
     if (pix >= num_pixels) return;
@@ -173,8 +174,8 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             if (finite3(c)) L += c; else ++bad;
         }
     }
-    if (bad) atomic_add(nonfinite, bad);
-    atomic_add(nonfinite + 2, rays);
+    if (bad) atomic_add(counts, bad);
+    if (rays > 0) atomic_add(counts + 2, rays);
     L /= (float)nsub;
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;

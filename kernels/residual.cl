@@ -42,8 +42,8 @@
  *     after n vertices needs n < M, NEE at the n-th vertex needs n < M. M = −1: unlimited.
  *  5. Russian roulette after rr_depth vertices: q = min(max_c β_c, 0.95).
  * `samples` paths per pixel and pass are averaged. Output rgb[3·pixel + c] (W/(m² sr)); a
- * non-finite path is left out and counted in nonfinite[0] (the mean still divides by `samples`);
- * nonfinite[2] += the ray queries cast (closest hits and NEE connections), the cost that
+ * non-finite path is left out and counted in counts[0] (the mean still divides by `samples`);
+ * counts[2] += the ray queries cast (closest hits and NEE connections), the cost that
  * vrlcl/allocation.py weighs the layer's samples by.
  * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples. Rays leaving the scene inside an unbounded
  * medium are cut at the scene's bounding sphere (A.4), as in the other stages. */
@@ -206,7 +206,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp, int
 }
 
 __kernel void residual(SCENE_ARGS, __global const Camera* cam_in, uint seed, uint pass, int samples,
-                       __global float* rgb, __global int* nonfinite)
+                       __global float* rgb, __global int* counts)
 {
     int pix = get_global_id(0);
     SCENE_INIT(s);
@@ -220,8 +220,8 @@ __kernel void residual(SCENE_ARGS, __global const Camera* cam_in, uint seed, uin
         if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c; else ++bad;
     }
     L /= (float)(samples > 0 ? samples : 1);
-    if (bad) atomic_add(nonfinite, bad);
-    atomic_add(nonfinite + 2, rays);
+    if (bad) atomic_add(counts, bad);
+    if (rays > 0) atomic_add(counts + 2, rays);
     rgb[3 * pix + 0] = L.x;
     rgb[3 * pix + 1] = L.y;
     rgb[3 * pix + 2] = L.z;

@@ -132,7 +132,7 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
         }
         atomic_add(counts, npiece - max_seg);
     }
-    atomic_add(counts + 2, rays);
+    if (rays > 0) atomic_add(counts + 2, rays);
     eh.nseg = nseg;
     if ((nseg > 0 || eh.shape >= 0) && slice_of[pix] < 0) atomic_inc(counts + 1);
     eh.tr = beta.x; eh.tg = beta.y; eh.tb = beta.z;

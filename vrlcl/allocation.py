@@ -39,7 +39,7 @@ import numpy as np
 
 CALIBRATION_PIXEL_PASSES = 1 << 17    # pilot pixel-passes: 8 passes at 128², 2 at 256²
 MAX_SAMPLES = 64
-CHOICES = tuple(2 ** i for i in range(7))        # 1 … 64
+CHOICES = tuple(2 ** i for i in range(MAX_SAMPLES.bit_length()))     # 1, 2, 4 … MAX_SAMPLES
 DEFAULTS = {"direct": 1, "residual": 4}          # the calibration counts, and the floor
 PAIR_COST = 0.1                     # one pair evaluation's cost in ray queries
 MAX_COST_RATIO = 8.0                # a pass costs at most this × a pass at the defaults

@@ -20,9 +20,7 @@ the film in pass order, so N workers give the image of one process (the same flo
 same order, on the same kind of device). A task holds about TASK_SECONDS of passes
 (:func:`passes_per_task`, from the passes' times measured by then; the first tasks hold one):
 Dask costs milliseconds of CPU per task on the client and the worker, which on a machine whose
-OpenCL device is its own CPU come out of the passes. With ``auto`` sample counts the counts
-are chosen when a task is handed out, from the passes merged by then, so they may differ from
-one process' (each pass stays unbiased).
+OpenCL device is its own CPU come out of the passes.
 
 * ``passes`` and ``seconds`` hold for the whole cluster: passes are handed out while fewer than
   ``passes`` are out and the time is not up; those already out are then waited for, as one
@@ -35,8 +33,8 @@ one process' (each pass stays unbiased).
   stays unbiased and unchanged.
 * Ctrl-C cancels the tasks that are out and keeps every finished pass up to the first missing
   one; ``--resume`` then continues on any number of workers.
-* Direct and residual sample counts (``auto`` included) are chosen here when a task is handed
-  out, from the passes recorded so far.
+* Direct and residual sample counts (``auto`` included) are the render's, chosen once at setup
+  and sent with the plan, so every worker renders the passes one process would.
 
 What a cluster needs: the same vrlcl version (and its dependencies) in every worker's Python,
 an OpenCL device per worker (PoCL comes with vrlcl). Start the scheduler and workers with the
@@ -232,17 +230,18 @@ def _renderer_for(job):
     return r, time.perf_counter() - t0
 
 
-def render_pass_task(job, k, counts):
-    """A Dask task: render passes ``k, k + 1, ...`` of ``job`` on this worker, one per entry of
-    ``counts`` (each pass' direct/residual samples). Returns a list with a dict per pass: pass,
+def render_pass_task(job, k, m):
+    """A Dask task: render the ``m`` passes ``k, k + 1, ...`` of ``job`` on this worker, with the
+    render's direct/residual sample counts (from its plan). Returns a list with a dict per pass: pass,
     images, nonfinite, stats (PassStats), counters (what the pass added to the renderer's
     NaN/thinned-segment counts), worker, setup (seconds to make the worker's renderer, on its
     first pass only)."""
     r, setup = _renderer_for(job)
     out = []
-    for i, c in enumerate(counts):
+    counts = r.allocator.counts()
+    for i in range(m):
         before = r.counters()
-        images, nonfinite, st = r.render_images(k + i, c)
+        images, nonfinite, st = r.render_images(k + i, counts)
         after = r.counters()
         out.append({"pass": k + i, "images": images, "nonfinite": nonfinite, "stats": st,
                     "counters": {n: after[n] - before[n] for n in after},
@@ -312,12 +311,12 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
     bar = Progress(total=passes, seconds=seconds, desc="render", work_unit="pairs",
                    enable=None if progress is None else bool(progress))
     nxt = start
-    counts_of, tries, shipped_with, walls = {}, {}, {}, []
+    tries, shipped_with, walls = {}, {}, []
     run_id = uuid.uuid4().hex[:8]            # task keys never repeat across runs
 
     def submit(k, m):
         tries[k] = tries.get(k, 0) + 1
-        f = client.submit(render_pass_task, job_future, k, counts_of[k], pure=False,
+        f = client.submit(render_pass_task, job_future, k, m, pure=False,
                           key=f"vrlcl-pass-{k}-{tries[k]}-{m}-{run_id}-{job.key}")
         out[k] = (f, m)
         shipped_with[k] = job_future
@@ -331,7 +330,6 @@ def run_on_cluster(renderer, client, passes=None, seconds=None, progress=None, c
             m = passes_per_task(pass_s, None if end is None else end - nxt,
                                 None if seconds is None else seconds - (time.perf_counter() - t0),
                                 window)
-            counts_of[nxt] = [renderer.allocator.counts() for _ in range(m)]
             submit(nxt, m)
             nxt += m
 
