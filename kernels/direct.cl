@@ -35,18 +35,23 @@
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.
  * RNG stream (seed, pass | pixel, STREAM_DIRECT, sub + j) for sample j, as its eye chain's
- * (vrlcl/direct.py). */
+ * (vrlcl/direct.py); the numbers that matter most are stratified over the pass' `ntotal`
+ * samples (common/qmc.h: the light point, light choice and BSDF direction at x_s, the first
+ * segment's light point, choice and ξ; the camera jitter in trace_eye.cl), the rest are
+ * drawn from that stream. */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/qmc.h"
 #include "lights/nee.h"
 
 #define STREAM_DIRECT 6u
 
-/* One single-scattering sample on eye segment sg (without its throughput β_seg). */
-inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
+/* One single-scattering sample on eye segment sg (without its throughput β_seg); u: the light
+ * choice, the point on the light, and ξ for u along the segment. */
+inline float3 direct_segment(const Scene* s, EyeSegment sg, float4 un)
 {
-    EmitterSample es = nee_pick(s, rng);
-    float xi = rng_next(rng);
+    EmitterSample es = nee_pick_u(s, un.x, un.y, un.z);
+    float xi = un.w;
     float U = sg.length;
     if (!(es.pdf_area > 0.0f) || !(U > 0.0f)) return (float3)(0.0f);
     Medium m = s->media[sg.medium];
@@ -101,16 +106,16 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, Rng* rng)
  * nee_surface's light sampling (which runs with mis = 1), so the two strategies' weights sum to 1
  * on every straight x_s → light path (Mitsuba's volpath does the same). Light sampling alone
  * has unbounded variance next to an area light (the 1/d² of a wall point by a lamp's edge) and
- * samples a glossy lobe badly; the BSDF's weight is bounded there. Two uniform numbers. */
+ * samples a glossy lobe badly; the BSDF's weight is bounded there. u: the BSDF's two uniform
+ * numbers and its lobe choice's third. */
 inline float3 direct_bsdf_hit(const Scene* s, int shape, SurfColor col, float3 x, float3 n,
-                              float3 wo, int medium, Rng* rng)
+                              float3 wo, int medium, float3 u)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
-    float u1 = rng_next(rng);
-    float u2 = rng_next(rng);
+    float u1 = u.x, u2 = u.y;
     float3 d, w;
-    float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
+    float u3 = bsdf_wants_u3(b) ? u.z : 0.0f;
     if (!bsdf_sample(b, col, n, -wo, u1, u2, u3, 1, &d, &w)) return (float3)(0.0f);
     float pdf = bsdf_pdf(b, n, d, wo);
     medium = medium_after(sh, n, d, medium);
@@ -141,7 +146,7 @@ inline int finite3(float3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite
 
 __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const EyeHit* hits,
                      __global const float* emitted, int emission, int max_seg, int num_pixels,
-                     uint seed, uint pass, uint sub, int nsub,
+                     uint seed, uint pass, uint sub, int nsub, int ntotal,
                      __global float* rgb, __global int* counts)
 {
     int pix = get_global_id(0);
@@ -149,19 +154,35 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
     SCENE_INIT(s);
     float3 L = (float3)(0.0f);
     int bad = 0, rays = 0;
+    /* the stratified pairs of the pass' ntotal samples (common/qmc.h; pair 0, the camera
+       jitter, is trace_eye's): the light point at x_s, the BSDF direction, the light choice at
+       x_s with the BSDF's lobe choice, and the first segment's light point and (choice, ξ) */
+    QmcPair q_nee = qmc_pair(seed, pass, (uint)pix, QMC_D_NEE, (uint)ntotal);
+    QmcPair q_bsdf = qmc_pair(seed, pass, (uint)pix, QMC_D_BSDF, (uint)ntotal);
+    QmcPair q_pick = qmc_pair(seed, pass, (uint)pix, QMC_D_PICK, (uint)ntotal);
+    QmcPair q_seg = qmc_pair(seed, pass, (uint)pix, QMC_D_SEG, (uint)ntotal);
+    QmcPair q_segx = qmc_pair(seed, pass, (uint)pix, QMC_D_SEG_XI, (uint)ntotal);
     for (int j = 0; j < nsub; ++j) {
         size_t item = (size_t)j * num_pixels + pix;     /* sample sub + j's eye chain */
-        Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, sub + (uint)j);
+        uint k = sub + (uint)j;
+        Rng rng = rng_init(seed, pass, (uint)pix, STREAM_DIRECT, k);
         EyeHit eh = hits[item];
         if (emission)
             L += (float3)(emitted[3 * item + 0], emitted[3 * item + 1], emitted[3 * item + 2]);
         if (s.info.max_depth >= 0 && s.info.max_depth < 2) continue;
         rays += eh.nseg + (eh.shape >= 0 ? 2 : 0);      /* a connection per segment; NEE + BSDF at x_s */
         __global const EyeSegment* my = segs + item * max_seg;
-        for (int k = 0; k < eh.nseg; ++k) {
-            EyeSegment sg = my[k];
+        for (int i = 0; i < eh.nseg; ++i) {
+            EyeSegment sg = my[i];
             float3 beta = (float3)(sg.tr, sg.tg, sg.tb);
-            float3 c = beta * direct_segment(&s, sg, &rng);
+            float4 un;
+            if (i == 0) {
+                float2 p = qmc_sample(q_seg, k, 0), cx = qmc_sample(q_segx, k, 0);
+                un = (float4)(cx.x, p.x, p.y, cx.y);
+            } else {
+                un.x = rng_next(&rng); un.y = rng_next(&rng); un.z = rng_next(&rng); un.w = rng_next(&rng);
+            }
+            float3 c = beta * direct_segment(&s, sg, un);
             if (finite3(c)) L += c; else ++bad;
         }
         if (eh.shape >= 0) {
@@ -169,8 +190,12 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             float3 wo = (float3)(eh.wox, eh.woy, eh.woz);
             float3 beta = (float3)(eh.tr, eh.tg, eh.tb);
             SurfColor col = surf_color(&s, &s.bsdfs[s.shapes[eh.shape].bsdf], eh.shape, eh.prim, x);
-            float3 c = beta * (nee_surface(&s, eh.shape, col, x, n, wo, eh.medium, 1, &rng)
-                               + direct_bsdf_hit(&s, eh.shape, col, x, n, wo, eh.medium, &rng));
+            float2 ul = qmc_sample(q_nee, k, 0), ub = qmc_sample(q_bsdf, k, 0);
+            float2 uc = qmc_sample(q_pick, k, 0);
+            EmitterSample es = nee_pick_u(&s, uc.x, ul.x, ul.y);
+            float3 c = beta * (nee_surface_at(&s, eh.shape, col, x, n, wo, eh.medium, 1, es)
+                               + direct_bsdf_hit(&s, eh.shape, col, x, n, wo, eh.medium,
+                                                 (float3)(ub.x, ub.y, uc.y)));
             if (finite3(c)) L += c; else ++bad;
         }
     }

@@ -45,10 +45,12 @@
  * non-finite path is left out and counted in counts[0] (the mean still divides by `samples`);
  * counts[2] += the ray queries cast (closest hits and NEE connections), the cost that
  * vrlcl/allocation.py weighs the layer's samples by.
- * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples. Rays leaving the scene inside an unbounded
+ * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples; the camera jitter and
+ * the direction sampled at v1 are stratified over the pass' paths (common/qmc.h). Rays leaving the scene inside an unbounded
  * medium are cut at the scene's bounding sphere (A.4), as in the other stages. */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/qmc.h"
 #include "common/camera.h"
 #include "common/sampling.h"
 #include "geometry/intersect.h"
@@ -61,9 +63,8 @@
 
 inline int res_scatters(Medium m) { return m.sigma_s[0] > 0.0f || m.sigma_s[1] > 0.0f || m.sigma_s[2] > 0.0f; }
 
-inline float3 res_sample_phase(Medium m, float3 d, Rng* rng)
+inline float3 res_sample_phase(Medium m, float3 d, float u1, float u2)
 {
-    float u1 = rng_next(rng), u2 = rng_next(rng);
     return m.phase == PHASE_HG ? sample_hg(d, m.g, u1, u2) : sample_uniform_sphere(u1, u2);
 }
 
@@ -78,12 +79,13 @@ inline int res_roulette(float3* beta, int vertices, int rr_depth, Rng* rng)
     return 1;
 }
 
-/* One residual path through pixel pix (see the top comment). */
-inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp, int* rays)
+/* One residual path through pixel pix (see the top comment); strat: its stratified numbers
+ * (common/qmc.h), the camera jitter (x, y) and v1's direction (z, w, with u3 from rng). */
+inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, Rng* rngp, int* rays)
 {
     Scene s = *sp;
     Rng rng = *rngp;
-    float jx = rng_next(&rng), jy = rng_next(&rng);
+    float jx = strat.x, jy = strat.y;
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
     float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;
@@ -132,7 +134,9 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp, int
                     first_conn = !have_v1;                           /* v1 here: v1 -> v2 next */
                     have_v1 = 1;
                     delta = 0;
-                    float3 d_new = res_sample_phase(m, d, &rng);
+                    float u1 = mis_vertex ? rng_next(&rng) : strat.z;    /* v1: stratified */
+                    float u2 = mis_vertex ? rng_next(&rng) : strat.w;
+                    float3 d_new = res_sample_phase(m, d, u1, u2);
                     /* the pdf of res_sample_phase (sample_hg draws isotropically for |g| < 1e-3) */
                     last_pdf = fabs(g) < 1e-3f ? INV_4PI_F : phase_eval(g, dot(d, d_new));
                     last_x = x;
@@ -194,9 +198,13 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, Rng* rngp, int
         }
         mis_vertex = have_v1;
         first_conn = !have_v1;
-        have_v1 = 1;
         delta = 0;
-        if (!surface_continue(sh, b, c, hit.n, x, 1, &rng, &o, &d, &beta, &medium)) break;
+        float3 ub;
+        ub.x = have_v1 ? rng_next(&rng) : strat.z;
+        ub.y = have_v1 ? rng_next(&rng) : strat.w;
+        ub.z = bsdf_wants_u3(b) ? rng_next(&rng) : 0.0f;
+        have_v1 = 1;
+        if (!surface_continue_u(sh, b, c, hit.n, x, 1, ub, &o, &d, &beta, &medium)) break;
         last_pdf = bsdf_pdf(b, hit.n, d, wo);                         /* bsdf_sample's pdf */
         last_x = x;
         if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;
@@ -214,9 +222,12 @@ __kernel void residual(SCENE_ARGS, __global const Camera* cam_in, uint seed, uin
     if (pix >= cam.width * cam.height) return;
     float3 L = (float3)(0.0f);
     int bad = 0, rays = 0;
+    QmcPair q_cam = qmc_pair(seed, pass, (uint)pix, QMC_R_CAMERA, (uint)samples);
+    QmcPair q_v1 = qmc_pair(seed, pass, (uint)pix, QMC_R_V1, (uint)samples);
     for (int j = 0; j < samples; ++j) {
         Rng rng = rng_init(seed, pass, (uint)pix, STREAM_RESIDUAL, (uint)j);
-        float3 c = residual_path(&s, cam, pix, &rng, &rays);
+        float2 jit = qmc_sample(q_cam, (uint)j, 1), u = qmc_sample(q_v1, (uint)j, 0);
+        float3 c = residual_path(&s, cam, pix, (float4)(jit.x, jit.y, u.x, u.y), &rng, &rays);
         if (isfinite(c.x) && isfinite(c.y) && isfinite(c.z)) L += c; else ++bad;
     }
     L /= (float)(samples > 0 ? samples : 1);

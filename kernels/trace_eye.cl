@@ -1,7 +1,8 @@
 /* Stage: the eye pass (ALGORITHM.md Part A.1, Part B §3 "delta surfaces on the eye path").
  *
  * One work-item per pixel and sample: work-item i traces sample sub + i / P of pixel i % P (P pixels;
- * `nsub` samples, so nsub · P work-items; the shared eye pass has nsub = 1). A camera ray, jittered in the pixel (box filter) unless `centre`,
+ * `nsub` samples, so nsub · P work-items; the shared eye pass has nsub = 1). A camera ray, jittered in the pixel (box filter; point sub + i / P of the pixel's stratified
+ * camera pair in the pass, common/qmc.h) unless `centre`,
  * followed through delta events (mirror, dielectric by Fresnel choice, null interfaces, a
  * smooth plastic's coat when its lobe choice takes it) to the first non-delta surface hit x_s (with `centre`, the slicing pass of §6: to the first non-null
  * surface). Inputs: scene, camera, seed/pass/sub/nsub (RNG key (seed, pass, pixel, STREAM_EYE,
@@ -20,6 +21,7 @@
  * chain's ray queries (vrlcl/allocation.py's cost of a direct sample's own chain). */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/qmc.h"
 #include "common/camera.h"
 #include "geometry/intersect.h"
 #include "vrl/media.h"
@@ -40,8 +42,11 @@ __kernel void trace_eye(SCENE_ARGS, __global const Camera* cam_in, uint seed, ui
     int P = cam.width * cam.height;
     if (item >= P * nsub) return;
     int pix = item % P;
-    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, sub + (uint)(item / P));
-    float jx = centre ? 0.5f : rng_next(&rng), jy = centre ? 0.5f : rng_next(&rng);
+    uint k = sub + (uint)(item / P);
+    Rng rng = rng_init(seed, pass, (uint)pix, STREAM_EYE, k);
+    /* the jitter: point k of the pixel's stratified camera pair in this pass (common/qmc.h) */
+    float2 jit = centre ? (float2)(0.5f) : qmc_sample(qmc_pair(seed, pass, (uint)pix, QMC_D_CAMERA, 1u), k, 1);
+    float jx = jit.x, jy = jit.y;
     float3 o = (float3)(cam.ox, cam.oy, cam.oz);
     float3 d = camera_ray_dir(&cam, pix, jx, jy);
     int medium = cam.medium;

@@ -129,10 +129,11 @@ def test_auto_counts_render_the_same_image_as_fixed_counts_and_reproducibly(dctx
 
 
 def test_direct_samples_each_take_their_own_camera_ray(dctx):
-    """n direct samples per pass are n independent E + D estimates, each on its own camera ray
-    (direct.py): the variance of a pixel's pass estimate falls to 1/n of one sample's (here
-    where the sky's edges and its light sampling make the noise; 0.25 ± 0.05 over the pixels'
-    mean at n = 4, 48 passes), and the image stays the same (Z test of the image means)."""
+    """n direct samples per pass are n E + D estimates, each on its own camera ray (direct.py)
+    and stratified with the others (common/qmc.h): the variance of a pixel's pass estimate falls
+    below 1/n of one sample's (here, where the sky's edges and its light sampling make the noise,
+    independent samples gave 0.25 ± 0.05 over the pixels' mean at n = 4, 48 passes; stratified
+    ones about 0.09), and the image stays the same (Z test of the image means)."""
     from vrlcl.integrator import Renderer, Settings
     from vrlcl.scene.xml import load_scene
     out = {}
@@ -144,7 +145,7 @@ def test_direct_samples_each_take_their_own_camera_ray(dctx):
         out[n] = (r.film.mean("direct").reshape(-1, 3).mean(0), np.sqrt(v.reshape(-1, 3).sum(0)) / (v.size // 3),
                   v.mean())
     (m1, s1, v1), (m4, s4, v4) = out[1], out[4]
-    assert 0.2 < v4 / v1 < 0.3, v4 / v1
+    assert 0.03 < v4 / v1 < 0.17, v4 / v1
     assert np.all(np.abs(m1 - m4) < 4.5 * np.hypot(s1, s4)), (m1, m4, s1, s4)
 
 

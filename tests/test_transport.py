@@ -5,9 +5,9 @@ vrlcl/experiments/reference.py and vrlcl/commands/{reference,compare}.py.
 
 The stages are driven directly (DeviceScene, EyePass, DirectLighting, Residual, LightTracer +
 Gather unclustered), as Renderer.render_pass does, so that every term is accumulated on its own.
-One test pass = one light-tracing pass (V, unclustered, every VRL for every pixel), EYE_SUB eye
-passes averaged for E and D (cheap, and E's glints need many samples), and R with R_SAMPLES paths
-per pixel. Per pixel the mean and the variance of the mean over the passes are compared with the
+One test pass = one light-tracing pass (V, unclustered, every VRL for every pixel), E + D with
+EYE_SUB samples per pixel (cheap, and E's glints need many samples; stratified within the pass,
+common/qmc.h, as a render's are) and R with R_SAMPLES paths per pixel (stratified likewise). Per pixel the mean and the variance of the mean over the passes are compared with the
 reference by vrlcl.experiments.reference.compare:
 
 * Z = (a − b) / sqrt(va + vb) for every 2×2 pixel block and channel, two-sided p-values with
@@ -59,9 +59,10 @@ def _scene(name, **defines):
 
 
 class Terms:
-    """Per-term running sums over passes: E, D, V, R and their per-pass sum."""
+    """Per-term running sums over passes: ED (the film's direct layer, E + D), V, R and their
+    per-pass sum, and E of the pass' first sample alone (for the tests of which terms vanish)."""
 
-    NAMES = ("E", "D", "V", "R", "sum")
+    NAMES = ("E", "ED", "V", "R", "sum")
 
     def __init__(self, shape, block=BLOCK):
         self.n = 0
@@ -76,7 +77,7 @@ class Terms:
 
     def add(self, imgs):
         imgs = dict(imgs)
-        imgs["sum"] = sum(imgs[k] for k in ("E", "D", "V", "R"))
+        imgs["sum"] = sum(imgs[k] for k in ("ED", "V", "R"))
         for k in self.NAMES:
             x = np.asarray(imgs[k], np.float64)
             self.s1[k] += x
@@ -117,7 +118,7 @@ def render_terms(dctx, scene, passes, eye_sub=8, r_samples=16, vrls=100, seed=7,
     """Render ``passes`` passes of every term of ``scene``; returns (Terms, info)."""
     ds = DeviceScene(dctx, scene)
     eye = EyePass(dctx, ds)
-    direct = DirectLighting(dctx, ds, eye)
+    direct = DirectLighting(dctx, ds, eye, samples=eye_sub)
     resid = Residual(dctx, ds, eye, samples=r_samples)
     lights = LightTracer(dctx, ds)
     gather = Gather(dctx, ds, eye)
@@ -126,24 +127,22 @@ def render_terms(dctx, scene, passes, eye_sub=8, r_samples=16, vrls=100, seed=7,
     terms = Terms((H, W, 3))
     nonfinite = 0
     for k in range(passes):
-        imgs = {"V": np.zeros((H, W, 3)), "E": np.zeros((H, W, 3)), "D": np.zeros((H, W, 3))}
-        for i in range(eye_sub):
-            eye.trace(seed, k * eye_sub + i)
-            if i == 0 and num_paths:
-                v = lights.trace(seed, k, num_paths)
-                if len(v):
-                    buf = cl.Buffer(dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
-                                    hostbuf=v)
-                    n = len(v)
-                    img, nf = gather.render(buf, np.zeros(P, np.int32), np.array([0, n], np.int32),
-                                            np.arange(n, dtype=np.int32), np.ones(n, np.float32),
-                                            seed, k, kvv, kvs)
-                    imgs["V"] = img
-                    nonfinite += nf
-            d, nf = direct.render(seed, k * eye_sub + i, emission=False)
-            nonfinite += nf
-            imgs["D"] += d / eye_sub
-            imgs["E"] += eye.read_emitted() / eye_sub
+        imgs = {"V": np.zeros((H, W, 3))}
+        eye.trace(seed, k)
+        if num_paths:
+            v = lights.trace(seed, k, num_paths)
+            if len(v):
+                buf = cl.Buffer(dctx.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                                hostbuf=v)
+                n = len(v)
+                img, nf = gather.render(buf, np.zeros(P, np.int32), np.array([0, n], np.int32),
+                                        np.arange(n, dtype=np.int32), np.ones(n, np.float32),
+                                        seed, k, kvv, kvs)
+                imgs["V"] = img
+                nonfinite += nf
+        imgs["E"] = eye.read_emitted()
+        imgs["ED"], nf = direct.render(seed, k)
+        nonfinite += nf
         imgs["R"], nf = resid.render(seed, k)
         nonfinite += nf
         terms.add(imgs)
@@ -194,7 +193,7 @@ def test_max_depth_counts_vertices_as_mitsuba(dctx, tmp_path):
         terms, _ = render_terms(dctx, _scene("diffuse-room", res=16, max_depth=md), passes=2,
                                 eye_sub=1, r_samples=4)
         assert not terms.s1["R"].any()
-        assert terms.s1["D"].any() == (md >= 2)
+        assert (terms.s1["ED"] - terms.s1["E"]).any() == (md >= 2)     # one sample: ED − E = D
         assert terms.s1["E"].any()
     terms, info = render_terms(dctx, _scene("diffuse-room", max_depth=3), passes=128, eye_sub=4,
                                r_samples=16)
@@ -453,7 +452,7 @@ def test_renderer_adaptive_beauty_matches_mitsuba(tmp_path, name, passes):
 
     def add(renderer, _stats):
         im = renderer.last_pass_images
-        terms.add({"E": zero, "D": im["direct"], "V": im["vrl"], "R": im["residual"]})
+        terms.add({"E": zero, "ED": im["direct"], "V": im["vrl"], "R": im["residual"]})
 
     r.run(passes=passes, progress=False, callback=add)
     assert np.allclose(terms.mean(), r.film.beauty(), rtol=1e-5, atol=1e-7)

@@ -2,10 +2,14 @@
 
 The beauty is the sum of layer estimates (ALGORITHM.md A.3): E + D (``direct``), V (``vrl``) and
 R (``residual``). With ``n`` samples per pixel (direct: each a camera ray of its own with its light
-sample, vrlcl/direct.py; residual: paths), both layers' samples are independent, so a layer's pass
-image has a variance, mean over pixels and channels, of
+sample, vrlcl/direct.py; residual: paths), a layer's pass image has a variance, mean over pixels
+and channels, of at most
 
     var_i(n) = b_i / n
+
+(b_i / n exactly for independent samples; a pass' samples of a pixel are stratified,
+kernels/common/qmc.h, which can only lower it, and lowers it most where a pixel's noise is an
+edge or a penumbra: the model is then conservative, it picks no more samples than the optimum)
 
 and costs ``r_i · n`` ray queries, counted on the device (the kernels' counts[2]). The VRL layer
 and the shared eye pass are fixed per pass: variance v_0, cost c_0 rays, their pairs counted as

@@ -81,15 +81,16 @@ class DirectLighting(PixelStage):
         ``emission=False``) and the number of NaN/Inf light samples left out."""
         return self.wait(self.enqueue(seed, pass_index, emission, samples))
 
-    def _sample(self, eye, seed, pass_index, sub, nsub, emission):
+    def _sample(self, eye, seed, pass_index, sub, nsub, ntotal, emission):
         return self._launch(eye.segments, eye.hits, eye.emitted, np.int32(1 if emission else 0),
                             np.int32(eye.max_segments), np.int32(eye.num_pixels),
-                            np.uint32(seed), np.uint32(pass_index), np.uint32(sub), np.int32(nsub))
+                            np.uint32(seed), np.uint32(pass_index), np.uint32(sub), np.int32(nsub),
+                            np.int32(ntotal))
 
     def enqueue(self, seed, pass_index, emission=True, samples=None):
         """render() without waiting: a stage.Pending (a MeanPending for several samples)."""
         n = self.samples if samples is None else int(samples)
-        first = self._sample(self.eye, seed, pass_index, 0, 1, emission)
+        first = self._sample(self.eye, seed, pass_index, 0, 1, n, emission)
         if n <= 1:
             return first
         if self._own_eye is None or self._own_eye.samples < min(n - 1, self._batch):
@@ -102,7 +103,7 @@ class DirectLighting(PixelStage):
         for sub in range(1, n, self._batch):
             m = min(self._batch, n - sub)
             events.append(self._own_eye.trace(seed, pass_index, sub=sub, samples=m))
-            parts.append(self._sample(self._own_eye, seed, pass_index, sub, m, emission))
+            parts.append(self._sample(self._own_eye, seed, pass_index, sub, m, n, emission))
             counts.append(m)
             events.append(parts[-1].event)
         return MeanPending(parts, counts, events)

@@ -24,7 +24,9 @@
  *       shadow ray starts at x offset to the side of wi, in the medium on that side (bsdf.h
  *       medium_after, Mitsuba's rule). Returns 0 for delta BSDFs (they cannot do
  *       NEE).
- *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above.
+ *   EmitterSample nee_pick(s, rng) / NeeLight nee_connect(s, es, x): the two halves above;
+ *   nee_pick_u(s, u0, u1, u2) and nee_surface_at(..., es) take the light point's uniforms, or the
+ *   point, from the caller (D's stratified samples, common/qmc.h).
  *   A direction that leaves the scene sees the environment (lights/emitters.h
  *   env_radiance; its light-sampling pdf env_pdf_sa), as an area light's front side is seen.
  *   float nee_pdf_sa(s, e, x, y, n_y): the solid-angle pdf with which NEE at x picks point y
@@ -53,10 +55,10 @@ typedef struct {
     float pdf_sa;    /* the sample's pdf per solid angle at x (0 for a point light: a delta) */
 } NeeLight;
 
-/* Draw an emitter point (three uniforms; pdf_area = 0 when the scene has no emitter). */
-inline EmitterSample nee_pick(const Scene* s, Rng* rng)
+/* An emitter point from three uniforms: u0 chooses the emitter, (u1, u2) the point on it
+ * (pdf_area = 0 when the scene has no emitter). nee_pick draws them from rng. */
+inline EmitterSample nee_pick_u(const Scene* s, float u0, float u1, float u2)
 {
-    float u0 = rng_next(rng), u1 = rng_next(rng), u2 = rng_next(rng);
     EmitterSample es;
     if (s->info.num_emitters <= 0) {
         es.p = es.n = es.le = (float3)(0.0f);
@@ -64,6 +66,12 @@ inline EmitterSample nee_pick(const Scene* s, Rng* rng)
         return es;
     }
     return sample_emitter_point(s, u0, u1, u2);
+}
+
+inline EmitterSample nee_pick(const Scene* s, Rng* rng)
+{
+    float u0 = rng_next(rng), u1 = rng_next(rng), u2 = rng_next(rng);
+    return nee_pick_u(s, u0, u1, u2);
 }
 
 /* The connection of shading point x to the emitter point es (see the top comment). */
@@ -153,12 +161,13 @@ inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g
     return nl.le_g * (fp * w) * shadow_transmittance(s, x, nl.p, medium);
 }
 
-inline float3 nee_surface(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
-                          int medium, int mis, Rng* rng)
+/* nee_surface with its light point given (es, from nee_pick or nee_pick_u). */
+inline float3 nee_surface_at(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
+                             int medium, int mis, EmitterSample es)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
-    NeeLight nl = nee_sample_light(s, x, rng);      /* always draw: fixed RNG use per vertex */
+    NeeLight nl = nee_connect(s, es, x);
     if (bsdf_is_delta(b->type) || !nee_nonzero(nl.le_g)) return (float3)(0.0f);
     float3 f = bsdf_eval(b, col, n, nl.wi, wo);
     if (!nee_nonzero(f)) return (float3)(0.0f);
@@ -166,4 +175,11 @@ inline float3 nee_surface(const Scene* s, int shape, SurfColor col, float3 x, fl
     float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, bsdf_pdf(b, n, nl.wi, wo)) : 1.0f;
     int m = medium_after(sh, n, nl.wi, medium);
     return f * (c * w) * nl.le_g * shadow_transmittance(s, offset_ray(x, n, nl.wi), nl.p, m);
+}
+
+inline float3 nee_surface(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
+                          int medium, int mis, Rng* rng)
+{
+    EmitterSample es = nee_pick(s, rng);            /* always draw: fixed RNG use per vertex */
+    return nee_surface_at(s, shape, col, x, n, wo, medium, mis, es);
 }

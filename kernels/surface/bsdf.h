@@ -402,7 +402,21 @@ inline int plastic_lobe(__global const Bsdf* b, SurfColor c, float3 n, float3 d,
  * the same stream),
  * multiply *beta by the weight, switch *medium by the A.4 rule and move *o off the surface along
  * the new *d. Returns 0 if the path is absorbed. radiance: as in bsdf_sample. Shared by the light
- * tracer, the eye chain and the residual path tracer. */
+ * tracer, the eye chain and the residual path tracer; surface_continue_u takes u1, u2, u3 from
+ * the caller (R's stratified first bounce, common/qmc.h). */
+ALWAYS_INLINE int surface_continue_u(__global const Shape* sh, __global const Bsdf* b, SurfColor c,
+                                     float3 n, float3 x, int radiance, float3 u, float3* o,
+                                     float3* d, float3* beta, int* medium)
+{
+    float3 d_out, w;
+    if (!bsdf_sample(b, c, n, *d, u.x, u.y, u.z, radiance, &d_out, &w)) return 0;
+    *beta *= w;
+    *medium = medium_after(sh, n, d_out, *medium);
+    *o = offset_ray(x, n, d_out);
+    *d = d_out;
+    return 1;
+}
+
 ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf* b, SurfColor c,
                                    float3 n, float3 x, int radiance, Rng* rng, float3* o,
                                    float3* d, float3* beta, int* medium)
@@ -410,13 +424,7 @@ ALWAYS_INLINE int surface_continue(__global const Shape* sh, __global const Bsdf
     float u1 = rng_next(rng);
     float u2 = rng_next(rng);
     float u3 = bsdf_wants_u3(b) ? rng_next(rng) : 0.0f;
-    float3 d_out, w;
-    if (!bsdf_sample(b, c, n, *d, u1, u2, u3, radiance, &d_out, &w)) return 0;
-    *beta *= w;
-    *medium = medium_after(sh, n, d_out, *medium);
-    *o = offset_ray(x, n, d_out);
-    *d = d_out;
-    return 1;
+    return surface_continue_u(sh, b, c, n, x, radiance, (float3)(u1, u2, u3), o, d, beta, medium);
 }
 
 /* The whole BSDF at a hit, for the light tracer: smooth plastic's lobe choice (plastic_lobe,
