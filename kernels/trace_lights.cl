@@ -4,9 +4,12 @@
  * (RNG key), the number of light paths N_p of the pass (every VRL power is divided by it, §2.5).
  * Outputs: vrls[p * max_vrls + k] for k < counts[p], the short VRLs of path p in order (start,
  * unit direction, length, medium, power Φ/N_p in W); counts[p]; nonfinite[0] += paths dropped
- * because their throughput became NaN/Inf. Units: scene units, W. */
+ * because their throughput became NaN/Inf. Units: scene units, W.
+ * RNG: stream (seed, pass | path, STREAM_LIGHT); the emission and the first free flight are
+ * stratified over the pass' paths (common/qmc.h). */
 #include "common/scene.h"
 #include "common/rng.h"
+#include "common/qmc.h"
 #include "common/sampling.h"
 #include "geometry/intersect.h"
 #include "vrl/media.h"
@@ -39,11 +42,18 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
      * over the sphere from point lights and over the cone from spots (falloff / pdf), and from
      * a uniform point of a disk covering the scene along a directional light's direction (the
      * environment's: a uniform direction, then the disk across it) */
-    float u0 = rng_next(&rng), u1 = rng_next(&rng), u2 = rng_next(&rng);
-    EmitterSample es = sample_emitter_point(&s, u0, u1, u2);
+    /* the pass' paths are stratified (common/qmc.h, one point set per pass): the point on the
+     * light, the direction, and the emitter choice with the first free flight's distance */
+    QmcPair q_pos = qmc_pair(seed, pass, 0u, QMC_L_POS, (uint)num_paths);
+    QmcPair q_dir = qmc_pair(seed, pass, 0u, QMC_L_DIR, (uint)num_paths);
+    QmcPair q_pick = qmc_pair(seed, pass, 0u, QMC_L_PICK, (uint)num_paths);
+    float2 up = qmc_sample(q_pos, (uint)p, 1), ud = qmc_sample(q_dir, (uint)p, 0);
+    float2 uc = qmc_sample(q_pick, (uint)p, 0);
+    EmitterSample es = sample_emitter_point(&s, uc.x, up.x, up.y);
     float3 o = es.p, d;
     float3 phi0;
-    float v1 = rng_next(&rng), v2 = rng_next(&rng);
+    float v1 = ud.x, v2 = ud.y;
+    int first_flight = 1;
     if (es.pdf_area <= 0.0f) { counts[p] = 0; return; }
     __global const Emitter* em = &s.emitters[es.emitter];
     if (em->type == EMITTER_POINT) {
@@ -94,6 +104,8 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
             float t = INFINITY;
             if (scatters) {
                 float xc = rng_next(&rng), xt = rng_next(&rng);
+                if (first_flight) xt = uc.y;               /* stratified, as above */
+                first_flight = 0;
                 t = ff_sample(st, xc, xt);
             }
             medium_event = t < t_surf;

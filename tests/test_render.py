@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
 
 import vrlcl
 from vrlcl.integrator import Renderer, Settings
@@ -124,14 +123,17 @@ def three_methods():
 
 @pytest.mark.parametrize("method", ["adaptive", "fixed", "auto", "near"])
 def test_clustered_methods_converge_to_the_unclustered_image(three_methods, method):
-    """Per-pixel Z test of the clustered image against the unclustered one (independent
-    renders), with the variance of both means; Bonferroni-corrected over pixels and channels at
-    α = 0.01 overall. Plus the image mean: within 4 combined standard errors."""
+    """Per-pixel test of the clustered image against the unclustered one (independent
+    renders), with the variance of both means estimated from their 24 passes: Welch's t with
+    its Satterthwaite degrees of freedom (vrlcl.experiments.reference.compare; a normal
+    quantile would be too lax for variances estimated from 24 passes), Bonferroni-corrected over
+    pixels and channels at α = 0.01 overall. Plus the image mean: within 4 combined standard
+    errors."""
+    from vrlcl.experiments import reference
     a, b = three_methods[method].film, three_methods["unclustered"].film
-    z = (a.mean("vrl") - b.mean("vrl")) / np.sqrt(a.variance_of_mean("vrl") + b.variance_of_mean("vrl") + 1e-30)
-    n = z.size
-    z_crit = stats.norm.isf(0.01 / (2 * n))
-    assert np.abs(z).max() < z_crit, f"max |Z| {np.abs(z).max():.2f} >= {z_crit:.2f}"
+    r = reference.compare(*({"beauty": f.mean("vrl"), "variance": f.variance_of_mean("vrl"),
+                             "passes": f.passes} for f in (a, b)), alpha=0.01)
+    assert r["agree"], reference.format_report(r)
     # the image means, with standard errors from the spread of the per-pass image means (the
     # pixels of a pass share its VRLs, so their errors are correlated: per-pixel variances
     # divided by the pixel count would understate it)
