@@ -8,7 +8,9 @@
  *       (a medium point: single scattering inside a refractive object; a surface; the light:
  *       caustics),
  * and leaves the others: v2 = the light joined straight (D's) and v2 = a medium point joined
- * straight (V's).
+ * straight (V's), except (c) v2 a medium point behind a non-delta surface v1 that the path
+ * crosses (rough glass bounding a medium), which R takes: the VRL-to-surface estimator's 1/distance
+ * term is heavy-tailed where light enters the medium right under x_s, BSDF sampling is not.
  *
  * One work-item per pixel, one path per pass:
  *  1. Eye chain (own jittered camera ray, own RNG stream): follow delta events as trace_eye.cl
@@ -21,7 +23,9 @@
  *     non-delta vertex" (cleared at every non-delta vertex; null interfaces leave it alone).
  *  3. Partition rules, applied at each event of the path after v1:
  *       - medium event while on the first connection (v1 -> v2) and !delta: the path is V's:
- *         DROP it (terminate, contribute nothing);
+ *         DROP it (terminate, contribute nothing); unless v1 is a surface the path crossed (the
+ *         transmission of a rough dielectric): V connects x_s only to VRL points on the viewer's
+ *         side (vrl/pair.h lane_vs_unoccluded_factor), so such a v2 is R's, a v_k below;
  *       - emitter surface hit (one-sided, front), or the path leaves the scene towards the
  *         environment (constant or envmap):
  *           after a delta event since the last non-delta vertex: add β·Le (no other strategy
@@ -97,6 +101,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, 
     int first_conn = 0;      /* on the connection v1 -> v2 */
     int delta = 0;           /* a delta event since the last non-delta vertex */
     int mis_vertex = 0;      /* the last non-delta vertex is a v_k, k >= 2 (not v1) */
+    int through = 0;         /* v1 is a surface that the path crossed (rough glass's transmission) */
     float3 last_x = o;       /* that vertex ... */
     float last_pdf = 0.0f;   /* ... and the pdf per solid angle of the direction sampled there */
 
@@ -121,7 +126,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, 
                 float t = ff_sample(st, xc, xt);
                 if (t < t_surf) {
                     /* a medium vertex */
-                    if (have_v1 && first_conn && !delta) break;      /* v2 medium, straight: V's */
+                    if (have_v1 && first_conn && !delta && !through) break;   /* straight v2: V's */
                     beta *= ff_event_weight(st, medium_sigma_s(m), t);
                     float3 x = o + t * d;
                     if (++vertices >= max_depth) break;
@@ -203,8 +208,10 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, 
         ub.x = have_v1 ? rng_next(&rng) : strat.z;
         ub.y = have_v1 ? rng_next(&rng) : strat.w;
         ub.z = bsdf_wants_u3(b) ? rng_next(&rng) : 0.0f;
+        int at_v1 = !have_v1;
         have_v1 = 1;
         if (!surface_continue_u(sh, b, c, hit.n, x, 1, ub, &o, &d, &beta, &medium)) break;
+        through = at_v1 && dot(hit.n, d) * dot(hit.n, wo) < 0.0f;
         last_pdf = bsdf_pdf(b, hit.n, d, wo);                         /* bsdf_sample's pdf */
         last_x = x;
         if (!res_roulette(&beta, vertices, rr_depth, &rng)) break;

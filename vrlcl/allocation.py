@@ -8,8 +8,10 @@ and channels, of at most
     var_i(n) = b_i / n
 
 (b_i / n exactly for independent samples; a pass' samples of a pixel are stratified,
-kernels/common/qmc.h, which can only lower it, and lowers it most where a pixel's noise is an
-edge or a penumbra: the model is then conservative, it picks no more samples than the optimum)
+kernels/common/qmc.h, which lowers it further where a pixel's noise is an edge or a penumbra,
+so for n > 1 the model overstates a layer's variance and the value of more samples; on sky-fog
+and disk-fog, the 64 direct samples it chose measured as good as the best fixed count, within
+the 10 % that repeated runs differ by, BENCHMARKS.md)
 
 and costs ``r_i · n`` ray queries, counted on the device (the kernels' counts[2]). The VRL layer
 and the shared eye pass are fixed per pass: variance v_0, cost c_0 rays, their pairs counted as

@@ -89,10 +89,6 @@ inline int bsdf_is_delta(int type)
         && type != BSDF_ROUGHDIELECTRIC && type != BSDF_PLASTIC;
 }
 
-/* True for the non-delta BSDFs that carry light through the surface (wi and wo on opposite
- * sides): the rough dielectric. */
-ALWAYS_INLINE int bsdf_transmits(__global const Bsdf* b) { return b->type == BSDF_ROUGHDIELECTRIC; }
-
 /* Rough plastic's coating transmittance at cos c in [0, 1]: the table at linspace(0, 1,
  * ROUGH_T_RES), interpolated linearly (Mitsuba 3's lerp_gather). */
 ALWAYS_INLINE float plastic_transmittance(__global const Bsdf* b, float c)

@@ -111,7 +111,7 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
     LaneF xi, dist, fr, fg, fb;
     lane_uniforms(seed, gid, 4, 1, &xi);
     LVec y;
-    LVec f = lane_vs_unoccluded_factor(&l, &eh, h_min, 0, xi.v, &y, &dist.v);
+    LVec f = lane_vs_unoccluded_factor(&l, &eh, h_min, xi.v, &y, &dist.v);
     fr.v = f.x; fg.v = f.y; fb.v = f.z;
     float3 T = hom_transmittance(medium_sigma_t(media[conn[p]]), dist.a[lane]);
     float3 b = ld3(fs + 3 * p);

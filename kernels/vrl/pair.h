@@ -367,10 +367,11 @@ ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, int
 
 /* vrl_vs_unoccluded_factor (estimator.h, F_vs of §4.2 without f_s and T_conn·V)
  * per lane, towards the surface point of *hit. The factor is 0 for a VRL point on the other
- * side of the surface from the viewer unless `transmits` (the BSDF at x_s can carry light
- * through: surface/bsdf.h bsdf_transmits), where f_s decides. */
+ * side of the surface from the viewer: light that reaches x_s through a transmitting surface (rough
+ * glass) from a medium vertex behind it is R's (residual.cl), whose
+ * BSDF sampling meets no 1/distance singularity where the light enters the medium under x_s. */
 ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hit, float h_min,
-                                             int transmits, lfloat xi, LVec* y, lfloat* dist)
+                                             lfloat xi, LVec* y, lfloat* dist)
 {
     LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
     LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
@@ -383,7 +384,7 @@ ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hi
     lint pos = d > 0.0f;
     lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
     lfloat cn = lv_dot(n, dxy) * id;
-    lfloat cosx = transmits ? lane_abs(cn) : lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
+    lfloat cosx = lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
     lfloat fp = lane_f(INV_4PI_F);
     if (l->any_hg) fp = lane_phase(l->g, -lv_dot(l->d, dxy) * id);      /* ω_l · ω_{y→x} */
     LVec Tl = lane_short_vrl_factor(l, v);
@@ -503,7 +504,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
             LaneF dd;
             lfloat u1 = rng_lanes_next(rng);
             LVec y, f;
-            f = lane_vs_unoccluded_factor(&l, eh, h_min, bsdf_transmits(bsdf), u1, &y, &dd.v);
+            f = lane_vs_unoccluded_factor(&l, eh, h_min, u1, &y, &dd.v);
             ya.v = y.x; yb.v = y.y; yc.v = y.z;
             fa.v = f.x; fb.v = f.y; fc.v = f.z;
             for (int i = 0; i < PAIR_LANES; ++i) {
