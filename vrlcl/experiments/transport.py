@@ -32,7 +32,8 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
               residual_samples="auto"):
     """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
     difference from the reference per channel, and the equal-time efficiency
-    (MSE × seconds of Mitsuba 3 volpath) / (MSE × seconds of vrlcl, adaptive, every layer), both
+    (MSE × seconds of Mitsuba 3 volpath) / (MSE × seconds of vrlcl, adaptive, every layer, the
+    render's default VRLs per pass), both
     rendered now in one run, ``repeats`` times with other seeds; vrlcl's seconds are its passes'
     wall time (host and device), Mitsuba's its render time. Rows hold the medians over repeats
     (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used.
@@ -54,7 +55,7 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
         ref = imageio.read_exr(REFERENCE_DIR / f"{name}.exr")
         reps = []
         for rep in range(repeats):
-            r = Renderer(load_scene(xml), Settings(method="adaptive", vrls=150, seed=77 + rep,
+            r = Renderer(load_scene(xml), Settings(method="adaptive", seed=77 + rep,
                                                  direct_samples=direct_samples,
                                                  residual_samples=residual_samples), device=device)
             r.render_pass()                              # warm-up: first-launch compiles
