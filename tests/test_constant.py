@@ -73,7 +73,9 @@ def _check(r, want, use, passes):
     from scipy import stats
     mean = r.film.mean().reshape(-1, 3)[use]
     se = np.sqrt(r.film.variance_of_mean().reshape(-1, 3)[use])
-    exact = se == 0                     # the sky seen directly: one value every pass
+    # the sky seen directly: the same value every pass, up to float32 rounding of an envmap's
+    # lookups where the stratified camera positions differ (se 4e-10 on 0.8 was seen)
+    exact = se <= 1e-6 * want
     assert np.allclose(mean[exact], want[exact], rtol=1e-6, atol=0)
     t = np.abs(mean - want)[~exact] / se[~exact]
     t_max = stats.t.isf(0.005 / max(t.size, 1), passes - 1)
@@ -109,21 +111,35 @@ def _fog_ball(tmp_path, phase, sky="constant"):
 
 @pytest.mark.parametrize("sky", ["constant", "envmap"])
 def test_a_fog_that_does_not_absorb_leaves_the_sky_uniform(tmp_path, sky):
+    """Per pixel unclustered, over 64 passes: a pixel's pass estimates are skewed (D's sky
+    sample through the fog, max ~20x the median), so that over 16 passes a t test failed 3 of 8
+    seeds with low means and small standard errors, over 64 none (max |t| 3.4 against 4.7).
+    The adaptive render's clustered draws add a heavier tail (issue 11), which fails a
+    per-pixel t test even over 256 passes (over 2000 its pixels' t had mean +0.07 and sd 0.99):
+    for it the image mean, and clustered against unclustered per pixel in tests/test_render.py."""
     scene = _fog_ball(tmp_path, '<phase type="isotropic"/>', sky)
-    r = vrlcl.Renderer(scene, seed=3, vrls=200)
-    r.run(passes=16, progress=False)
-    _check(r, np.tile(L, (RES * RES, 1)), np.ones(RES * RES, bool), 16)
+    r = vrlcl.Renderer(scene, seed=3, vrls=200, method="unclustered")
+    r.run(passes=64, progress=False)
+    _check(r, np.tile(L, (RES * RES, 1)), np.ones(RES * RES, bool), 64)
     inside = _covered(scene, 1.0).reshape(-1) == 1
     assert r.film.mean("vrl").reshape(-1, 3)[inside].min() > 0     # multiple scattering is V's
+    r = vrlcl.Renderer(scene, seed=3, vrls=200)
+    r.run(passes=64, progress=False)
+    _check_image_mean(r)
 
 
 def test_a_forward_scattering_fog_that_does_not_absorb_leaves_the_sky_uniform(tmp_path):
-    """HG g = 0.6: the image mean only. Its pixels are heavy-tailed (the VRL estimator samples
-    without the phase functions, issue 12): after 16 passes most pixels sit low with a small
-    standard error and a few far high, which a per-pixel t test cannot judge."""
+    """HG g = 0.6: the image mean only. Its pixels are heavy-tailed: after 16 passes most pixels
+    sit low with a small standard error and a few far high, which a per-pixel t test cannot
+    judge."""
     scene = _fog_ball(tmp_path, '<phase type="hg"><float name="g" value="0.6"/></phase>')
     r = vrlcl.Renderer(scene, seed=4, vrls=200)
     r.run(passes=48, progress=False)
+    _check_image_mean(r)
+
+
+def _check_image_mean(r):
+    """The image mean against L, by its standard error (pixels taken as independent)."""
     mean = r.film.mean().reshape(-1, 3)
     se = np.sqrt(r.film.variance_of_mean().reshape(-1, 3).sum(0)) / len(mean)
     assert np.all(np.abs(mean.mean(0) - L) < Z_MAX * se), (mean.mean(0), L, se)
