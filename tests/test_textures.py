@@ -160,8 +160,9 @@ def test_a_one_colour_texture_renders_exactly_as_that_constant(tmp_path):
 
 def test_a_texture_changes_the_image_where_the_surface_shows_it(tmp_path):
     """The converse: a checkerboard of colours 1 and 0 on a square under a point light must
-    double or blacken its pixels against grey 0.5 (the test above would pass if textures were
-    ignored)."""
+    double or blacken the pixels inside its cells against grey 0.5 (the test above would pass if
+    textures were ignored). The pixels that a cell's edge crosses take the covered fraction, as a
+    pass' samples of a pixel are stratified: 26 of the 64 here, 19 black and 19 doubled."""
     out = []
     for refl in ('<rgb name="reflectance" value="0.5"/>',
                  '<texture type="checkerboard" name="reflectance"><transform name="to_uv"><scale '
@@ -175,7 +176,7 @@ def test_a_texture_changes_the_image_where_the_surface_shows_it(tmp_path):
         out.append(r.film.mean("direct").reshape(-1, 3).sum(1))
     floor = out[0] > 0
     ratio = out[1][floor] / out[0][floor]
-    assert floor.sum() > 8 and ((ratio < 0.3) | (ratio > 1.7)).mean() > 0.6, ratio
+    assert floor.sum() > 8 and (ratio < 0.3).mean() > 0.2 and (ratio > 1.7).mean() > 0.2, ratio
 
 
 def test_the_texture_mean_is_the_bsdfs_constant(tmp_path):
