@@ -78,9 +78,10 @@ def test_interrupt_keeps_what_was_rendered_and_resume_continues(tmp_path):
     assert json.loads(out.with_suffix(".json").read_text())["passes"] == first + 2
 
 
-def test_devices_lists_pocl():
+def test_devices_lists_pocl_and_marks_one_default():
     p = vrlcl_cmd("devices")
     assert p.returncode == 0 and "Portable Computing Language" in p.stdout
+    assert sum(line.startswith("*") for line in p.stdout.splitlines()) == 1, p.stdout
 
 
 def test_exposure_darkens_only_the_png(tmp_path):

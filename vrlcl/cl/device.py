@@ -1,9 +1,15 @@
 """Device choice.
 
-Default: the PoCL CPU device (from ``pocl-binary-distribution``). ``--device`` or the
-``VRLCL_DEVICE`` environment variable picks another: an index from ``vrlcl devices`` or a
-case-insensitive substring of "platform name / device name".
+Default: the PoCL CPU device (from ``pocl-binary-distribution``) where it can compile for this
+CPU, else Intel's OpenCL CPU runtime (``intel-opencl-rt``, a dependency on x86-64 Linux). The
+PoCL build on PyPI (3.0, LLVM 14) cannot compile for CPUs newer than its LLVM, e.g. AMD Zen 5:
+LLVM names them "generic", which it then refuses as a target ("unknown target CPU 'generic'"),
+and PoCL 3.0 has no setting that names the CPU instead. ``--device`` or the ``VRLCL_DEVICE``
+environment variable picks another: an index from ``vrlcl devices`` or a case-insensitive
+substring of "platform name / device name".
 """
+import importlib.metadata
+import logging
 import os
 import warnings
 
@@ -11,6 +17,43 @@ import numpy as np
 import pyopencl as cl
 
 from ..errors import VrlclError
+
+
+log = logging.getLogger("vrlcl.device")
+INTEL_VECTORIZER = "CL_CONFIG_CPU_VECTORIZER_MODE"    # 1: the Intel runtime's vectoriser off
+
+
+def _intel_cpu_runtime():
+    """The path of the pip-installed Intel OpenCL CPU runtime's library, or None."""
+    try:
+        files = importlib.metadata.files("intel-opencl-rt") or ()
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == "libintelocl.so":
+            path = f.locate().resolve()
+            return str(path) if path.is_file() else None
+    return None
+
+
+def _register_pip_runtimes():
+    """Let the ICD loader see the pip-installed Intel runtime beside the system's drivers and
+    PoCL: a pip package registers no ICD file of its own, and OCL_ICD_FILENAMES adds libraries
+    without hiding /etc/OpenCL/vendors. Read by the loader on its first call, so this must run
+    before the process' first ``cl.get_platforms()``."""
+    lib = _intel_cpu_runtime()
+    if lib is None:
+        return
+    # Its vectoriser packs 16 work-items into AVX-512 lanes, and so packed the residual kernel
+    # never returned on cornell-fog at 16² (at 8² it did; unvectorised it always did). vrlcl's
+    # kernels vectorise within a work-item (common/lanes.h), so they lose little without it.
+    os.environ.setdefault(INTEL_VECTORIZER, "1")
+    names = [n for n in os.environ.get("OCL_ICD_FILENAMES", "").split(":") if n]
+    if lib not in names:
+        os.environ["OCL_ICD_FILENAMES"] = ":".join(names + [lib])
+
+
+_register_pip_runtimes()
 
 
 def _all_devices():
@@ -65,10 +108,7 @@ def choose_device(spec=None):
     if not devs:
         raise VrlclError("no OpenCL device found; install pocl-binary-distribution")
     if spec is None or str(spec).strip() == "":
-        for p, d in devs:
-            if "portable computing language" in p.name.lower() or "pocl" in p.name.lower():
-                return d
-        return devs[0][1]
+        return _default_device(devs)
     spec = str(spec).strip()
     if spec.isdigit():
         i = int(spec)
@@ -79,6 +119,47 @@ def choose_device(spec=None):
     if not matches:
         raise VrlclError(f"no OpenCL device matches '{spec}' (see `vrlcl devices`)")
     return matches[0]
+
+
+_PROBE = "__kernel void probe(__global float *a) { a[get_global_id(0)] = 1.0f; }"
+_DEFAULT = []
+CANNOT_COMPILE = []         # descriptions of the devices the default's probe found unusable
+
+
+def _compiles(device):
+    """Whether ``device`` builds a trivial kernel (PoCL's on a CPU its LLVM does not know
+    fails; it answers from PoCL's own cache after the first time)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cl.Program(cl.Context([device]), _PROBE).build()
+        return True
+    except (cl.Error, cl.RuntimeError) as e:
+        first = next((line for line in str(e).splitlines()
+                      if "error" in line.lower() and "clBuildProgram" not in line), str(e))
+        log.info("%s cannot compile here: %s", describe(device.platform, device), first.strip())
+        CANNOT_COMPILE.append(describe(device.platform, device))
+        return False
+
+
+def _default_device(devs):
+    """PoCL's CPU device where it compiles, else the Intel CPU runtime, else the first device
+    that compiles (chosen once per process)."""
+    if _DEFAULT:
+        return _DEFAULT[0]
+    rank = {"portable computing language": 0, "pocl": 0, "intel(r) opencl": 1}
+    order = sorted(devs, key=lambda pd: min((r for k, r in rank.items()
+                                             if k in pd[0].name.lower()), default=2))
+    for p, d in order:
+        if _compiles(d):
+            if order[0][1] != d:
+                log.info("PoCL cannot compile OpenCL C for this CPU (its LLVM does not know "
+                         "it); using %s", describe(p, d))
+            _DEFAULT.append(d)
+            return d
+    raise VrlclError("no OpenCL device here can compile a kernel (PoCL's LLVM does not know "
+                     "this CPU, and Intel's CPU runtime, intel-opencl-rt, is not installed); "
+                     "see `vrlcl devices`")
 
 
 _SHARED = {}

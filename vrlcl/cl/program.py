@@ -11,11 +11,13 @@ import logging
 import os
 import re
 import time
+import warnings
 from pathlib import Path
 
 import pyopencl as cl
 
 from ..errors import VrlclError
+from .device import INTEL_VECTORIZER
 
 log = logging.getLogger("vrlcl.cl")
 _INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"\s*$')
@@ -112,11 +114,22 @@ class Program:
     __getattr__ = kernel
 
 
+def _build(prg, options):
+    """``prg.build``, without pyopencl's warning for a non-empty log of a build that succeeded
+    (Intel's runtime always writes one: "Compilation started", instruction counts)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", cl.CompilerWarning)
+        return prg.build(options=options)
+
+
 def build_program(dctx, entry, options=()):
     """Build ``kernels/<entry>`` for ``dctx`` (a :class:`DeviceContext`), via the binary cache."""
     source = expand_source(entry)
     options = ["-cl-std=CL1.2"] + list(options)
     dev = dctx.device
+    if "intel" in dev.platform.name.lower() and os.environ.get(INTEL_VECTORIZER):
+        # the vectoriser setting changes Intel's binaries, so it keys this cache and pyopencl's
+        options.append(f"-D{INTEL_VECTORIZER}={os.environ[INTEL_VECTORIZER]}")
     ident = "|".join([CACHE_VERSION, dev.platform.name, dev.platform.version, dev.name, dev.version,
                       dev.driver_version, " ".join(options)])
     key = hashlib.sha256((ident + "\0" + source).encode()).hexdigest()
@@ -125,14 +138,14 @@ def build_program(dctx, entry, options=()):
     t0 = time.perf_counter()
     if cfile is not None and cfile.is_file():
         try:
-            prg = cl.Program(dctx.ctx, [dev], [cfile.read_bytes()]).build(options=options)
+            prg = _build(cl.Program(dctx.ctx, [dev], [cfile.read_bytes()]), options)
             dt = time.perf_counter() - t0
             log.info("kernel %s: loaded from cache in %.2f s", entry, dt)
             return Program(prg, entry, dt, True)
         except (cl.Error, cl.RuntimeError) as e:  # stale or foreign binary: rebuild
             log.info("kernel %s: cached binary rejected (%s); rebuilding", entry, e)
     try:
-        prg = cl.Program(dctx.ctx, source).build(options=options)
+        prg = _build(cl.Program(dctx.ctx, source), options)
     except cl.RuntimeError as e:
         raise RuntimeError(f"OpenCL build of {entry} failed:\n{e}") from None
     dt = time.perf_counter() - t0

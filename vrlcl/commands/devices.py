@@ -10,8 +10,10 @@ def add_parser(sub):
 
 def run(args):
     from ..cl import list_devices, choose_device
-    default = choose_device(None)
+    from ..cl import device
+    default = device.describe((d := choose_device(None)).platform, d)
     for i, desc in list_devices():
-        mark = "*" if default.name in desc else " "
-        print(f"{mark} {i}: {desc}")
+        print(f"{'*' if desc == default else ' '} {i}: {desc}")
+    for desc in device.CANNOT_COMPILE:
+        print(f"(not the default: {desc} cannot compile OpenCL C for this CPU)")
     return 0
