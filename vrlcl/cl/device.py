@@ -44,9 +44,10 @@ def _register_pip_runtimes():
     lib = _intel_cpu_runtime()
     if lib is None:
         return
-    # Its vectoriser packs 16 work-items into AVX-512 lanes, and so packed the residual kernel
-    # never returned on cornell-fog at 16² (at 8² it did; unvectorised it always did). vrlcl's
-    # kernels vectorise within a work-item (common/lanes.h), so they lose little without it.
+    # Its vectoriser packs 16 work-items into AVX-512 lanes. vrlcl's kernels vectorise within a
+    # work-item (common/lanes.h) and diverge across them: packed, 10 passes of cornell-fog at
+    # 128² (VRL and direct) took 16.3 s against 0.35 s unpacked, the gather 80× slower, and
+    # the residual kernel did not finish a 16² pass within a minute.
     os.environ.setdefault(INTEL_VECTORIZER, "1")
     names = [n for n in os.environ.get("OCL_ICD_FILENAMES", "").split(":") if n]
     if lib not in names:
