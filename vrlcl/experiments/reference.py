@@ -71,6 +71,9 @@ def _worker(job):
     seed = int(job.get("seed", 0)) * 1000003 + first * calls
     s1 = np.zeros((h, w, 3))
     s2 = np.zeros((h, w, 3))
+    if job.get("warm_up"):      # compile the timed calls' kernels first (Dr.Jit caches them)
+        for n in {min(chunk, per_batch), per_batch % chunk or chunk}:
+            np.array(mi.render(scene, integrator=integrator, spp=n, seed=0xFFFF0001))
     t0 = time.perf_counter()
     for b in range(first, last):
         acc = np.zeros((h, w, 3))
@@ -187,10 +190,14 @@ def mitsuba_batches(job):
 
 
 def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT_BATCHES, seed=0,
-                   max_depth=None, verbose=False, client=None):
+                   max_depth=None, verbose=False, client=None, warm_up=False):
     """Render ``xml`` with Mitsuba 3 ``volpath`` at ``spp`` samples per pixel split into
     ``passes`` batches; write the mean and its variance to ``out_exr``; return the render info
     (dict: variant, spp, batches, seconds, mitsuba, max_depth, rfilter, resolution, workers).
+    ``warm_up``: render once, untimed, at the batches' spp first, so that ``seconds`` leaves out
+    Dr.Jit's compile of the kernels as vrlcl's timings leave out its kernel builds (an
+    equal-time comparison; otherwise only a process that finds them in Dr.Jit's disk cache
+    skips the compile).
     With a ``distributed.Client`` the batches are split into contiguous ranges rendered on its
     workers (each seeded as in one process, so the image is the same up to summation order)."""
     from ..errors import VrlclError
@@ -208,7 +215,8 @@ def render_mitsuba(xml, out_exr, spp, variant=None, defines=None, passes=DEFAULT
         from ..scene import load_scene
         max_depth = load_scene(xml, defines).max_depth
     job = {"xml": xml, "spp": spp, "batches": passes, "variant": variant, "defines": defines,
-           "seed": int(seed), "max_depth": int(max_depth), "verbose": bool(verbose)}
+           "seed": int(seed), "max_depth": int(max_depth), "verbose": bool(verbose),
+           "warm_up": bool(warm_up)}
     t0 = time.perf_counter()
     if client is None:
         parts = [mitsuba_batches(job)]

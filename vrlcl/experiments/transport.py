@@ -35,7 +35,10 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
     (MSE × seconds of Mitsuba 3 volpath) / (MSE × seconds of vrlcl, adaptive, every layer, the
     render's default VRLs per pass), both
     rendered now in one run, ``repeats`` times with other seeds; vrlcl's seconds are its passes'
-    wall time (host and device), Mitsuba's its render time. Rows hold the medians over repeats
+    wall time (host and device) after a warm-up pass, Mitsuba's its render time after an
+    untimed render that compiles its kernels (reference.render_mitsuba's ``warm_up``: without
+    it the first repeat of each scene paid Dr.Jit's compile, sky-fog's Mitsuba went 6.1 → 1.35
+    in efficiency between a first run and a second). Rows hold the medians over repeats
     (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used.
     ``direct_samples``, ``residual_samples``: vrlcl's samples per pixel and pass (Settings; the
     pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds)."""
@@ -68,9 +71,11 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
                    "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
             if have_mitsuba:
                 with tempfile.TemporaryDirectory() as tmp:
-                    probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2, seed=901 + 2 * rep)
+                    probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2,
+                                                     seed=901 + 2 * rep, warm_up=True)
                     spp = max(2, int(64 * seconds / max(probe["seconds"], 1e-3)) // 2 * 2)
-                    info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2, seed=902 + 2 * rep)
+                    info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2,
+                                                    seed=902 + 2 * rep, warm_up=True)
                     m = imageio.read_exr(Path(tmp) / "m.exr")
                 row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
                             "mitsuba_variant": info["variant"],
