@@ -61,3 +61,19 @@ def test_the_default_device_here_compiles_a_kernel():
     cl.Program(ctx, device._PROBE).build().probe(q, (64,), None, buf)
     cl.enqueue_copy(q, a, buf)
     assert np.all(a == 1.0)
+
+
+def test_import_vrlcl_registers_the_intel_runtime_before_opencl_starts():
+    """A notebook that imports pyopencl first still gets the runtime, as long as its first
+    OpenCL call comes after ``import vrlcl``."""
+    import subprocess
+    import sys
+    from vrlcl.runtimes import intel_cpu_runtime
+    if intel_cpu_runtime() is None:
+        pytest.skip("intel-opencl-rt is not installed here")
+    code = ("import pyopencl as cl, vrlcl; "
+            "print('|'.join(p.name for p in cl.get_platforms()))")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OCL_ICD_FILENAMES"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert "Intel(R) OpenCL" in out.stdout, out.stdout

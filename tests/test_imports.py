@@ -33,7 +33,9 @@ def test_numpy_only_parts_import_without_pyopencl(stmt):
 def test_argument_types_import_nothing_from_vrlcl_but_errors():
     mods = _fresh("import json, sys, vrlcl.commands.args; "
                   "print(json.dumps(sorted(m for m in sys.modules if m.startswith('vrlcl'))))")
-    assert set(mods) <= {"vrlcl", "vrlcl.errors", "vrlcl.commands", "vrlcl.commands.args"}, mods
+    # vrlcl.runtimes: stdlib only, run by ``import vrlcl`` before any OpenCL call
+    assert set(mods) <= {"vrlcl", "vrlcl.errors", "vrlcl.runtimes", "vrlcl.commands",
+                         "vrlcl.commands.args"}, mods
 
 
 def test_argparse_only_in_the_command_line():

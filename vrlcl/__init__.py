@@ -15,6 +15,9 @@ OpenCL.
 __version__ = "0.1.0"
 
 from .errors import VrlclError
+from .runtimes import register_pip_runtimes
+
+register_pip_runtimes()     # before any OpenCL call of this process (vrlcl/runtimes.py)
 
 _LAZY = {"load_scene": "scene", "Renderer": "integrator", "Settings": "integrator",
          "list_devices": "cl"}          # name -> the submodule that defines it

@@ -8,7 +8,6 @@ and PoCL 3.0 has no setting that names the CPU instead. ``--device`` or the ``VR
 environment variable picks another: an index from ``vrlcl devices`` or a case-insensitive
 substring of "platform name / device name".
 """
-import importlib.metadata
 import logging
 import os
 import warnings
@@ -19,42 +18,7 @@ import pyopencl as cl
 from ..errors import VrlclError
 
 
-log = logging.getLogger("vrlcl.device")
-INTEL_VECTORIZER = "CL_CONFIG_CPU_VECTORIZER_MODE"    # 1: the Intel runtime's vectoriser off
-
-
-def _intel_cpu_runtime():
-    """The path of the pip-installed Intel OpenCL CPU runtime's library, or None."""
-    try:
-        files = importlib.metadata.files("intel-opencl-rt") or ()
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for f in files:
-        if f.name == "libintelocl.so":
-            path = f.locate().resolve()
-            return str(path) if path.is_file() else None
-    return None
-
-
-def _register_pip_runtimes():
-    """Let the ICD loader see the pip-installed Intel runtime beside the system's drivers and
-    PoCL: a pip package registers no ICD file of its own, and OCL_ICD_FILENAMES adds libraries
-    without hiding /etc/OpenCL/vendors. Read by the loader on its first call, so this must run
-    before the process' first ``cl.get_platforms()``."""
-    lib = _intel_cpu_runtime()
-    if lib is None:
-        return
-    # Its vectoriser packs 16 work-items into AVX-512 lanes. vrlcl's kernels vectorise within a
-    # work-item (common/lanes.h) and diverge across them: packed, 10 passes of cornell-fog at
-    # 128² (VRL and direct) took 16.3 s against 0.35 s unpacked, the gather 80× slower, and
-    # the residual kernel did not finish a 16² pass within a minute.
-    os.environ.setdefault(INTEL_VECTORIZER, "1")
-    names = [n for n in os.environ.get("OCL_ICD_FILENAMES", "").split(":") if n]
-    if lib not in names:
-        os.environ["OCL_ICD_FILENAMES"] = ":".join(names + [lib])
-
-
-_register_pip_runtimes()
+log = logging.getLogger("vrlcl.device")      # (vrlcl/__init__ registered the pip runtimes)
 
 
 def _all_devices():
@@ -159,7 +123,8 @@ def _default_device(devs):
             _DEFAULT.append(d)
             return d
     raise VrlclError("no OpenCL device here can compile a kernel (PoCL's LLVM does not know "
-                     "this CPU, and Intel's CPU runtime, intel-opencl-rt, is not installed); "
+                     "this CPU, and Intel's CPU runtime, intel-opencl-rt, is not installed, or "
+                     "this process made its first OpenCL call before importing vrlcl); "
                      "see `vrlcl devices`")
 
 

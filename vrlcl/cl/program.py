@@ -17,7 +17,7 @@ from pathlib import Path
 import pyopencl as cl
 
 from ..errors import VrlclError
-from .device import INTEL_VECTORIZER
+from ..runtimes import INTEL_VECTORIZER
 
 log = logging.getLogger("vrlcl.cl")
 _INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"\s*$')
