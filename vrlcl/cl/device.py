@@ -1,12 +1,10 @@
 """Device choice.
 
 Default: the PoCL CPU device (from ``pocl-binary-distribution``) where it can compile for this
-CPU, else Intel's OpenCL CPU runtime (``intel-opencl-rt``, a dependency on x86-64 Linux). The
-PoCL build on PyPI (3.0, LLVM 14) cannot compile for CPUs newer than its LLVM, e.g. AMD Zen 5:
-LLVM names them "generic", which it then refuses as a target ("unknown target CPU 'generic'"),
-and PoCL 3.0 has no setting that names the CPU instead. ``--device`` or the ``VRLCL_DEVICE``
-environment variable picks another: an index from ``vrlcl devices`` or a case-insensitive
-substring of "platform name / device name".
+CPU, else Intel's OpenCL CPU runtime (vrlcl/runtimes.py says why PoCL may not, and how the
+runtime is registered). ``--device`` or the ``VRLCL_DEVICE`` environment variable picks
+another: an index from ``vrlcl devices`` or a case-insensitive substring of "platform name /
+device name".
 """
 import logging
 import os
@@ -116,10 +114,7 @@ def _default_device(devs):
     order = sorted(devs, key=lambda pd: min((r for k, r in rank.items()
                                              if k in pd[0].name.lower()), default=2))
     for p, d in order:
-        if _compiles(d):
-            if order[0][1] != d:
-                log.info("PoCL cannot compile OpenCL C for this CPU (its LLVM does not know "
-                         "it); using %s", describe(p, d))
+        if _compiles(d):            # (one that cannot is logged and listed by _compiles)
             _DEFAULT.append(d)
             return d
     raise VrlclError("no OpenCL device here can compile a kernel (PoCL's LLVM does not know "

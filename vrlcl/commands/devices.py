@@ -9,10 +9,9 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..cl import list_devices, choose_device
     from ..cl import device
-    default = device.describe((d := choose_device(None)).platform, d)
-    for i, desc in list_devices():
+    default = device.describe((d := device.choose_device(None)).platform, d)
+    for i, desc in device.list_devices():
         print(f"{'*' if desc == default else ' '} {i}: {desc}")
     for desc in device.CANNOT_COMPILE:
         print(f"(not the default: {desc} cannot compile OpenCL C for this CPU)")
