@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vrlcl import allocation
-from vrlcl.allocation import SampleAllocator, best_counts
+from vrlcl.allocation import SampleAllocator, best_counts, two_point_model
 
 
 def _pass_image(rng, n, b, shape=(32, 32, 3), mu=0.5):
@@ -89,6 +89,77 @@ def test_fixed_counts_are_kept_and_count_as_fixed_cost():
     assert al.counts()["direct"] > 1          # cheap and noisy: more direct samples
 
 
+def test_two_point_model_goes_through_both_measurements():
+    n = np.asarray(allocation.CHOICES, float)
+    i0, i1 = allocation.CHOICES.index(1), allocation.CHOICES.index(16)
+    # variance ∝ n^-1.5 measured at 1 and 16; a first sample of 100 rays, further ones 300
+    var, cost, p = two_point_model(1, 2.0, 100.0, 16, 2.0 * 16 ** -1.5, 100.0 + 15 * 300.0)
+    assert p == pytest.approx(1.5)
+    assert var[i0] == pytest.approx(2.0) and var[i1] == pytest.approx(2.0 * 16 ** -1.5)
+    assert np.allclose(var[n <= 16], 2.0 * n[n <= 16] ** -1.5)
+    assert np.allclose(var[n > 16], var[i1] * 16 / n[n > 16])     # beyond: 1/n, nothing promised
+    assert np.allclose(cost, 100.0 + 300.0 * (n - 1))
+    # the exponent is clamped to [1, P_MAX]: noise that says samples hurt, or a steep fall
+    assert two_point_model(1, 1.0, 1.0, 4, 2.0, 4.0)[2] == 1.0
+    assert two_point_model(1, 1.0, 1.0, 4, 1e-6, 4.0)[2] == allocation.P_MAX
+    # a layer that has nothing left to average away at n1
+    var, _, _ = two_point_model(4, 1.0, 1.0, 8, 0.0, 2.0)
+    assert np.all(var[n >= 8] == 0.0)
+
+
+def test_second_round_models_stratified_samples_and_costly_further_samples():
+    """Layers whose variance falls as n^-p (p > 1, stratified) and whose first sample is cheaper
+    than the others (the shared eye chain): the first round, which assumes b / n and r · n,
+    chooses one thing; pilot passes at that choice let the second round see both effects and
+    choose the true model's optimum."""
+    rng = np.random.default_rng(5)
+    P = {"direct": 1.7, "residual": 1.0}
+    B = {"direct": 0.04, "residual": 7e-4}           # variance of a pass at n = 1
+    first, further = {"direct": 1500.0, "residual": 3700.0}, {"direct": 4100.0, "residual": 3700.0}
+    v_vrl, c_fixed = 1e-5, 57000.0
+
+    def pass_var(k, n):
+        return B[k] * n ** -P[k]
+
+    def rays(k, n):
+        return first[k] + further[k] * (n - 1)
+
+    def pilots(al, passes=8):
+        out = []
+        for _ in range(passes):
+            counts = al.counts()
+            images = {k: _pass_image(rng, 1, pass_var(k, counts[k]), shape=(64, 64, 3)) for k in counts}
+            images["vrl"] = _pass_image(rng, 1, v_vrl, shape=(64, 64, 3))
+            queries = {k: rays(k, counts[k]) for k in counts}
+            queries["fixed"] = c_fixed
+            out.append((images, counts, queries))
+        return out
+
+    al = SampleAllocator({"direct": "auto", "residual": "auto"})
+    al.calibrate(pilots(al))
+    one_round = dict(al.chosen)
+    assert al.second_round()
+    al.recalibrate(pilots(al))
+    assert not al.second_round() and al.pilot_passes == 16
+    n = np.asarray(allocation.CHOICES, float)
+    truth = {k: (pass_var(k, n), rays(k, n)) for k in P}
+    cap = allocation.MAX_COST_RATIO * (c_fixed + rays("direct", 1) + rays("residual", 4))
+    expect = best_counts(truth, v_vrl, c_fixed, floor=allocation.DEFAULTS, max_cost=cap)
+    assert al.chosen == expect
+    assert one_round != expect                   # the test would notice a second round not made
+    assert al.model["first_choice"] == one_round and len(al.model["rounds"]) == 2
+    assert al.model["exponent"]["direct"] == pytest.approx(1.7, abs=0.1)
+
+
+def test_no_second_round_where_the_first_kept_the_defaults():
+    al = SampleAllocator({"direct": "auto"})
+    rng = np.random.default_rng(6)
+    pilots = [({"direct": _pass_image(rng, 1, 1e-6), "vrl": _pass_image(rng, 1, 1.0)},
+               {"direct": 1}, {"direct": 1e5, "fixed": 1e3}) for _ in range(4)]
+    al.calibrate(pilots)
+    assert al.chosen == {"direct": 1} and not al.second_round()
+
+
 def test_calibration_passes_scale_with_the_film():
     assert allocation.calibration_passes(48 * 48) == 8
     assert allocation.calibration_passes(256 * 256) == 2
@@ -119,7 +190,8 @@ def test_auto_counts_render_the_same_image_as_fixed_counts_and_reproducibly(dctx
             rep = r.sidecar()["samples"]
             assert rep["requested"] == {"direct": "auto", "residual": "auto"}
             assert set(rep["model"]["per_sample"]) == {"direct", "residual"}
-            assert rep["chosen"] == r.allocator.counts() and rep["pilot_passes"] == 8
+            assert rep["chosen"] == r.allocator.counts()
+            assert rep["pilot_passes"] == 8 * len(rep["model"]["rounds"])
             assert r.film.passes == 40     # the pilots are not in the film
             auto_images.append((rep["chosen"], r.film.beauty()))
     (ma, sa), (mf, sf) = means["auto"], means["fixed"]

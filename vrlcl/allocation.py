@@ -32,6 +32,27 @@ caustics), and that error can only argue for fewer samples, which the floor refu
 make a pass cost more than MAX_COST_RATIO times a default pass, so that passes stay short enough
 for a progressive preview and for ``--time``.
 
+**A second round where the first moved.** b / n and r · n are measured at the defaults only, and
+both are wrong away from them, in opposite directions that favour the direct layer:
+- a pass' samples of a pixel are stratified, so the direct layer's variance falls faster than
+  1/n: on disk-fog, 4.1e-4 / 1.5e-4 / 4.1e-5 at n = 16 / 32 / 64, an exponent of 1.5–1.9;
+- its first sample lies on the shared eye chain, the others trace camera rays of their own, so
+  a further sample costs 2–3 × the first (disk-fog: 1507 rays at n = 1, 4146 a sample at 64).
+So where the first round changed a layer's count, the renderer renders as many pilot passes
+again at the counts it chose, and the layer is modelled through both measurements (n_0, v_0,
+q_0) and (n_1, v_1, q_1):
+
+    var(n) = v_1 (n_1 / n)^p between them, p = ln(v_0 / v_1) / ln(n_1 / n_0) clamped to
+             [1, P_MAX], and v_1 n_1 / n beyond n_1 (independent samples' rate: nothing was
+             measured there, so no more is promised);
+    cost(n) = q_0 + (q_1 − q_0)(n − n_0) / (n_1 − n_0), the line through both.
+
+The fixed layers' variance (the VRL layer's, which the counts do not change) is pooled over both
+rounds: it is often heavy-tailed, and one round of 8 passes gave rough-fog's VRL layer 0.048 where
+three others gave 0.002–0.005. The choice from this model is final. Measured side by side
+(BENCHMARKS.md): the first round alone gave disk-fog 64 direct and 8 residual samples, whose
+variance × time is 1.8 × that of 64 and 32.
+
 **Reproducible.** Variances and ray counts are functions of the seeded pilot passes alone, not of
 the clock, so a render with the same seed chooses the same counts on any machine; a cluster's
 workers get the choice with the render's plan (workers.py).
@@ -49,6 +70,7 @@ CHOICES = tuple(2 ** i for i in range(MAX_SAMPLES.bit_length()))     # 1, 2, 4 �
 DEFAULTS = {"direct": 1, "residual": 4}          # the calibration counts, and the floor
 PAIR_COST = 0.1                     # one pair evaluation's cost in ray queries
 MAX_COST_RATIO = 8.0                # a pass costs at most this × a pass at the defaults
+P_MAX = 2.0                         # the variance exponent of two measurements, at most this
 
 
 def calibration_passes(pixels):
@@ -58,14 +80,21 @@ def calibration_passes(pixels):
 
 def best_counts(models, v_fixed, c_fixed, floor=None, max_cost=None, choices=CHOICES):
     """{layer: n} over ``choices`` (at least ``floor[layer]``, total cost at most ``max_cost``)
-    minimising (v_fixed + Σ b / n)(c_fixed + Σ r n), for ``models`` = {layer: (b, r)}; of equal
-    products, the cheapest."""
+    minimising (v_fixed + Σ var_k(n_k))(c_fixed + Σ cost_k(n_k)); of equal products, the
+    cheapest. ``models`` = {layer: (b, r)}, var = b / n and cost = r n, or {layer: (var, cost)},
+    arrays over ``choices`` (:func:`two_point_model`)."""
     names = list(models)
     floor = floor or {}
     n = np.asarray(choices, np.float64)
-    grids = np.meshgrid(*([n] * len(names)), indexing="ij")
-    var = v_fixed + sum(models[k][0] / g for k, g in zip(names, grids))
-    cost = c_fixed + sum(models[k][1] * g for k, g in zip(names, grids))
+    tables = {}
+    for k in names:
+        a, b = models[k]
+        tables[k] = ((np.asarray(a, np.float64), np.asarray(b, np.float64)) if np.ndim(a)
+                     else (a / n, b * n))
+    idx = np.meshgrid(*([np.arange(n.size)] * len(names)), indexing="ij")
+    grids = [n[i] for i in idx]
+    var = v_fixed + sum(tables[k][0][i] for k, i in zip(names, idx))
+    cost = c_fixed + sum(tables[k][1][i] for k, i in zip(names, idx))
     allowed = np.ones(var.shape, bool)
     for k, g in zip(names, grids):
         allowed &= g >= floor.get(k, 1)
@@ -78,6 +107,22 @@ def best_counts(models, v_fixed, c_fixed, floor=None, max_cost=None, choices=CHO
     i = best[np.argmin(cost.ravel()[best])]
     idx = np.unravel_index(i, var.shape)
     return {k: int(n[j]) for k, j in zip(names, idx)}
+
+
+def two_point_model(n0, v0, q0, n1, v1, q1, choices=CHOICES):
+    """A layer's pass variance and cost over ``choices`` from two pilot rounds at n0 < n1 samples
+    (pass variances v0, v1; ray queries q0, q1): see the module doc. Returns (var, cost, p)."""
+    n = np.asarray(choices, np.float64)
+    p = 1.0
+    if v0 > 0 and v1 > 0:
+        p = float(np.clip(np.log(v0 / v1) / np.log(n1 / n0), 1.0, P_MAX))
+    if v1 > 0:
+        var = np.where(n <= n1, v1 * (n1 / n) ** p, v1 * n1 / n)
+    else:                               # nothing left to average away at n1
+        var = np.where(n < n1, v0 * (n0 / n), 0.0)
+    slope = max((q1 - q0) / (n1 - n0), 0.0)
+    cost = np.maximum(q0 + slope * (n - n0), 0.0)
+    return var, cost, p
 
 
 class _Sums:
@@ -113,6 +158,8 @@ class SampleAllocator:
         self.chosen = None               # counts chosen by the calibration
         self.model = None                # what the choice was made from
         self.pilot_passes = 0
+        self.rounds = []                 # (counts, pass variances, rays, passes) per pilot round
+        self._cap = None                 # the cost cap, MAX_COST_RATIO × a default pass
 
     def restore(self, chosen):
         """Take the counts chosen elsewhere (a resumed render's, a cluster's plan)."""
@@ -124,25 +171,66 @@ class SampleAllocator:
         out.update(self.fixed)
         return out
 
-    def calibrate(self, pilots):
-        """Choose the auto layers' counts from the pilot passes (at least two)."""
+    def _measure(self, pilots):
+        """(counts, {layer: pass variance}, {layer: mean ray queries}, passes) of one round."""
         sums, rays = {}, {}
         for images, counts, queries in pilots:
             for name, img in images.items():
                 sums.setdefault(name, _Sums()).add(img)
             for name, r in queries.items():
                 rays[name] = rays.get(name, 0.0) + float(r) / len(pilots)
-        counts = pilots[-1][1]
-        var = {k: s.variance() for k, s in sums.items()}
+        return dict(pilots[-1][1]), {k: s.variance() for k, s in sums.items()}, rays, len(pilots)
+
+    def calibrate(self, pilots):
+        """Choose the auto layers' counts from the pilot passes at the defaults (at least two)."""
+        counts, var, rays, n = self._measure(pilots)
         models = {k: (var.get(k, 0.0) * counts[k], rays.get(k, 0.0) / counts[k]) for k in self.auto}
         v_fixed = sum(v for k, v in var.items() if k not in self.auto)
         c_fixed = sum(r for k, r in rays.items() if k not in self.auto)
-        default_cost = c_fixed + sum(r * counts[k] for k, (b, r) in models.items())
-        self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS,
-                                  max_cost=MAX_COST_RATIO * default_cost)
-        self.pilot_passes = len(pilots)
+        self._cap = MAX_COST_RATIO * (c_fixed + sum(r * counts[k] for k, (b, r) in models.items()))
+        self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS, max_cost=self._cap)
+        self.pilot_passes = n
+        self.rounds = [(counts, var, rays, n)]
         self.model = {"per_sample": {k: {"variance": b, "rays": r} for k, (b, r) in models.items()},
-                      "fixed": {"variance": v_fixed, "rays": c_fixed}}
+                      "fixed": {"variance": v_fixed, "rays": c_fixed},
+                      "rounds": [self._round_report(counts, var, rays, n)]}
+
+    def second_round(self):
+        """True where the first round changed an auto layer's count: the renderer then renders
+        pilot passes at the chosen counts for :meth:`recalibrate`."""
+        return (self.chosen is not None and len(self.rounds) == 1
+                and any(self.chosen[k] != self.rounds[0][0][k] for k in self.auto))
+
+    def recalibrate(self, pilots):
+        """The final choice from the first round and ``pilots``, passes at the first round's
+        choice: each changed layer modelled through both measurements (module doc)."""
+        (c0, var0, rays0, n0), (c1, var1, rays1, n1) = self.rounds[0], self._measure(pilots)
+        self.model["first_choice"] = dict(self.chosen)
+        models, exponents = {}, {}
+        for k in self.auto:
+            if c1[k] == c0[k]:          # unchanged: the first model, both rounds pooled
+                v = ((n0 - 1) * var0.get(k, 0.0) + (n1 - 1) * var1.get(k, 0.0)) / (n0 + n1 - 2)
+                q = 0.5 * (rays0.get(k, 0.0) + rays1.get(k, 0.0))
+                models[k] = (v * c0[k], q / c0[k])
+            else:
+                var, cost, exponents[k] = two_point_model(c0[k], var0.get(k, 0.0), rays0.get(k, 0.0),
+                                                          c1[k], var1.get(k, 0.0), rays1.get(k, 0.0))
+                models[k] = (var, cost)
+        fixed = [k for k in set(var0) | set(var1) if k not in self.auto]
+        v_fixed = sum(((n0 - 1) * var0.get(k, 0.0) + (n1 - 1) * var1.get(k, 0.0)) / (n0 + n1 - 2)
+                      for k in fixed)
+        c_fixed = sum(0.5 * (rays0.get(k, 0.0) + rays1.get(k, 0.0))
+                      for k in set(rays0) | set(rays1) if k not in self.auto)
+        self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS, max_cost=self._cap)
+        self.pilot_passes = n0 + n1
+        self.rounds.append((c1, var1, rays1, n1))
+        self.model["fixed"] = {"variance": v_fixed, "rays": c_fixed}
+        self.model["exponent"] = exponents
+        self.model["rounds"].append(self._round_report(c1, var1, rays1, n1))
+
+    @staticmethod
+    def _round_report(counts, var, rays, n):
+        return {"counts": dict(counts), "passes": n, "pass_variance": dict(var), "rays": dict(rays)}
 
     def report(self):
         """The sidecar's ``samples``: what was requested, the counts of every pass and, for

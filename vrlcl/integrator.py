@@ -435,14 +435,23 @@ class Renderer:
 
     def _calibrate_samples(self):
         """Render the sample allocator's pilot passes at the default counts, outside the film,
-        and let it choose the counts of every pass (allocation.py)."""
-        pilots = []
-        for j in range(calibration_passes(self.width * self.height)):
-            images, _, st = self.render_images(self.SAMPLES_PILOT_PASS - j, self.allocator.counts())
-            pilots.append((images, st.samples, st.queries))
-        self.allocator.calibrate(pilots)
+        and let it choose the counts of every pass (allocation.py); where that changed a count,
+        as many pilot passes again at the counts chosen, for the final choice."""
+        n = calibration_passes(self.width * self.height)
+
+        def pilots(first):
+            out = []
+            for j in range(n):
+                images, _, st = self.render_images(self.SAMPLES_PILOT_PASS - first - j,
+                                                   self.allocator.counts())
+                out.append((images, st.samples, st.queries))
+            return out
+        self.allocator.calibrate(pilots(0))
+        if self.allocator.second_round():
+            self.allocator.recalibrate(pilots(n))
         self._forget_pilot_counts()
-        log.info("samples per pass: %s (from %d pilot passes)", self.allocator.chosen, len(pilots))
+        log.info("samples per pass: %s (from %d pilot passes)", self.allocator.chosen,
+                 self.allocator.pilot_passes)
 
     def _forget_pilot_counts(self):
         """The counters that report render passes only (NaN/Inf samples, thinned segments)."""
