@@ -65,7 +65,7 @@ def test_calibration_measures_the_model_and_picks_its_optimum():
     assert al.model["fixed"]["variance"] == pytest.approx(v_vrl, rel=0.08)
     default_cost = c_fixed + sum(true[k][1] * allocation.DEFAULTS[k] for k in true)
     expect = best_counts(true, v_vrl, c_fixed, floor=allocation.DEFAULTS,
-                         max_cost=allocation.MAX_COST_RATIO * default_cost)
+                         max_cost=allocation.pass_cost_cap(default_cost))
     assert al.chosen == expect and al.counts() == expect
     assert expect != allocation.DEFAULTS           # the test would notice a choice not made
     rep = al.report()
@@ -143,7 +143,7 @@ def test_second_round_models_stratified_samples_and_costly_further_samples():
     assert not al.second_round() and al.pilot_passes == 16
     n = np.asarray(allocation.CHOICES, float)
     truth = {k: (pass_var(k, n), rays(k, n)) for k in P}
-    cap = allocation.MAX_COST_RATIO * (c_fixed + rays("direct", 1) + rays("residual", 4))
+    cap = allocation.pass_cost_cap(c_fixed + rays("direct", 1) + rays("residual", 4))
     expect = best_counts(truth, v_vrl, c_fixed, floor=allocation.DEFAULTS, max_cost=cap)
     assert al.chosen == expect
     assert one_round != expect                   # the test would notice a second round not made

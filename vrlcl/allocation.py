@@ -8,10 +8,8 @@ and channels, of at most
     var_i(n) = b_i / n
 
 (b_i / n exactly for independent samples; a pass' samples of a pixel are stratified,
-kernels/common/qmc.h, which lowers it further where a pixel's noise is an edge or a penumbra,
-so for n > 1 the model overstates a layer's variance and the value of more samples; on sky-fog
-and disk-fog, the 64 direct samples it chose measured as good as the best fixed count, within
-the 10 % that repeated runs differ by, BENCHMARKS.md)
+kernels/common/qmc.h, which lowers it further where a pixel's noise is an edge or a penumbra:
+the second round below measures by how much)
 
 and costs ``r_i · n`` ray queries, counted on the device (the kernels' counts[2]). The VRL layer
 and the shared eye pass are fixed per pass: variance v_0, cost c_0 rays, their pairs counted as
@@ -29,11 +27,14 @@ counts. The counts chosen from them are kept for the whole render, so every pass
 the same variance and the film's equal weights are the right ones. They never fall below the
 defaults: a few passes underestimate a heavy-tailed layer's variance (the brain's residual,
 caustics), and that error can only argue for fewer samples, which the floor refuses. Nor do they
-make a pass cost more than MAX_COST_RATIO times a default pass, so that passes stay short enough
-for a progressive preview and for ``--time``.
+make a pass cost more than MAX_COST_RATIO times a default pass or MAX_PASS_QUERIES ray queries,
+whichever is more, so that passes stay short enough for a progressive preview and for ``--time``
+(2^22 queries are about half a second on the 2 cores of BENCHMARKS.md), while a small film's
+passes, whose fixed costs are a few milliseconds, may still take the 64–256 samples that pay
+there.
 
 **A second round where the first moved.** b / n and r · n are measured at the defaults only, and
-both are wrong away from them, in opposite directions that favour the direct layer:
+both are wrong away from them, and both errors favour the direct layer:
 - a pass' samples of a pixel are stratified, so the direct layer's variance falls faster than
   1/n: on disk-fog, 4.1e-4 / 1.5e-4 / 4.1e-5 at n = 16 / 32 / 64, an exponent of 1.5–1.9;
 - its first sample lies on the shared eye chain, the others trace camera rays of their own, so
@@ -65,11 +66,12 @@ A layer given a fixed count (``--residual-samples 32``) keeps it, and counts as 
 import numpy as np
 
 CALIBRATION_PIXEL_PASSES = 1 << 17    # pilot pixel-passes: 8 passes at 128², 2 at 256²
-MAX_SAMPLES = 64
+MAX_SAMPLES = 256
 CHOICES = tuple(2 ** i for i in range(MAX_SAMPLES.bit_length()))     # 1, 2, 4 … MAX_SAMPLES
 DEFAULTS = {"direct": 1, "residual": 4}          # the calibration counts, and the floor
 PAIR_COST = 0.1                     # one pair evaluation's cost in ray queries
-MAX_COST_RATIO = 8.0                # a pass costs at most this × a pass at the defaults
+MAX_COST_RATIO = 8.0                # a pass costs at most this × a pass at the defaults,
+MAX_PASS_QUERIES = float(1 << 22)   # or this many ray queries, whichever is more
 P_MAX = 2.0                         # the variance exponent of two measurements, at most this
 
 
@@ -107,6 +109,11 @@ def best_counts(models, v_fixed, c_fixed, floor=None, max_cost=None, choices=CHO
     i = best[np.argmin(cost.ravel()[best])]
     idx = np.unravel_index(i, var.shape)
     return {k: int(n[j]) for k, j in zip(names, idx)}
+
+
+def pass_cost_cap(default_cost):
+    """The most ray queries a pass may cost, given a pass' cost at the default counts."""
+    return max(MAX_COST_RATIO * default_cost, MAX_PASS_QUERIES)
 
 
 def two_point_model(n0, v0, q0, n1, v1, q1, choices=CHOICES):
@@ -159,7 +166,7 @@ class SampleAllocator:
         self.model = None                # what the choice was made from
         self.pilot_passes = 0
         self.rounds = []                 # (counts, pass variances, rays, passes) per pilot round
-        self._cap = None                 # the cost cap, MAX_COST_RATIO × a default pass
+        self._cap = None                 # the cost cap of a pass (pass_cost_cap)
 
     def restore(self, chosen):
         """Take the counts chosen elsewhere (a resumed render's, a cluster's plan)."""
@@ -187,7 +194,7 @@ class SampleAllocator:
         models = {k: (var.get(k, 0.0) * counts[k], rays.get(k, 0.0) / counts[k]) for k in self.auto}
         v_fixed = sum(v for k, v in var.items() if k not in self.auto)
         c_fixed = sum(r for k, r in rays.items() if k not in self.auto)
-        self._cap = MAX_COST_RATIO * (c_fixed + sum(r * counts[k] for k, (b, r) in models.items()))
+        self._cap = pass_cost_cap(c_fixed + sum(r * counts[k] for k, (b, r) in models.items()))
         self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS, max_cost=self._cap)
         self.pilot_passes = n
         self.rounds = [(counts, var, rays, n)]
