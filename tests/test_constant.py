@@ -66,6 +66,13 @@ def _covered(scene, radius):
     return np.where(hit == 4, 1, np.where(hit == 0, 0, -1))
 
 
+def _rtol(r):
+    """A pixel that sees the sky alone is exact up to float32 rounding: of the envmap's lookups,
+    and of the float32 sum of a pass' n direct samples (2.4e-6 relative at n = 256, which auto
+    may choose), about n · 2^-24 at most."""
+    return 1e-6 + max(r.allocator.counts().get("direct", 1), 1) * 2.0 ** -24
+
+
 def _check(r, want, use, passes):
     """Each pixel's mean over the passes against `want` by a t test (passes − 1 degrees of
     freedom, the per-pass estimates being independent), Bonferroni-corrected over the pixels and
@@ -76,7 +83,7 @@ def _check(r, want, use, passes):
     # the sky seen directly: the same value every pass, up to float32 rounding of an envmap's
     # lookups where the stratified camera positions differ (se 4e-10 on 0.8 was seen)
     exact = se <= 1e-6 * want
-    assert np.allclose(mean[exact], want[exact], rtol=1e-6, atol=0)
+    assert np.allclose(mean[exact], want[exact], rtol=_rtol(r), atol=0)
     t = np.abs(mean - want)[~exact] / se[~exact]
     t_max = stats.t.isf(0.005 / max(t.size, 1), passes - 1)
     assert t.max(initial=0.0) < t_max, (t.max(), t_max, mean.mean(0), want.mean(0))
@@ -97,7 +104,7 @@ def test_a_diffuse_sphere_under_the_sky_is_rho_times_the_sky(tmp_path, sky):
     use = cov >= 0
     want = np.where(cov[use, None] == 1, RHO * L, L)
     _check(r, want, use, 12)
-    assert np.allclose(r.film.mean().reshape(-1, 3)[cov == 0], L, rtol=1e-6)   # the sky itself
+    assert np.allclose(r.film.mean().reshape(-1, 3)[cov == 0], L, rtol=_rtol(r))   # the sky itself
     assert r.film.variance_of_mean().reshape(-1, 3)[cov == 1].min() > 0
     assert not r.film.mean("vrl").any()
 

@@ -294,9 +294,10 @@ SPOT_FLOOR_XML = """<scene version="3.0.0">
 
 def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
     """Direct light of Mitsuba 3's spot on a diffuse floor in vacuum against the closed form
-    L = ρ/π · I · falloff(θ) · cos θ_floor / d², averaged over each pixel on a 16×16 grid: a Z test
-    per pixel on the film's variance of the mean (pixel jitter is the only noise), plus the
-    image mean within 4 standard errors."""
+    L = ρ/π · I · falloff(θ) · cos θ_floor / d², averaged over each pixel on a 64×64 grid (a
+    16×16 grid's error, at the cone's edge, exceeded the noise of the 256 stratified samples
+    that auto chooses here): a Z test per pixel on the film's variance of the mean (pixel jitter
+    is the only noise), plus the image mean within 4 standard errors."""
     path = tmp_path / "spot.xml"
     path.write_text(SPOT_FLOOR_XML)
     scene = vrlcl.load_scene(path)
@@ -304,8 +305,8 @@ def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
     r.run(passes=48, progress=False)
     img, var = r.film.mean("direct"), r.film.variance_of_mean("direct")
     o, fwd, right, up = scene.camera.basis()
-    g = (np.arange(16) + 0.5) / 16
-    u = ((np.arange(24)[:, None] + g[None, :]) / 24).reshape(-1)           # film x, 24·16
+    g = (np.arange(64) + 0.5) / 64
+    u = ((np.arange(24)[:, None] + g[None, :]) / 24).reshape(-1)           # film x, 24·64
     su, sv = np.meshgrid(u, u)                                              # (rows v, cols u)
     d = fwd + (2 * su - 1)[..., None] * right + (1 - 2 * sv)[..., None] * up
     x = o + (-o[1] / d[..., 1])[..., None] * d                             # on the floor y = 0
@@ -318,7 +319,7 @@ def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
     fall = np.where(np.cos(theta) > np.cos(c), fall, 0.0)
     cos_floor = sp.position[1] / dist
     L = (0.5 / np.pi) * fall * cos_floor / dist ** 2
-    expected = L.reshape(24, 16, 24, 16).mean((1, 3))[..., None] * np.asarray(sp.intensity)
+    expected = L.reshape(24, 64, 24, 64).mean((1, 3))[..., None] * np.asarray(sp.intensity)
     assert expected.max() > 0 and (expected == 0).mean() > 0.1        # the cone's edge is in view
     lit = var > 0
     z = (img[lit] - expected[lit]) / np.sqrt(var[lit])
