@@ -39,9 +39,9 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
     int count = 0;
 
     /* emission (§2.1): Φ0 = Le·|cos| / (p_pos·p_dir): cosine-weighted from area lights, uniform
-     * over the sphere from point lights and over the cone from spots (falloff / pdf), and from
-     * a uniform point of a disk covering the scene along a directional light's direction (the
-     * environment's: a uniform direction, then the disk across it) */
+     * over a cone from point lights and spots (falloff / pdf), and from a uniform point of a
+     * disk covering the scene along a directional light's direction (the environment's: a
+     * uniform direction, then the disk across it) */
     /* the pass' paths are stratified (common/qmc.h, one point set per pass): the point on the
      * light, the direction, and the emitter choice with the first free flight's distance */
     QmcPair q_pos = qmc_pair(seed, pass, 0u, QMC_L_POS, (uint)num_paths);
@@ -56,17 +56,20 @@ __kernel void trace_lights(SCENE_ARGS, uint seed, uint pass, int num_paths, int 
     int first_flight = 1;
     if (es.pdf_area <= 0.0f) { counts[p] = 0; return; }
     __global const Emitter* em = &s.emitters[es.emitter];
-    if (em->type == EMITTER_POINT) {
-        d = sample_uniform_sphere(v1, v2);
-        phi0 = es.le * (4.0f * PI_F) / es.pdf_area;
-    } else if (em->type == EMITTER_SPOT) {    /* uniform in the cone, weight falloff / pdf */
-        float one_minus = 1.0f - em->cos_cutoff;
-        float ct = 1.0f - v1 * one_minus, st = sqrt(fmax(0.0f, 1.0f - ct * ct));
-        float3 a = (float3)(em->ax, em->ay, em->az), b1, b2;
-        make_frame(a, &b1, &b2);
-        float ph = 2.0f * PI_F * v2;
-        d = ct * a + st * (cos(ph) * b1 + sin(ph) * b2);
-        phi0 = es.le * (emitter_falloff(em, d) * 2.0f * PI_F * one_minus / es.pdf_area);
+    if (em->type == EMITTER_POINT || em->type == EMITTER_SPOT) {
+        /* uniform in a cone that holds every direction that can contribute, weight its solid
+         * angle × falloff / pdf: the directions toward the shapes' bounding sphere (1 − cos θ <
+         * bound_om about b; the others escape through vacuum: vrlcl/scene/device.py
+         * emission_cone), or a spot's cutoff cone, whichever is narrower. A point light away from
+         * the shapes then wastes no paths (fog-ball's light sees its ball in 2.9 % of the sphere). */
+        float3 a = (float3)(em->bx, em->by, em->bz);
+        float om = em->bound_om;
+        if (em->type == EMITTER_SPOT && 1.0f - em->cos_cutoff < om) {
+            a = (float3)(em->ax, em->ay, em->az);
+            om = 1.0f - em->cos_cutoff;
+        }
+        d = om < 2.0f ? sample_uniform_cone(a, om, v1, v2) : sample_uniform_sphere(v1, v2);
+        phi0 = es.le * (emitter_falloff(em, d) * 2.0f * PI_F * om / es.pdf_area);
     } else if (em->type == EMITTER_DIRECTIONAL || emitter_is_env(em->type)) {
         /* from a disk covering the scene, along a: the directional's, or the reverse of the
          * environment direction drawn (es.pdf_area then holds its 1/4π) */

@@ -329,6 +329,51 @@ def test_spot_light_on_a_floor_matches_the_falloff_formula(tmp_path):
     assert np.all(img[~lit] == 0) and np.all(expected[~lit] < 1e-3 * expected.max())
 
 
+def test_emission_cone_holds_the_shapes_and_keeps_a_narrow_cones_precision():
+    """scene/device.py emission_cone: from a light in vacuum outside the shapes' bounding sphere,
+    the cone of directions tangent to it (a narrow one's 1 − cos θ to float64 precision); every
+    direction from inside it, from inside a medium, or without shapes."""
+    from vrlcl.scene import model
+    from vrlcl.scene.device import emission_cone, shapes_bounding_sphere
+    scene = vrlcl.load_scene(str(Path(__file__).resolve().parents[1] / "scenes" / "tests" / "fog-ball.xml"))
+    c, r = shapes_bounding_sphere(scene)
+    assert np.allclose(c, 0.0, atol=1e-12) and 1.0 < r < 1.01         # the ball itself, + margin
+    axis, om = emission_cone((2.0, 2.0, 1.0), None, (c, r))
+    assert np.allclose(axis, -np.array([2.0, 2.0, 1.0]) / 3.0)
+    assert om == pytest.approx(1.0 - np.sqrt(1.0 - (r / 3.0) ** 2), rel=1e-12)
+    assert 0.028 < om / 2.0 < 0.03                                    # 2.9 % of the sphere
+    far = emission_cone((1e4, 0.0, 0.0), None, ((0.0, 0.0, 0.0), 1.0))[1]
+    assert far == pytest.approx(0.5e-8 * (1 + 0.25e-8), rel=1e-6)      # θ²/2, not 0 by cancellation
+    assert emission_cone((0.5, 0.0, 0.0), None, (c, r))[1] == 2.0      # inside the sphere
+    fog = model.Medium(sigma_t=np.ones(3), albedo=np.ones(3))
+    assert emission_cone((2.0, 2.0, 1.0), fog, (c, r))[1] == 2.0       # paths cross the medium
+    assert emission_cone((2.0, 2.0, 1.0), None, None)[1] == 2.0
+
+
+def test_point_light_paths_toward_the_shapes_alone_render_the_same_vrl_layer(dctx, monkeypatch):
+    """fog-ball's point light sends its light paths into the cone of its ball only (trace_lights.cl,
+    weight: the cone's solid angle): against paths over the whole sphere, the VRL layer's image
+    mean agrees by a Z test over independent passes, with 10× fewer light paths per pass."""
+    from vrlcl.scene import device as device_mod
+    path = Path(__file__).resolve().parents[1] / "scenes" / "tests" / "fog-ball.xml"
+    stats, paths = {}, {}
+    for name in ("cone", "sphere"):
+        if name == "sphere":
+            monkeypatch.setattr(device_mod, "emission_cone", lambda *a, **k: ((0.0, 0.0, 1.0), 2.0))
+        scene = vrlcl.load_scene(str(path), {"res": "16"})
+        r = Renderer(scene, Settings(method="unclustered", components=("vrl",), vrls=100,
+                                     seed=11 if name == "cone" else 12), device=dctx)
+        per_pass = []
+        r.run(passes=60, progress=False,
+              callback=lambda rr, st: per_pass.append(rr.last_pass_images["vrl"].mean()))
+        stats[name] = (np.mean(per_pass), np.std(per_pass, ddof=1) / np.sqrt(len(per_pass)))
+        paths[name] = r.num_paths
+    (m1, s1), (m2, s2) = stats["cone"], stats["sphere"]
+    assert abs(m1 - m2) < 4.0 * np.hypot(s1, s2), stats
+    assert s1 < 0.05 * m1                                   # the test can see a 20 % bias
+    assert paths["cone"] * 10 < paths["sphere"], paths
+
+
 def test_lane_cost_is_timed_or_taken_as_given(dctx):
     """--lane-cost auto times the gather's batches at setup (T(0) <= T(1) <= T(8) up to timing
     noise, X clamped to [0, 8]) and the sidecar records it; a number is used as given."""

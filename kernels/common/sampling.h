@@ -10,6 +10,18 @@ inline float3 sample_uniform_sphere(float u1, float u2)
     return (float3)(r * cos(phi), r * sin(phi), z);
 }
 
+/* Uniform over the cone of unit axis a whose directions have 1 − cos θ < om (solid angle 2π·om;
+ * om = 2 is the whole sphere). om rather than cos θ_max, so that a narrow cone keeps its
+ * precision: 1 − cos² is computed as om_u (2 − om_u). */
+inline float3 sample_uniform_cone(float3 a, float om, float u1, float u2)
+{
+    float omu = u1 * om, ct = 1.0f - omu, st = sqrt(fmax(0.0f, omu * (2.0f - omu)));
+    float3 b1, b2;
+    make_frame(a, &b1, &b2);
+    float ph = 2.0f * PI_F * u2;
+    return ct * a + st * (cos(ph) * b1 + sin(ph) * b2);
+}
+
 /* Henyey–Greenstein: a direction around the propagation direction d with mean cosine g
  * (g > 0 forward). The weight f_p/pdf is 1. */
 inline float3 sample_hg(float3 d, float g, float u1, float u2)

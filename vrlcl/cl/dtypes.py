@@ -106,9 +106,13 @@ MEDIUM = struct("Medium", [("sigma_s", F, (3,)), ("phase", I), ("sigma_t", F, (3
 # `radiance` unused). For the three, p is the centre of the shapes' bounding sphere and `area` the
 # area π R² of the disk, of its radius R, on which their light paths start.
 # `power` is the emitted flux's luminance (used to sample emitters by power).
+# Point and spot: light paths leave within the cone of unit axis `b` and 1 − cos θ < bound_om about
+# it, the directions that meet the shapes' bounding sphere, where the light lies in vacuum outside
+# it (every other direction escapes: trace_lights.cl); bound_om = 2 elsewhere (every direction).
 EMITTER = struct("Emitter", [("type", I), ("shape", I), ("first_tri", I), ("num_tri", I)] + [
     ("radiance", F, (3,)), ("area", F)] + _xyz("p") + [("power", F), ("medium", I),
-    ("cos_cutoff", F), ("cos_beam", F), ("cutoff", F)] + _xyz("a") + [("inv_transition", F)])
+    ("cos_cutoff", F), ("cos_beam", F), ("cutoff", F)] + _xyz("a") + [("inv_transition", F)]
+    + _xyz("b") + [("bound_om", F)])
 
 # A triangle of an area emitter: p0 and edges e1 = p1 - p0, e2 = p2 - p0; n is the unit geometric
 # normal (the emitting side, Mitsuba's one-sided area light), cdf the running area CDF within its

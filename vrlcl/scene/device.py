@@ -20,7 +20,8 @@ Emitters (dtypes.EMITTER):
   * area, disk or cylinder: ``num_tri = 0``, ``first_tri`` = its row in the quadric table, ``p``
     its centre, ``area`` π|u||v| or 2π r L (the shape's kind tells the device which);
   * point: ``p`` the position, ``radiance`` the intensity, ``power = 4π·luminance(intensity)``,
-    ``medium`` its medium.
+    ``medium`` its medium; ``b``, ``bound_om`` the cone of directions that can meet a shape
+    (:func:`emission_cone`), the only ones its light paths take.
 ``emitter_cdf`` is the running CDF of the emitters by power (uniform if every power is 0), last 1.
 
 Textures (kernels/surface/texture.h): the BSDFs' textures in ``textures`` (dtypes.TEXTURE), their
@@ -55,6 +56,51 @@ LUM = model.LUMINANCE
 RR_DEPTH = 5
 BOUND_MARGIN = 1e-3     # relative margin of the bounding sphere
 HULL_MARGIN = 1e-5      # relative tolerance of "lies on a face of the scene's AABB"
+
+
+def shapes_bounding_sphere(scene):
+    """(centre, radius) of a sphere that holds every shape, about the centre of the shapes' AABB:
+    the farthest vertex of each mesh, and bounds of the analytic shapes (an analytic sphere
+    exactly), grown by BOUND_MARGIN; None without shapes."""
+    if not scene.shapes:
+        return None
+    lo, hi = scene.bounds(shapes_only=True)
+    c = 0.5 * (np.asarray(lo, np.float64) + np.asarray(hi, np.float64))
+    r = 0.0
+    for sh in scene.shapes:
+        if sh.kind == "mesh":
+            far = float(np.sqrt(((np.asarray(sh.vertices, np.float64) - c) ** 2).sum(1)).max())
+        elif sh.kind == "disk":
+            ax = np.asarray(sh.axes, np.float64)
+            far = float(np.linalg.norm(sh.center - c) + np.sqrt((ax ** 2).sum()))
+        elif sh.kind == "cylinder":
+            a = np.asarray(sh.axes[0], np.float64)
+            far = max(float(np.linalg.norm(e - c)) for e in (sh.center, sh.center + sh.length * a))
+            far += abs(sh.radius)
+        else:
+            far = float(np.linalg.norm(np.asarray(sh.center, np.float64) - c)) + abs(sh.radius)
+        r = max(r, far)
+    return c, r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+
+
+def emission_cone(position, medium, sphere):
+    """(unit axis, 1 − cos of the half-angle) of the directions from a point light at ``position``
+    that can meet a shape: those toward ``sphere`` = (centre, radius), which holds every shape
+    (shapes_bounding_sphere). In vacuum (``medium`` None) a light path in any other direction
+    meets nothing and escapes, so sampling the cone alone, with its solid angle as the weight,
+    is exact. Inside a medium, inside the sphere, or with no shape (``sphere`` None): (+z, 2),
+    every direction. fog-ball's light, 3 units from its unit ball, sends 2.9 % of all directions
+    at it. 1 − cos θ = s² / (1 + √(1 − s²)), s = radius / distance, keeps a narrow cone's
+    precision."""
+    if sphere is None or medium is not None:
+        return (0.0, 0.0, 1.0), 2.0
+    c, r = sphere
+    v = np.asarray(c, np.float64) - np.asarray(position, np.float64)
+    dist = float(np.linalg.norm(v))
+    if not dist > r:
+        return (0.0, 0.0, 1.0), 2.0
+    s2 = (r / dist) ** 2
+    return tuple(v / dist), float(s2 / (1.0 + np.sqrt(1.0 - s2)))
 
 
 def luminance(rgb):
@@ -343,6 +389,7 @@ class DeviceScene:
             e["power"] = luminance(rad) * float(e["area"]) * np.pi
             self.shapes[si]["emitter"] = len(em)
             em.append(e)
+        sphere = shapes_bounding_sphere(self.scene)
         for pe in self.scene.point_emitters:
             e = np.zeros((), dtype=dtypes.EMITTER)
             e["type"] = E["EMITTER_POINT"]
@@ -354,6 +401,9 @@ class DeviceScene:
             e["px"], e["py"], e["pz"] = np.asarray(pe.position, dtype=np.float64)
             e["power"] = 4.0 * np.pi * luminance(inten)
             e["medium"] = self.medium_index(pe.medium)
+            axis, bound_om = emission_cone(pe.position, pe.medium, sphere)
+            e["bx"], e["by"], e["bz"] = axis
+            e["bound_om"] = bound_om
             if isinstance(pe, model.SpotEmitter):
                 c, b = float(pe.cutoff), float(pe.beam)
                 e["type"] = E["EMITTER_SPOT"]
