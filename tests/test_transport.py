@@ -458,3 +458,19 @@ def test_renderer_adaptive_beauty_matches_mitsuba(tmp_path, name, passes):
     assert np.allclose(terms.mean(), r.film.beauty(), rtol=1e-5, atol=1e-7)
     assert r.sidecar()["pair_evaluations"]["preprocessing"] > 0
     check_against_reference(terms, name, tmp_path)
+
+
+def test_bench_transport_computes_no_efficiency_from_an_mse_its_reference_does_not_resolve():
+    """experiments/transport.py: MSE less the reference's variance, and no efficiency where the
+    squared difference is below RESOLVED × that variance (spot-fog's negative MSEs, which gave
+    efficiencies of -30 and 1867); the median is over the resolved repeats."""
+    from vrlcl.experiments import transport
+    rng = np.random.default_rng(3)
+    ref = np.zeros((16, 16, 3))
+    ref_var = np.full(ref.shape, 1e-4)
+    img = rng.normal(0.0, 0.1, ref.shape)                 # squared difference ~1e-2
+    mse, resolved = transport._mse(img, ref, ref_var)
+    assert resolved and mse == pytest.approx(np.mean(img ** 2) - 1e-4)
+    mse, resolved = transport._mse(img * 0.1, ref, ref_var)   # ~1e-4: the reference's noise
+    assert not resolved
+    assert transport._median([None, 2.0, 4.0]) == 3.0 and transport._median([None]) is None

@@ -364,6 +364,10 @@ def _cmd_variance(args):
     return 0
 
 
+def _efficiency(e):
+    return "n/a" if e is None else f"{e:.2f}"
+
+
 def _jsonable(x):
     import numpy as np
     return x.tolist() if isinstance(x, np.ndarray) else float(x)
@@ -391,10 +395,14 @@ def _cmd_transport(args):
     for name, r in res.items():
         d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
         mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['mitsuba_variant']:>12} "
-              f"{r['efficiency_vs_mitsuba']:10.2f}  "
-              + " ".join(f"{x['efficiency_vs_mitsuba']:.2f}" for x in r["repeats"])
+              f"{_efficiency(r['efficiency_vs_mitsuba']):>10}  "
+              + " ".join(_efficiency(x["efficiency_vs_mitsuba"]) for x in r["repeats"])
               if "mitsuba_mse" in r else f"{'(no Mitsuba)':>42}")
         print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}", flush=True)
+    if any(x.get("efficiency_vs_mitsuba", 0) is None for r in res.values() for x in r["repeats"]):
+        print(f"n/a: the reference's own variance is more than 1/{transport.RESOLVED:g} of that "
+              "repeat's squared difference from it, so its MSE is not measured (a longer "
+              "reference resolves it)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)

@@ -22,10 +22,23 @@ def reference_scene_names():
                   if (SCENE_DIR / f"{p.stem}.xml").is_file())
 
 
+RESOLVED = 2.0      # an MSE is measured where the squared difference is this × Var(reference) or more
+
+
 def _mse(img, ref, ref_var):
     """MSE of ``img`` against a reference mean, less the reference's own variance of the mean
-    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference)."""
-    return float(np.mean((img - ref) ** 2) - np.mean(ref_var))
+    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference), and whether the reference
+    resolves it: where the squared difference is less than RESOLVED × Var(r), the difference is
+    mostly the reference's noise and the estimate can come out near 0 or negative (spot-fog,
+    whose Mitsuba reference is heavy-tailed), so no efficiency is computed from it."""
+    sq, rv = float(np.mean((img - ref) ** 2)), float(np.mean(ref_var))
+    return sq - rv, sq >= RESOLVED * rv
+
+
+def _median(values):
+    """The median of the values that are not None; None if there are none."""
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
 
 
 def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto",
@@ -41,7 +54,9 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
     in efficiency between a first run and a second). Rows hold the medians over repeats
     (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used.
     ``direct_samples``, ``residual_samples``: vrlcl's samples per pixel and pass (Settings; the
-    pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds)."""
+    pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds). A repeat whose MSE
+    the reference does not resolve (:func:`_mse`) has efficiency None, and the row's median is
+    over the others (None if none)."""
     import tempfile
     from .. import imageio
     from ..integrator import Renderer, Settings
@@ -66,8 +81,9 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
             r.history.clear()
             r.run(seconds=seconds, progress=False)
             img = r.film.beauty()
+            mse, resolved = _mse(img, ref["beauty"], ref["variance"])
             row = {"vrlcl_seconds": r.totals()["wall"], "vrlcl_passes": r.film.passes,
-                   "vrlcl_mse": _mse(img, ref["beauty"], ref["variance"]),
+                   "vrlcl_mse": mse,
                    "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
             if have_mitsuba:
                 with tempfile.TemporaryDirectory() as tmp:
@@ -77,13 +93,16 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
                     info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2,
                                                     seed=902 + 2 * rep, warm_up=True)
                     m = imageio.read_exr(Path(tmp) / "m.exr")
+                m_mse, m_resolved = _mse(m["beauty"], ref["beauty"], ref["variance"])
                 row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
-                            "mitsuba_variant": info["variant"],
-                            "mitsuba_mse": _mse(m["beauty"], ref["beauty"], ref["variance"])})
-                row["efficiency_vs_mitsuba"] = ((row["mitsuba_mse"] * row["mitsuba_seconds"])
-                                                / (row["vrlcl_mse"] * row["vrlcl_seconds"]))
+                            "mitsuba_variant": info["variant"], "mitsuba_mse": m_mse})
+                row["efficiency_vs_mitsuba"] = (
+                    (m_mse * row["mitsuba_seconds"]) / (mse * row["vrlcl_seconds"])
+                    if resolved and m_resolved else None)
             reps.append(row)
-        med = {k: (float(np.median([x[k] for x in reps])) if isinstance(reps[0][k], (int, float)) else reps[0][k])
+        med = {k: (_median([x[k] for x in reps]) if k == "efficiency_vs_mitsuba"
+                   else float(np.median([x[k] for x in reps])) if isinstance(reps[0][k], (int, float))
+                   else reps[0][k])
                for k in reps[0] if k != "mean_rel_diff"}
         med["mean_rel_diff"] = np.median([x["mean_rel_diff"] for x in reps], axis=0).tolist()
         med["repeats"] = reps
