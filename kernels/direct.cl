@@ -29,7 +29,8 @@
  * One light sample per segment and at x_s of each sample's chain. Output rgb[3·pixel+c] is the
  * mean over the nsub samples of D, plus E with `emission` (the film's "direct" layer is E + D);
  * samples that come out NaN/Inf are left out (still counted in the mean's nsub) and counted in
- * counts[0]; counts[2] += the ray queries cast (one per segment, two at x_s), the cost that
+ * counts[0]; counts[2] += the ray queries cast (lights/nee.h's count: a shadow ray's null
+ * crossings each one more, none for a light sample of 0; one per traversal of the BSDF ray), the cost that
  * vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the eye pass' counts).
  * Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
@@ -48,7 +49,7 @@
 
 /* One single-scattering sample on eye segment sg (without its throughput β_seg); u: the light
  * choice, the point on the light, and ξ for u along the segment. */
-inline float3 direct_segment(const Scene* s, EyeSegment sg, float4 un)
+inline float3 direct_segment(const Scene* s, EyeSegment sg, float4 un, int* rays)
 {
     EmitterSample es = nee_pick_u(s, un.x, un.y, un.z);
     float xi = un.w;
@@ -96,7 +97,7 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, float4 un)
     float fp = phase_eval(medium_g(m), dot(w, nl.wi));
     float3 c = ss * T * (fp * w_u) * nl.le_g;
     if (!nee_nonzero(c)) return (float3)(0.0f);
-    return c * shadow_transmittance(s, x, nl.p, sg.medium);
+    return c * shadow_transmittance_counted(s, x, nl.p, sg.medium, rays);
 }
 
 /* D's second strategy at x_s: the BSDF-sampled direction, followed across null interfaces (each
@@ -109,7 +110,7 @@ inline float3 direct_segment(const Scene* s, EyeSegment sg, float4 un)
  * samples a glossy lobe badly; the BSDF's weight is bounded there. u: the BSDF's two uniform
  * numbers and its lobe choice's third. */
 inline float3 direct_bsdf_hit(const Scene* s, int shape, SurfColor col, float3 x, float3 n,
-                              float3 wo, int medium, float3 u)
+                              float3 wo, int medium, float3 u, int* rays)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
@@ -122,6 +123,7 @@ inline float3 direct_bsdf_hit(const Scene* s, int shape, SurfColor col, float3 x
     float3 o = offset_ray(x, n, d), tau = (float3)(0.0f);
     for (int i = 0; i < VIS_MAX_CROSSINGS; ++i) {
         Hit h;
+        ++*rays;
         if (!scene_intersect_range(s, o, d, 0.0f, INFINITY, &h)) {
             /* it left the scene: the environment, against light sampling's pick of d */
             if (s->info.env < 0 || medium != NO_MEDIUM) return (float3)(0.0f);
@@ -170,7 +172,6 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
         if (emission)
             L += (float3)(emitted[3 * item + 0], emitted[3 * item + 1], emitted[3 * item + 2]);
         if (s.info.max_depth >= 0 && s.info.max_depth < 2) continue;
-        rays += eh.nseg + (eh.shape >= 0 ? 2 : 0);      /* a connection per segment; NEE + BSDF at x_s */
         __global const EyeSegment* my = segs + item * max_seg;
         for (int i = 0; i < eh.nseg; ++i) {
             EyeSegment sg = my[i];
@@ -182,7 +183,7 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             } else {
                 un.x = rng_next(&rng); un.y = rng_next(&rng); un.z = rng_next(&rng); un.w = rng_next(&rng);
             }
-            float3 c = beta * direct_segment(&s, sg, un);
+            float3 c = beta * direct_segment(&s, sg, un, &rays);
             if (finite3(c)) L += c; else ++bad;
         }
         if (eh.shape >= 0) {
@@ -193,9 +194,9 @@ __kernel void direct(SCENE_ARGS, __global const EyeSegment* segs, __global const
             float2 ul = qmc_sample(q_nee, k, 0), ub = qmc_sample(q_bsdf, k, 0);
             float2 uc = qmc_sample(q_pick, k, 0);
             EmitterSample es = nee_pick_u(&s, uc.x, ul.x, ul.y);
-            float3 c = beta * (nee_surface_at(&s, eh.shape, col, x, n, wo, eh.medium, 1, es)
+            float3 c = beta * (nee_surface_at(&s, eh.shape, col, x, n, wo, eh.medium, 1, es, &rays)
                                + direct_bsdf_hit(&s, eh.shape, col, x, n, wo, eh.medium,
-                                                 (float3)(ub.x, ub.y, uc.y)));
+                                                 (float3)(ub.x, ub.y, uc.y), &rays));
             if (finite3(c)) L += c; else ++bad;
         }
     }

@@ -47,7 +47,7 @@
  *  5. Russian roulette after rr_depth vertices: q = min(max_c β_c, 0.95).
  * `samples` paths per pixel and pass are averaged. Output rgb[3·pixel + c] (W/(m² sr)); a
  * non-finite path is left out and counted in counts[0] (the mean still divides by `samples`);
- * counts[2] += the ray queries cast (closest hits and NEE connections), the cost that
+ * counts[2] += the ray queries cast (closest hits, and NEE's as lights/nee.h counts them), the cost that
  * vrlcl/allocation.py weighs the layer's samples by.
  * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples; the camera jitter and
  * the direction sampled at v1 are stratified over the pass' paths (common/qmc.h). Rays leaving the scene inside an unbounded
@@ -132,8 +132,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, 
                     if (++vertices >= max_depth) break;
                     float g = medium_g(m);
                     if (have_v1) {                                   /* v_k, k >= 2: NEE */
-                        L += beta * nee_medium(&s, x, d, medium, g, 1, &rng);
-                        ++*rays;
+                        L += beta * nee_medium(&s, x, d, medium, g, 1, &rng, rays);
                     }
                     mis_vertex = have_v1;
                     first_conn = !have_v1;                           /* v1 here: v1 -> v2 next */
@@ -198,8 +197,7 @@ inline float3 residual_path(const Scene* sp, Camera cam, int pix, float4 strat, 
         if (++vertices >= max_depth) break;
         float3 wo = -d;
         if (have_v1) {
-            L += beta * nee_surface(&s, hit.shape, c, x, hit.n, wo, medium, 1, &rng);
-            ++*rays;
+            L += beta * nee_surface(&s, hit.shape, c, x, hit.n, wo, medium, 1, &rng, rays);
         }
         mis_vertex = have_v1;
         first_conn = !have_v1;

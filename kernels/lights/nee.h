@@ -13,11 +13,11 @@
  *       so that  ∫ f(wi) L_direct(wi) dω ≈ f(wi) · le_g · T_shadow  (unbiased for any f).
  *       Three uniform numbers are drawn from rng. It is nee_connect(nee_pick(rng), x): D picks
  *       the point first and the shading point after it (equi-angular sampling towards it).
- *   float3 nee_medium(s, x, d, medium, g, mis, rng)
+ *   float3 nee_medium(s, x, d, medium, g, mis, rng, rays)
  *       f_p(d·wi) · le_g · T_shadow(x -> light) for a medium point x reached along propagation
  *       direction d; σs is NOT included (the caller's free-flight event weight or its own
  *       equi-angular weight carries σs).
- *   float3 nee_surface(s, shape, col, x, n, wo, medium, mis, rng)
+ *   float3 nee_surface(s, shape, col, x, n, wo, medium, mis, rng, rays)
  *       f_s(wi, wo) · |n·wi| · le_g · T_shadow at a non-delta surface point x (its BSDF's
  *       parameters col there, surface/texture.h surf_color; geometric normal n, wo towards the
  *       viewer, `medium` the medium the path arrived in; a smooth plastic's diffuse lobe). The
@@ -36,8 +36,10 @@
  *   also counts, with the complementary weight, the light its sampled direction hits straight
  *   (R at v_k, k ≥ 2; D at x_s, direct.cl direct_bsdf_hit). Point lights (a delta) always get
  *   weight 1.
- * Shadow rays (geometry/visibility.h shadow_transmittance) cross null interfaces and multiply the
- * transmittance of every medium crossed; any other surface blocks them. Units: radiance
+ * Shadow rays (geometry/visibility.h shadow_transmittance_counted) cross null interfaces and
+ * multiply the transmittance of every medium crossed; any other surface blocks them. *rays +=
+ * the ray queries they cast: one per traversal, each null crossing one more, none where the light
+ * sample is 0 (the cost that vrlcl/allocation.py weighs samples by). Units: radiance
  * W/(m² sr) (le_g), f_p and f_s in 1/sr. */
 #pragma once
 #include "common/scene.h"
@@ -150,7 +152,8 @@ inline NeeLight nee_sample_light(const Scene* s, float3 x, Rng* rng)
 
 inline int nee_nonzero(float3 c) { return c.x > 0.0f || c.y > 0.0f || c.z > 0.0f; }
 
-inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g, int mis, Rng* rng)
+inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g, int mis, Rng* rng,
+                         int* rays)
 {
     NeeLight nl = nee_sample_light(s, x, rng);
     if (!nee_nonzero(nl.le_g)) return (float3)(0.0f);
@@ -158,12 +161,12 @@ inline float3 nee_medium(const Scene* s, float3 x, float3 d, int medium, float g
     /* the phase sampler's pdf: f_p (sample_hg is exact; isotropic below |g| = 1e-3) */
     float pdf_dir = fabs(g) < 1e-3f ? INV_4PI_F : fp;
     float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, pdf_dir) : 1.0f;
-    return nl.le_g * (fp * w) * shadow_transmittance(s, x, nl.p, medium);
+    return nl.le_g * (fp * w) * shadow_transmittance_counted(s, x, nl.p, medium, rays);
 }
 
 /* nee_surface with its light point given (es, from nee_pick or nee_pick_u). */
 inline float3 nee_surface_at(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
-                             int medium, int mis, EmitterSample es)
+                             int medium, int mis, EmitterSample es, int* rays)
 {
     __global const Shape* sh = &s->shapes[shape];
     __global const Bsdf* b = &s->bsdfs[sh->bsdf];
@@ -174,12 +177,12 @@ inline float3 nee_surface_at(const Scene* s, int shape, SurfColor col, float3 x,
     float c = fabs(dot(n, nl.wi));
     float w = (mis && nl.pdf_sa > 0.0f) ? nee_mis(nl.pdf_sa, bsdf_pdf(b, n, nl.wi, wo)) : 1.0f;
     int m = medium_after(sh, n, nl.wi, medium);
-    return f * (c * w) * nl.le_g * shadow_transmittance(s, offset_ray(x, n, nl.wi), nl.p, m);
+    return f * (c * w) * nl.le_g * shadow_transmittance_counted(s, offset_ray(x, n, nl.wi), nl.p, m, rays);
 }
 
 inline float3 nee_surface(const Scene* s, int shape, SurfColor col, float3 x, float3 n, float3 wo,
-                          int medium, int mis, Rng* rng)
+                          int medium, int mis, Rng* rng, int* rays)
 {
     EmitterSample es = nee_pick(s, rng);            /* always draw: fixed RNG use per vertex */
-    return nee_surface_at(s, shape, col, x, n, wo, medium, mis, es);
+    return nee_surface_at(s, shape, col, x, n, wo, medium, mis, es, rays);
 }
