@@ -400,9 +400,9 @@ def _cmd_transport(args):
               if "mitsuba_mse" in r else f"{'(no Mitsuba)':>42}")
         print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}", flush=True)
     if any(x.get("efficiency_vs_mitsuba", 0) is None for r in res.values() for x in r["repeats"]):
-        print(f"n/a: the reference's own variance is more than 1/{transport.RESOLVED:g} of that "
-              "repeat's squared difference from it, so its MSE is not measured (a longer "
-              "reference resolves it)")
+        print(f"n/a: that repeat's MSE, less the reference's own variance, is not "
+              f"{transport.RESOLVED:g} standard errors above 0: the reference's noise hides it "
+              "(a longer reference resolves it)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)

@@ -22,17 +22,19 @@ def reference_scene_names():
                   if (SCENE_DIR / f"{p.stem}.xml").is_file())
 
 
-RESOLVED = 2.0      # an MSE is measured where the squared difference is this × Var(reference) or more
+RESOLVED = 2.0      # an MSE is measured where it is this many standard errors above 0 or more
 
 
 def _mse(img, ref, ref_var):
     """MSE of ``img`` against a reference mean, less the reference's own variance of the mean
-    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference), and whether the reference
-    resolves it: where the squared difference is less than RESOLVED × Var(r), the difference is
-    mostly the reference's noise and the estimate can come out near 0 or negative (spot-fog,
-    whose Mitsuba reference is heavy-tailed), so no efficiency is computed from it."""
-    sq, rv = float(np.mean((img - ref) ** 2)), float(np.mean(ref_var))
-    return sq - rv, sq >= RESOLVED * rv
+    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference), and whether that estimate is
+    resolved: RESOLVED standard errors (over the pixels and channels) above 0 or more. Where the
+    reference is much noisier than the image, or heavy-tailed so that its own variance estimate
+    is off (spot-fog: MSEs below 0, efficiencies of −30 and 1867), it is not, and no efficiency
+    is computed from it."""
+    d = (np.asarray(img, np.float64) - ref) ** 2 - ref_var
+    mse = float(d.mean())
+    return mse, mse > RESOLVED * float(d.std()) / np.sqrt(d.size)
 
 
 def _median(values):
