@@ -30,8 +30,9 @@
  * mean over the nsub samples of D, plus E with `emission` (the film's "direct" layer is E + D);
  * samples that come out NaN/Inf are left out (still counted in the mean's nsub) and counted in
  * counts[0]; counts[2] += the ray queries cast (lights/nee.h's count: a shadow ray's null
- * crossings each one more, none for a light sample of 0; one per traversal of the BSDF ray), the cost that
- * vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the eye pass' counts).
+ * crossings each one more, none for a light sample of 0; one per traversal of the BSDF ray),
+ * the cost that vrlcl/allocation.py weighs the layer's samples by (their eye chains' are the
+ * eye pass' counts).
  * Depth: with SceneInfo.max_depth ∈ {0, 1} (Mitsuba: emitters only) D is 0; for
  * max_depth ≥ 2 the delta events of the eye chain are not counted (the eye pass does not report
  * them), which is exact for chains without delta events and for max_depth = −1.

@@ -47,8 +47,8 @@
  *  5. Russian roulette after rr_depth vertices: q = min(max_c β_c, 0.95).
  * `samples` paths per pixel and pass are averaged. Output rgb[3·pixel + c] (W/(m² sr)); a
  * non-finite path is left out and counted in counts[0] (the mean still divides by `samples`);
- * counts[2] += the ray queries cast (closest hits, and NEE's as lights/nee.h counts them), the cost that
- * vrlcl/allocation.py weighs the layer's samples by.
+ * counts[2] += the ray queries cast (closest hits, and NEE's as lights/nee.h counts them), the
+ * cost that vrlcl/allocation.py weighs the layer's samples by.
  * RNG stream (seed, pass | pixel, STREAM_RESIDUAL, j) for path j < samples; the camera jitter and
  * the direction sampled at v1 are stratified over the pass' paths (common/qmc.h). Rays leaving the scene inside an unbounded
  * medium are cut at the scene's bounding sphere (A.4), as in the other stages. */
