@@ -463,15 +463,17 @@ def test_renderer_adaptive_beauty_matches_mitsuba(tmp_path, name, passes):
 def test_bench_transport_computes_no_efficiency_from_an_mse_its_reference_does_not_resolve():
     """experiments/transport.py: MSE less the reference's variance, and no efficiency where that
     is not RESOLVED standard errors above 0 (spot-fog's negative MSEs, which gave efficiencies of
-    -30 and 1867); the median is over the resolved repeats."""
+    -30 and 1867); the median is over the resolved repeats; the squared difference, an upper
+    bound of the MSE, comes with it."""
     from vrlcl.experiments import transport
     rng = np.random.default_rng(3)
     ref_var = np.full((48, 48, 3), 1e-4)
     ref = rng.normal(0.0, 1e-2, ref_var.shape)            # the reference's own noise
     for sd, resolved in ((3e-2, True), (5e-3, True), (0.0, False)):
         img = rng.normal(0.0, sd, ref.shape) if sd else np.zeros(ref.shape)
-        mse, ok = transport._mse(img, ref, ref_var)
+        mse, ok, sq = transport._mse(img, ref, ref_var)
         assert ok == resolved, (sd, mse)
+        assert sq == pytest.approx(np.mean((img - ref) ** 2)) and sq >= mse
         if resolved:                                       # within 10 % of sd² (6912 values)
             assert mse == pytest.approx(sd * sd, rel=0.1 if sd > 1e-2 else 0.5)
     assert transport._median([None, 2.0, 4.0]) == 3.0 and transport._median([None]) is None

@@ -364,8 +364,12 @@ def _cmd_variance(args):
     return 0
 
 
-def _efficiency(e):
-    return "n/a" if e is None else f"{e:.2f}"
+def _efficiency(row):
+    """A transport row's or repeat's efficiency: the number, a lower bound (">x") or n/a."""
+    e = row["efficiency_vs_mitsuba"]
+    if e is not None:
+        return f"{e:.2f}"
+    return f">{row['efficiency_at_least']:.2f}" if "efficiency_at_least" in row else "n/a"
 
 
 def _jsonable(x):
@@ -395,14 +399,14 @@ def _cmd_transport(args):
     for name, r in res.items():
         d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
         mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['mitsuba_variant']:>12} "
-              f"{_efficiency(r['efficiency_vs_mitsuba']):>10}  "
-              + " ".join(_efficiency(x["efficiency_vs_mitsuba"]) for x in r["repeats"])
+              f"{_efficiency(r):>10}  " + " ".join(_efficiency(x) for x in r["repeats"])
               if "mitsuba_mse" in r else f"{'(no Mitsuba)':>42}")
         print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}", flush=True)
     if any(x.get("efficiency_vs_mitsuba", 0) is None for r in res.values() for x in r["repeats"]):
-        print(f"n/a: that repeat's MSE, less the reference's own variance, is not "
+        print(f"n/a, >x: that repeat's MSE, less the reference's own variance, is not "
               f"{transport.RESOLVED:g} standard errors above 0: the reference's noise hides it "
-              "(a longer reference resolves it)")
+              "(a longer reference resolves it); >x bounds vrlcl's MSE by its squared "
+              "difference from the reference")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)

@@ -26,15 +26,18 @@ RESOLVED = 2.0      # an MSE is measured where it is this many standard errors a
 
 
 def _mse(img, ref, ref_var):
-    """MSE of ``img`` against a reference mean, less the reference's own variance of the mean
-    (E[(a − r)²] = MSE(a) + Var(r) for an independent reference), and whether that estimate is
-    resolved: RESOLVED standard errors (over the pixels and channels) above 0 or more. Where the
-    reference is much noisier than the image, or heavy-tailed so that its own variance estimate
-    is off (spot-fog: MSEs below 0, efficiencies of −30 and 1867), it is not, and no efficiency
-    is computed from it."""
-    d = (np.asarray(img, np.float64) - ref) ** 2 - ref_var
+    """(MSE, resolved, squared difference) of ``img`` against a reference mean: the mean squared
+    difference less the reference's own variance of the mean (E[(a − r)²] = MSE(a) + Var(r) for
+    an independent reference), whether that estimate is RESOLVED standard errors (over the pixels
+    and channels) above 0 or more, and the squared difference itself, which bounds the MSE from
+    above whatever the reference's variance. Where the reference is much noisier than the image,
+    or heavy-tailed so that its own variance estimate is off (spot-fog: MSEs below 0,
+    efficiencies of −30 and 1867), the estimate is not resolved, and no efficiency is computed
+    from it."""
+    sq = (np.asarray(img, np.float64) - ref) ** 2
+    d = sq - ref_var
     mse = float(d.mean())
-    return mse, mse > RESOLVED * float(d.std()) / np.sqrt(d.size)
+    return mse, mse > RESOLVED * float(d.std()) / np.sqrt(d.size), float(sq.mean())
 
 
 def _median(values):
@@ -58,7 +61,9 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
     ``direct_samples``, ``residual_samples``: vrlcl's samples per pixel and pass (Settings; the
     pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds). A repeat whose MSE
     the reference does not resolve (:func:`_mse`) has efficiency None, and the row's median is
-    over the others (None if none)."""
+    over the others (None if none). Where Mitsuba's MSE is resolved and vrlcl's is not, the
+    repeat has ``efficiency_at_least``, from vrlcl's squared difference, which bounds its MSE;
+    a row none of whose repeats is resolved has the smallest of those bounds."""
     import tempfile
     from .. import imageio
     from ..integrator import Renderer, Settings
@@ -83,7 +88,7 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
             r.history.clear()
             r.run(seconds=seconds, progress=False)
             img = r.film.beauty()
-            mse, resolved = _mse(img, ref["beauty"], ref["variance"])
+            mse, resolved, sq = _mse(img, ref["beauty"], ref["variance"])
             row = {"vrlcl_seconds": r.totals()["wall"], "vrlcl_passes": r.film.passes,
                    "vrlcl_mse": mse,
                    "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
@@ -95,17 +100,22 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
                     info = reference.render_mitsuba(xml, Path(tmp) / "m.exr", spp, passes=2,
                                                     seed=902 + 2 * rep, warm_up=True)
                     m = imageio.read_exr(Path(tmp) / "m.exr")
-                m_mse, m_resolved = _mse(m["beauty"], ref["beauty"], ref["variance"])
+                m_mse, m_resolved, _ = _mse(m["beauty"], ref["beauty"], ref["variance"])
                 row.update({"mitsuba_seconds": info["seconds"], "mitsuba_spp": info["spp"],
                             "mitsuba_variant": info["variant"], "mitsuba_mse": m_mse})
-                row["efficiency_vs_mitsuba"] = (
-                    (m_mse * row["mitsuba_seconds"]) / (mse * row["vrlcl_seconds"])
-                    if resolved and m_resolved else None)
+                m_cost = m_mse * row["mitsuba_seconds"]
+                row["efficiency_vs_mitsuba"] = (m_cost / (mse * row["vrlcl_seconds"])
+                                                if resolved and m_resolved else None)
+                if m_resolved and not resolved and sq > 0:    # vrlcl's MSE is at most sq
+                    row["efficiency_at_least"] = m_cost / (sq * row["vrlcl_seconds"])
             reps.append(row)
         med = {k: (_median([x[k] for x in reps]) if k == "efficiency_vs_mitsuba"
                    else float(np.median([x[k] for x in reps])) if isinstance(reps[0][k], (int, float))
                    else reps[0][k])
-               for k in reps[0] if k != "mean_rel_diff"}
+               for k in reps[0] if k not in ("mean_rel_diff", "efficiency_at_least")}
+        bounds = [x["efficiency_at_least"] for x in reps if "efficiency_at_least" in x]
+        if med.get("efficiency_vs_mitsuba", 0) is None and len(bounds) == len(reps):
+            med["efficiency_at_least"] = float(min(bounds))
         med["mean_rel_diff"] = np.median([x["mean_rel_diff"] for x in reps], axis=0).tolist()
         med["repeats"] = reps
         out[name] = med
