@@ -213,21 +213,22 @@ class SampleAllocator:
         choice: each changed layer modelled through both measurements (module doc)."""
         (c0, var0, rays0, n0), (c1, var1, rays1, n1) = self.rounds[0], self._measure(pilots)
         self.model["first_choice"] = dict(self.chosen)
+
+        def pooled_var(k):              # both rounds' pass variances, by degrees of freedom
+            return ((n0 - 1) * var0.get(k, 0.0) + (n1 - 1) * var1.get(k, 0.0)) / (n0 + n1 - 2)
+
+        def mean_rays(k):
+            return 0.5 * (rays0.get(k, 0.0) + rays1.get(k, 0.0))
         models, exponents = {}, {}
         for k in self.auto:
             if c1[k] == c0[k]:          # unchanged: the first model, both rounds pooled
-                v = ((n0 - 1) * var0.get(k, 0.0) + (n1 - 1) * var1.get(k, 0.0)) / (n0 + n1 - 2)
-                q = 0.5 * (rays0.get(k, 0.0) + rays1.get(k, 0.0))
-                models[k] = (v * c0[k], q / c0[k])
+                models[k] = (pooled_var(k) * c0[k], mean_rays(k) / c0[k])
             else:
                 var, cost, exponents[k] = two_point_model(c0[k], var0.get(k, 0.0), rays0.get(k, 0.0),
                                                           c1[k], var1.get(k, 0.0), rays1.get(k, 0.0))
                 models[k] = (var, cost)
-        fixed = [k for k in set(var0) | set(var1) if k not in self.auto]
-        v_fixed = sum(((n0 - 1) * var0.get(k, 0.0) + (n1 - 1) * var1.get(k, 0.0)) / (n0 + n1 - 2)
-                      for k in fixed)
-        c_fixed = sum(0.5 * (rays0.get(k, 0.0) + rays1.get(k, 0.0))
-                      for k in set(rays0) | set(rays1) if k not in self.auto)
+        v_fixed = sum(pooled_var(k) for k in set(var0) | set(var1) if k not in self.auto)
+        c_fixed = sum(mean_rays(k) for k in set(rays0) | set(rays1) if k not in self.auto)
         self.chosen = best_counts(models, v_fixed, c_fixed, floor=DEFAULTS, max_cost=self._cap)
         self.pilot_passes = n0 + n1
         self.rounds.append((c1, var1, rays1, n1))

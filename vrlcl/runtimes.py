@@ -27,14 +27,15 @@ def intel_cpu_runtime():
     return None
 
 
-_DONE = []
+_registered = False
 
 
 def register_pip_runtimes():
     """Add the Intel runtime to ``OCL_ICD_FILENAMES`` (once per process; a no-op without it)."""
-    if _DONE:
+    global _registered
+    if _registered:
         return
-    _DONE.append(True)
+    _registered = True
     lib = intel_cpu_runtime()
     if lib is None:
         return

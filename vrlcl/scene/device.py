@@ -58,6 +58,12 @@ BOUND_MARGIN = 1e-3     # relative margin of the bounding sphere
 HULL_MARGIN = 1e-5      # relative tolerance of "lies on a face of the scene's AABB"
 
 
+def _grown(c, r):
+    """A bounding sphere's radius r about centre c grown by BOUND_MARGIN (relative, and relative
+    to the centre's coordinates, so that float32 rounding there stays inside)."""
+    return r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+
+
 def shapes_bounding_sphere(scene):
     """(centre, radius) of a sphere that holds every shape, about the centre of the shapes' AABB:
     the farthest vertex of each mesh, and bounds of the analytic shapes (an analytic sphere
@@ -80,7 +86,7 @@ def shapes_bounding_sphere(scene):
         else:
             far = float(np.linalg.norm(np.asarray(sh.center, np.float64) - c)) + abs(sh.radius)
         r = max(r, far)
-    return c, r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+    return c, _grown(c, r)
 
 
 def emission_cone(position, medium, sphere):
@@ -472,7 +478,7 @@ class DeviceScene:
         c = 0.5 * (lo + hi)
         r = 0.5 * float(np.linalg.norm(hi - lo))
         info["bcx"], info["bcy"], info["bcz"] = c
-        info["br"] = r * (1.0 + BOUND_MARGIN) + BOUND_MARGIN * (1.0 + float(np.abs(c).max()))
+        info["br"] = _grown(c, r)
         info["inner_num_tris"] = self.inner_bvh.num_slots
         info["hlx"], info["hly"], info["hlz"] = self.hull_lo
         info["hhx"], info["hhy"], info["hhz"] = self.hull_hi
