@@ -81,6 +81,26 @@ def test_speedups_ratio_of_means_with_propagated_error():
     assert "| fixed:20 | 11.00 ±" in table and "pairs × MSE" in table
 
 
+def test_paired_speedup_cancels_what_a_seed_does_to_every_method():
+    # seed 0's VRLs make both methods 8x worse: the ratio of means follows that seed, the
+    # paired ratio is the per-seed ratio, here 3 in every seed with no spread
+    base = [80.0, 10.0, 12.0, 9.0]
+    fast = [x / 3.0 for x in base]
+    g, e = cv.paired(base, fast)
+    assert g == pytest.approx(3.0) and e == pytest.approx(0.0, abs=1e-12)
+    # spread: the geometric mean of the ratios, its error from the logs' standard error
+    g, e = cv.paired([4.0, 9.0], [1.0, 1.0])
+    assert g == pytest.approx(6.0)
+    assert e == pytest.approx(6.0 * np.std(np.log([4.0, 9.0]), ddof=1) / np.sqrt(2))
+    assert cv.paired([1.0], [1.0]) is None and cv.paired([1.0, 2.0], [1.0]) is None
+    res = {m: {"c": list(c), "c_var": [], "wall": [], "wall_var": [], "clusters_per_slice": [1],
+               "seconds": [1], "pairs": [1], "clustering_share": [0], "prep_share": [0],
+               "stage_shares": [{}]} for m, c in (("unclustered", base), ("adaptive", fast))}
+    rows = cv.speedups(res)
+    assert rows["adaptive"]["paired_c"][0] == pytest.approx(3.0)
+    assert "pairs × MSE, paired" in cv.format_table(rows)
+
+
 def test_unknown_method_is_a_clear_error():
     with pytest.raises(VrlclError, match="fixed:BETA"):
         cv.convergence(_scene(), ["fixd:5"], passes=1, repeats=1)

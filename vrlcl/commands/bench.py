@@ -191,8 +191,11 @@ def _cmd_convergence(args):
     best = cv.best_fixed(rows, "c" if ref else "c_var")
     if best and "adaptive" in rows:
         key = "c" if ref else "c_var"
+        pr = cv.paired(res[best[0]][key], res["adaptive"][key])
         lines.append(f"adaptive / best fixed ({best[0]}) in {key}: "
-                     f"{rows['adaptive'][key][0] / best[1][0]:.3f}")
+                     f"{rows['adaptive'][key][0] / best[1][0]:.3f}" +
+                     (f"; paired by seed {pr[0]:.3f} ± {pr[1]:.3f} (above 1: adaptive better)"
+                      if pr else ""))
     print("\n".join(lines))
     if args.out:
         out = Path(args.out)

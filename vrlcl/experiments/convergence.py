@@ -35,6 +35,7 @@ PAPER = {
 }
 REFERENCE_SEED = 900_001        # seeds of references and of measured renders never overlap
 METRICS = ("c", "c_var", "wall", "wall_var")
+PAIRED_KEY = "paired_"            # speedups() rows: "paired_c" etc., paired by seed
 
 
 # settings a method spec may change with "@NAME=VALUE" (the ones a comparison varies per method)
@@ -243,13 +244,34 @@ def _ratio(a, b):
     return float(ra), float(abs(ra) * np.hypot(ea, eb))
 
 
+def paired(a, b):
+    """The geometric mean over repeats of a[k]/b[k], with its standard error (first order in
+    the logs): the repeats of every method render the same seeds, hence the same VRLs, so the
+    ratio of two methods' figures per seed cancels what the seed's VRLs do to both. A seed
+    whose VRLs give every method a large error (the box's first seed has 7-9x the others' c at
+    the paper's settings) then weighs as much as any other, where it dominates a ratio of
+    means. None without two positive pairs."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    ok = (a > 0) & (b > 0)
+    if len(a) != len(b) or ok.sum() < 2:
+        return None
+    lg = np.log(a[ok] / b[ok])
+    g = float(np.exp(lg.mean()))
+    return g, g * float(lg.std(ddof=1) / np.sqrt(len(lg)))
+
+
 def speedups(results, baseline="unclustered"):
     """Speed-up of each method over ``baseline`` per metric, (mean, standard error) over repeats
-    (ratio of means), plus medians of the per-render figures."""
+    (ratio of means), the same paired by seed (``PAIRED_KEY``, :func:`paired`), plus medians of
+    the per-render figures."""
     base = results[baseline]
     rows = {}
     for spec, r in results.items():
         row = {key: _ratio(base[key], r[key]) for key in METRICS if r[key] and base[key]}
+        for key in METRICS:
+            pr = paired(base[key], r[key]) if r[key] and base[key] else None
+            if pr is not None:
+                row[PAIRED_KEY + key] = pr
         row["clusters_per_slice"] = float(np.mean(r["clusters_per_slice"]))
         for key in ("seconds", "pairs", "clustering_share", "prep_share", "setup"):
             row[key] = float(np.median(r[key])) if r.get(key) else 0.0
@@ -271,6 +293,11 @@ def format_table(rows, metric_names=None):
     keys = [k for k in METRICS if any(k in row for row in rows.values())]
     names = metric_names or {"c": "pairs × MSE", "c_var": "pairs × var", "wall": "wall × MSE",
                              "wall_var": "wall × var"}
+    # the paired figures of the first two metrics there are (with a reference: c and wall)
+    pk = [k for k in (("c", "wall") if "c" in keys else ("c_var", "wall_var"))
+          if any(PAIRED_KEY + k in row for row in rows.values())]
+    names = {**names, **{PAIRED_KEY + k: f"{names[k]}, paired" for k in pk}}
+    keys += [PAIRED_KEY + k for k in pk]
     head = "| method | " + " | ".join(f"speed-up {names[k]}" for k in keys) + \
            " | clusters/slice | s/render | Mpairs/render | host share | prep share | setup s |"
     lines = [head, "|" + "---|" * (len(keys) + 7)]
