@@ -250,7 +250,8 @@ def paired(a, b):
     ratio of two methods' figures per seed cancels what the seed's VRLs do to both. A seed
     whose VRLs give every method a large error (the box's first seed has 7-9x the others' c at
     the paper's settings) then weighs as much as any other, where it dominates a ratio of
-    means. None without two positive pairs."""
+    means. Repeats where either figure is not positive (an MSE below the reference's own
+    noise) are left out; None with fewer than two left."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     ok = (a > 0) & (b > 0)
     if len(a) != len(b) or ok.sum() < 2:
