@@ -474,6 +474,7 @@ def test_bench_transport_computes_no_efficiency_from_an_mse_its_reference_does_n
         mse, ok, sq = transport._mse(img, ref, ref_var)
         assert ok == resolved, (sd, mse)
         assert sq == pytest.approx(np.mean((img - ref) ** 2)) and sq >= mse
-        if resolved:                                       # within 10 % of sd² (6912 values)
-            assert mse == pytest.approx(sd * sd, rel=0.1 if sd > 1e-2 else 0.5)
+        if resolved:            # within 5 standard errors of sd², over the 6912 values
+            se = np.std((img - ref) ** 2 - ref_var) / np.sqrt(img.size)
+            assert abs(mse - sd * sd) < 5.0 * se, (sd, mse, se)
     assert transport._median([None, 2.0, 4.0]) == 3.0 and transport._median([None]) is None

@@ -268,11 +268,13 @@ def speedups(results, baseline="unclustered"):
     base = results[baseline]
     rows = {}
     for spec, r in results.items():
-        row = {key: _ratio(base[key], r[key]) for key in METRICS if r[key] and base[key]}
+        row = {}
         for key in METRICS:
-            pr = paired(base[key], r[key]) if r[key] and base[key] else None
-            if pr is not None:
-                row[PAIRED_KEY + key] = pr
+            if r[key] and base[key]:
+                row[key] = _ratio(base[key], r[key])
+                pr = paired(base[key], r[key])
+                if pr is not None:
+                    row[PAIRED_KEY + key] = pr
         row["clusters_per_slice"] = float(np.mean(r["clusters_per_slice"]))
         for key in ("seconds", "pairs", "clustering_share", "prep_share", "setup"):
             row[key] = float(np.median(r[key])) if r.get(key) else 0.0
