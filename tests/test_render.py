@@ -228,6 +228,35 @@ def test_pixels_that_see_nothing_cost_no_pairs(dctx):
     assert np.all(b.film.mean("vrl")[~work.reshape(24, 24)] == 0)
 
 
+FOG_BALL = str(Path(__file__).resolve().parents[1] / "scenes" / "tests" / "fog-ball.xml")
+
+
+def test_a_medium_only_view_is_sliced_and_stays_unbiased(dctx):
+    """fog-ball shows no surface: every pixel that sees the ball has eye segments and no hit.
+    Such pixels are sliced by where their eye path enters the medium (the first segment's
+    origin and direction) instead of all taking the fallback's fixed N/5 clusters, and the
+    adaptive VRL image still matches the unclustered one within noise (Welch, Bonferroni)."""
+    from vrlcl.experiments import reference
+    scene = vrlcl.load_scene(FOG_BALL, {"res": "16"})
+    out = {}
+    for seed, method in enumerate(("adaptive", "unclustered")):
+        r = Renderer(scene, Settings(method=method, seed=21 + seed, vrls=60, components=("vrl",)),
+                     device=dctx)
+        out[method] = r.run(passes=24, progress=False)
+    a = out["adaptive"]
+    a.eye.trace(a.settings.seed, 0, centre=True)       # the pixel-centre rays the slices used
+    h = a.eye.read_hits()
+    ball = h["nseg"] > 0
+    assert ball.any() and not (h["shape"] >= 0).any()
+    info = a.sidecar()["slicing"]
+    assert info["chosen_slices"] >= 1 and info["sliced_pixels"] == ball.sum()
+    assert np.all(a.slice_id[ball] >= 0) and np.all(a.slice_id[~ball] < 0)
+    r = reference.compare(*({"beauty": f.mean("vrl"), "variance": f.variance_of_mean("vrl"),
+                             "passes": f.passes} for f in (a.film, out["unclustered"].film)),
+                          alpha=0.01)
+    assert r["agree"], reference.format_report(r)
+
+
 SLABS_XML = """<scene version="3.0.0">
     <sensor type="perspective">
         <float name="fov" value="20"/>

@@ -103,6 +103,16 @@ class EyePass:
         cl.enqueue_copy(self.dctx.queue, h, self.hits)
         return h
 
+    def read_first_segments(self):
+        """(P,) EYE_SEGMENT: every pixel's first eye segment of the first sample (meaningful
+        where its hit's nseg > 0), read without the others."""
+        seg = np.empty(self.num_pixels, EYE_SEGMENT)
+        size = EYE_SEGMENT.itemsize
+        cl.enqueue_copy(self.dctx.queue, seg, self.segments, buffer_origin=(0, 0),
+                        host_origin=(0, 0), region=(size, self.num_pixels),
+                        buffer_pitches=(size * self.max_segments,), host_pitches=(size,))
+        return seg
+
     def gather_mask(self):
         """(P,) bool: the pixels of this pass that the gather and the matrix evaluate, those
         with an eye segment in a medium or a surface end x_s (gather.cl's test); the others

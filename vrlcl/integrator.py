@@ -320,6 +320,18 @@ class Renderer:
         pos = np.stack([hits["px"], hits["py"], hits["pz"]], 1).astype(np.float64)
         nrm = np.stack([hits["nx"], hits["ny"], hits["nz"]], 1).astype(np.float64)
         valid = hits["shape"] >= 0
+        # a view that meets no surface at all (a medium-only scene: fog-ball) is sliced by where
+        # each pixel's eye path enters the medium and its direction there, in place of the hit
+        # and its normal (issue 11): without slices every pixel would take the fallback's fixed
+        # N/5 clusters. Where some pixels see a surface, the few that see only fog keep the
+        # fallback: joined to the surfaces' slices they measured worse (sky-fog, sun-fog and
+        # spot-fog, BENCHMARKS.md)
+        medium_only = ~valid & (hits["nseg"] > 0)
+        if medium_only.any() and not valid.any():
+            seg = self.eye.read_first_segments()[medium_only]
+            pos[medium_only] = np.stack([seg["ox"], seg["oy"], seg["oz"]], 1)
+            nrm[medium_only] = np.stack([seg["dx"], seg["dy"], seg["dz"]], 1)
+            valid = valid | medium_only
         # τ of §6 from the diagonal of what the pixels see, not of the whole scene: an off-screen
         # floor 10 units wide made the brain's normals outweigh its positions (slices spread
         # over the brain by normal, and its VRL light is local)
