@@ -137,6 +137,7 @@ def test_method_specs_carry_settings_into_the_renders():
     assert cv.parse_method("adaptive@defensive=0.1@near_field=auto") == (
         "adaptive", None, {"defensive": 0.1, "near_field": "auto"})
     assert cv.parse_method("fixed:8@gather_k=2") == ("fixed", 8.0, {"gather_k": 2})
+    assert cv.parse_method("adaptive@vrls=600") == ("adaptive", None, {"vrls": 600})
     res = cv.convergence(_scene(), ["adaptive@near_field=0"], passes=1, repeats=1, vrls=40)
     assert list(res) == ["adaptive@near_field=0"]
 

@@ -41,7 +41,7 @@ PAIRED_KEY = "paired_"            # speedups() rows: "paired_c" etc., paired by 
 # settings a method spec may change with "@NAME=VALUE" (the ones a comparison varies per method)
 SPEC_SETTINGS = {"defensive": float, "near_field": lambda v: v if v == "auto" else float(v),
                  "lane_cost": lambda v: v if v == "auto" else float(v),
-                 "visibility_rr": float, "gather_k": int,
+                 "visibility_rr": float, "gather_k": int, "vrls": int,
                  "debiased_cost": lambda v: {"1": True, "true": True, "0": False, "false": False}[v.lower()]}
 
 
