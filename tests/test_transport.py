@@ -478,3 +478,24 @@ def test_bench_transport_computes_no_efficiency_from_an_mse_its_reference_does_n
             se = np.std((img - ref) ** 2 - ref_var) / np.sqrt(img.size)
             assert abs(mse - sd * sd) < 5.0 * se, (sd, mse, se)
     assert transport._median([None, 2.0, 4.0]) == 3.0 and transport._median([None]) is None
+
+
+def test_bench_transport_reports_each_layers_share_of_the_variance(monkeypatch):
+    """bench transport's rows say which layer limits vrlcl at equal time. fog-ball has no
+    surface, so no residual: its variance is the direct and VRL layers'. Each repeat's shares
+    sum to 1 and it names the samples it rendered per pass. Mitsuba is left out here."""
+    from vrlcl.experiments import transport
+
+    def no_mitsuba():
+        raise VrlclError("no Mitsuba in this test")
+    monkeypatch.setattr(reference, "mitsuba_python", no_mitsuba)
+    row = transport.transport(["fog-ball"], seconds=0.5, repeats=2)["fog-ball"]
+    assert "efficiency_vs_mitsuba" not in row
+    for x in row["repeats"]:
+        share = x["layer_share"]
+        assert set(share) == {"direct", "vrl", "residual"}
+        assert sum(share.values()) == pytest.approx(1.0)
+        assert share["residual"] == 0.0 and share["vrl"] > 0.0 and share["direct"] > 0.0
+        assert x["samples"]["vrls"] == 300 and x["samples"]["direct"] >= 1
+    assert row["layer_share"]["vrl"] == pytest.approx(np.median([x["layer_share"]["vrl"]
+                                                                 for x in row["repeats"]]))

@@ -398,13 +398,17 @@ def _cmd_transport(args):
     print(f"medians over {args.repeats} repeat(s); efficiency = (MSE x s of Mitsuba) / (MSE x s of "
           f"vrlcl), above 1: vrlcl wins")
     print(f"{'scene':>14} {'mean diff R/G/B (%)':>24} {'vrlcl MSE':>10} {'s':>6} "
-          f"{'Mitsuba MSE':>11} {'s':>6} {'variant':>12} {'efficiency':>10}  each repeat")
+          f"{'largest layer':>14} {'Mitsuba MSE':>11} {'s':>6} {'variant':>12} {'efficiency':>10}  "
+          f"each repeat")
     for name, r in res.items():
         d = "/".join(f"{100 * x:+.2f}" for x in r["mean_rel_diff"])
+        top = max(r["layer_share"], key=r["layer_share"].get)
+        top = f"{top} {100 * r['layer_share'][top]:.0f} %"
         mi = (f"{r['mitsuba_mse']:11.3e} {r['mitsuba_seconds']:6.1f} {r['mitsuba_variant']:>12} "
               f"{_efficiency(r):>10}  " + " ".join(_efficiency(x) for x in r["repeats"])
               if "mitsuba_mse" in r else f"{'(no Mitsuba)':>42}")
-        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {mi}", flush=True)
+        print(f"{name:>14} {d:>24} {r['vrlcl_mse']:10.3e} {r['vrlcl_seconds']:6.1f} {top:>14} {mi}",
+              flush=True)
     if any(x.get("efficiency_vs_mitsuba", 0) is None for r in res.values() for x in r["repeats"]):
         print(f"n/a, >x: that repeat's MSE, less the reference's own variance, is not "
               f"{transport.RESOLVED:g} standard errors above 0: the reference's noise hides it "

@@ -46,6 +46,14 @@ def _median(values):
     return float(np.median(v)) if v else None
 
 
+def layer_shares(film, layers):
+    """Each layer's share of the image's variance of the mean (mean over pixels and channels),
+    the layers taken as independent: which term limits a render at equal time."""
+    v = {k: float(film.variance_of_mean(k).mean()) for k in layers}
+    total = sum(v.values())
+    return {k: (x / total if total > 0 else 0.0) for k, x in v.items()}
+
+
 def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto",
               residual_samples="auto"):
     """Per test scene (scenes/tests with a stored Mitsuba reference): vrlcl's image-mean
@@ -57,7 +65,9 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
     untimed render that compiles its kernels (reference.render_mitsuba's ``warm_up``: without
     it the first repeat of each scene paid Dr.Jit's compile, sky-fog's Mitsuba went 6.1 → 1.35
     in efficiency between a first run and a second). Rows hold the medians over repeats
-    (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used.
+    (``efficiency_vs_mitsuba``), every repeat's value and the Mitsuba variant used; each repeat
+    also has vrlcl's ``samples`` per pass (VRLs, direct and residual samples) and every layer's
+    ``layer_share`` of its variance (:func:`layer_shares`), the row the median share.
     ``direct_samples``, ``residual_samples``: vrlcl's samples per pixel and pass (Settings; the
     pilots of "auto" are setup, like the slicing's, outside vrlcl's seconds). A repeat whose MSE
     the reference does not resolve (:func:`_mse`) has efficiency None, and the row's median is
@@ -91,7 +101,9 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
             mse, resolved, sq = _mse(img, ref["beauty"], ref["variance"])
             row = {"vrlcl_seconds": r.totals()["wall"], "vrlcl_passes": r.film.passes,
                    "vrlcl_mse": mse,
-                   "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist()}
+                   "mean_rel_diff": (img.reshape(-1, 3).mean(0) / ref["beauty"].reshape(-1, 3).mean(0) - 1).tolist(),
+                   "layer_share": layer_shares(r.film, r.layers),
+                   "samples": {"vrls": r.settings.vrls, **r.allocator.counts()}}
             if have_mitsuba:
                 with tempfile.TemporaryDirectory() as tmp:
                     probe = reference.render_mitsuba(xml, Path(tmp) / "p.exr", 64, passes=2,
@@ -112,11 +124,14 @@ def transport(names, seconds=20.0, device=None, repeats=1, direct_samples="auto"
         med = {k: (_median([x[k] for x in reps]) if k == "efficiency_vs_mitsuba"
                    else float(np.median([x[k] for x in reps])) if isinstance(reps[0][k], (int, float))
                    else reps[0][k])
-               for k in reps[0] if k not in ("mean_rel_diff", "efficiency_at_least")}
+               for k in reps[0] if k not in ("mean_rel_diff", "efficiency_at_least", "layer_share",
+                                             "samples")}
         bounds = [x["efficiency_at_least"] for x in reps if "efficiency_at_least" in x]
         if med.get("efficiency_vs_mitsuba", 0) is None and len(bounds) == len(reps):
             med["efficiency_at_least"] = float(min(bounds))
         med["mean_rel_diff"] = np.median([x["mean_rel_diff"] for x in reps], axis=0).tolist()
+        med["layer_share"] = {k: float(np.median([x["layer_share"][k] for x in reps]))
+                              for k in reps[0]["layer_share"]}
         med["repeats"] = reps
         out[name] = med
     return out
