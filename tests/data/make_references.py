@@ -45,7 +45,7 @@ REFERENCES = {
     "plastic-fog": ("plastic-fog", 32768, {}),
     "sky-fog": ("sky-fog", 32768, {}),
     "envmap-fog": ("envmap-fog", 32768, {}),
-    "disk-fog": ("disk-fog", 32768, {}),
+    "disk-fog": ("disk-fog", 262144, {}),  # llvm_ad_rgb, 3 min; 32768 spp left bench transport's MSE of vrlcl unresolved (n/a)
     "tube-fog": ("tube-fog", 262144, {}),  # 32768 spp left the floor beside the ring, lit over its side only, heavy-tailed
     "frosted-fog": ("frosted-fog", 65536, {}),
     "texture-fog": ("texture-fog", 32768, {}),
