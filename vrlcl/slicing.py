@@ -5,10 +5,11 @@ ALGORITHM.md §6 (slices) and §7 (representative pixels). numpy and numba, no O
 Slices [§6, ALVRL Preprocessor::getSlicesPQ]: every valid pixel gets the 6-D feature
 q = (p, τ·n), τ = scene_diagonal/8 · curvature, from the first real surface hit of its
 pixel-centre ray (in a view that meets no surface, Renderer._choose_slices gives the first eye
-segment's origin and direction instead). A top-down kd partition pops the node whose 6-D bounding box has the largest
-diagonal, splits it at the bbox midpoint of its largest-extent dimension (values > midpoint go
-right, as in ALVRL) and pushes both halves, until there are `target` slices or the largest
-diagonal is 0 (all remaining slices hold identical features). Every slice is non-empty.
+segment's origin and direction instead). A top-down kd partition pops the node whose 6-D
+bounding box has the largest diagonal, splits it at the bbox midpoint of its largest-extent
+dimension (values > midpoint go right, as in ALVRL) and pushes both halves, until there are
+`target` slices or the largest diagonal is 0 (all remaining slices hold identical features).
+Every slice is non-empty.
 
 Representatives [§7, ALVRL sampleRepresentativePixels]: per slice n_s = max(2, round(P_s/α)),
 capped at P_s, drawn uniformly without replacement (compiled: a pass draws them for 65k pixels
