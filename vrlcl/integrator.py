@@ -67,9 +67,10 @@ class Settings:
                                 # "auto": chosen with the slices by the pilot (C.3); 0: none
     lane_cost: object = 0.0     # what a batch of PAIR_LANES gather lanes costs beyond its pairs'
                                 # own work, per PAIR_LANES pairs, in the stopping rule's cost
-                                # (§11; timed 0.4-1.0 on PoCL here, where counting it did not
-                                # pay: BENCHMARKS.md); "auto": timed on the device at setup (the
-                                # image then depends on the timing); 0: pairs, the paper's
+                                # (§11), for pixels whose batches are their own (gather.cl fills
+                                # lanes across a slice's pixels where their chains are alike);
+                                # "auto": timed on the device at setup (the image then depends
+                                # on the timing); 0: pairs, the paper's
     components: tuple = COMPONENTS   # which terms of Part A.2 to render (film layers)
     direct_samples: object = "auto"     # samples per pixel and pass of the direct layer, each
                                         # with its own camera ray (vrlcl/direct.py), at least 1,
@@ -269,9 +270,11 @@ class Renderer:
     LANE_COST_MAX = 8.0         # the measured lane cost is clamped to [0, this]
 
     def _measure_lane_cost(self):
-        """§11's cost in gather time. The gather evaluates a pixel's pairs PAIR_LANES at a time,
-        and a batch costs a fixed part whether its lanes are full or not, plus each pair's own
-        work (its shadow ray, mostly). With --lane-cost auto it is timed here, on this scene and
+        """§11's cost in gather time. The gather evaluates pairs PAIR_LANES at a time, and a
+        batch costs a fixed part whether its lanes are full or not, plus each pair's own work
+        (its shadow ray, mostly); where it fills the lanes across a slice's pixels (gather.cl)
+        the fixed part is shared, and the timing below shows a smaller lane cost. With
+        --lane-cost auto it is timed here, on this scene and
         device: the gather of one pilot pass with lists of 0, 1 and L = PAIR_LANES VRLs on every
         4th pixel (the others empty), the fastest of 3 launches each, T(n) − T(0) = a + b·n per
         pixel; lane = a / (L·b), the batch's fixed part per L pairs' own work. Returns (lane,
@@ -290,7 +293,7 @@ class Renderer:
         buf = read_only_buffer(ctx, vrls, vrls.dtype)
         lists = np.ones(self.width * self.height, np.int32)
         lists[::4] = 0
-        plist = read_only_buffer(ctx, lists, np.int32)
+        plist = self.gather.pixel_lists(lists)
         pick = np.linspace(0, len(vrls) - 1, L).astype(np.int32)   # spread (Morton order)
         ms = {}
         for _ in range(3):
@@ -376,7 +379,7 @@ class Renderer:
         # each pixel's CSR list in the gather: its slice, S for the fallback; 0 when unclustered
         lists = (np.zeros(self.slice_id.size, np.int32) if s.method == "unclustered" else
                  np.where(self.slice_id >= 0, self.slice_id, self.num_slices).astype(np.int32))
-        self._pixel_list = read_only_buffer(self.dctx.ctx, lists, np.int32)
+        self._pixel_list = self.gather.pixel_lists(lists) if self.gather is not None else None
 
     def _pilot_slicing(self, pos, nrm, valid, diag, P, alpha, info, slices=None, near=None):
         """The slice count and near field whose convergence constant, as the variance model

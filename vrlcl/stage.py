@@ -9,7 +9,7 @@ work (cluster) while the device renders; :meth:`Pending.result` waits for it."""
 import numpy as np
 import pyopencl as cl
 
-from .cl.device import launch
+from .cl.device import LOCAL_SIZE, launch
 
 
 class Pending:
@@ -67,19 +67,21 @@ class Black:
 
 
 class PixelStage:
-    def __init__(self, dctx, dscene, eye, entry, kernel):
+    def __init__(self, dctx, dscene, eye, entry, kernel, options=()):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
-        self.kernel = dctx.program(entry).kernel(kernel)
+        self.kernel = dctx.program(entry, options).kernel(kernel)
         self._out = cl.Buffer(dctx.ctx, cl.mem_flags.WRITE_ONLY, eye.num_pixels * 3 * 4)
         self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 16)
         self.nonfinite = 0          # NaN/Inf samples left out, over the stage's lifetime
 
-    def _launch(self, *args, finish=None):
-        """Launch over every pixel with ``args`` between the scene and the outputs."""
+    def _launch(self, *args, finish=None, items=None, pixels_per_item=1):
+        """Launch over every pixel (or ``items`` work-items of ``pixels_per_item`` pixels) with
+        ``args`` between the scene and the outputs."""
         q = self.dctx.queue
         cl.enqueue_fill_buffer(q, self._counts, np.int32(0), 0, 16)
-        ev = launch(q, self.kernel, self.eye.num_pixels, *self.dscene.args(), *args, self._out,
-                    self._counts)
+        ev = launch(q, self.kernel, self.eye.num_pixels if items is None else items,
+                    *self.dscene.args(), *args, self._out, self._counts,
+                    local_size=max(1, LOCAL_SIZE // pixels_per_item))
         img = np.empty((self.eye.height, self.eye.width, 3), np.float32)
         counts = np.zeros(4, np.int32)
         copies = [cl.enqueue_copy(q, img, self._out, is_blocking=False),

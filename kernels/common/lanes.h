@@ -32,6 +32,8 @@ typedef union { lint v; int a[PAIR_LANES]; } LaneI;
 typedef struct { lfloat x, y, z; } LVec;
 
 ALWAYS_INLINE lfloat lane_f(float c) { return (lfloat)(c); }
+/* (0, 1, …, PAIR_LANES − 1): compare with n for the mask of lanes i < n. */
+ALWAYS_INLINE lint lane_index(void) { return (lint)(0, 1, 2, 3, 4, 5, 6, 7); }
 
 /* c ? a : b per lane, c a comparison mask (-1 / 0). */
 ALWAYS_INLINE lfloat lane_sel(lint c, lfloat a, lfloat b)
@@ -179,7 +181,7 @@ ALWAYS_INLINE lfloat lane_sincos(lfloat th, lfloat* c)
 
 /* ---- Philox4x32-10 in lanes ----------------------------------------------------------------------
  * RngLanes is PAIR_LANES streams of common/rng.h at once: lane i gives exactly the words of
- * rng_init(seed, pass, a, b, c[i]) (the test suite checks it bit for bit), four per block, every
+ * rng_init(seed, pass, a[i], b, c[i]) (the test suite checks it bit for bit), four per block, every
  * lane drawing together. The 32×32→64 multiplies run as ulong8 (one vector multiply for 8 lanes;
  * clang's __builtin_convertvector widens and narrows without a library call). */
 typedef uint8 luint;
@@ -195,14 +197,14 @@ typedef ulong8 lulong;
 #endif
 
 typedef struct {
-    uint seed, pass, a, b;      /* the key and the counter words shared by every lane */
-    luint c;                    /* counter word 2 per lane */
+    uint seed, pass, b;         /* the key and counter word 1, shared by every lane */
+    luint a, c;                 /* counter words 0 (the pixel) and 2 per lane */
     uint block;                 /* counter word 3: blocks of 4 words drawn so far */
     luint buf[4];
     int used;                   /* words of buf consumed (4: draw a block) */
 } RngLanes;
 
-ALWAYS_INLINE RngLanes rng_lanes_init(uint seed, uint pass, uint a, uint b, luint c)
+ALWAYS_INLINE RngLanes rng_lanes_init(uint seed, uint pass, luint a, uint b, luint c)
 {
     RngLanes r;
     r.seed = seed; r.pass = pass; r.a = a; r.b = b;
@@ -226,7 +228,7 @@ ALWAYS_INLINE void philox_lanes_round(luint* x, uint k0, uint k1)
 ALWAYS_INLINE luint rng_lanes_u32(RngLanes* r)
 {
     if (r->used == 4) {
-        luint x[4] = {(luint)(r->a), (luint)(r->b), r->c, (luint)(r->block)};
+        luint x[4] = {r->a, (luint)(r->b), r->c, (luint)(r->block)};
         uint k0 = r->seed, k1 = r->pass;
         for (int i = 0; i < 10; ++i) {              /* philox4x32_rounds = 10 */
             philox_lanes_round(x, k0, k1);
@@ -254,7 +256,8 @@ ALWAYS_INLINE lfloat rng_lanes_next(RngLanes* r)
 /* The scalar stream of lane i (common/rng.h), at its start. */
 ALWAYS_INLINE Rng rng_lane(const RngLanes* r, int i, uint b)
 {
-    LaneI c;
+    LaneI a, c;
+    a.v = as_lint(r->a);
     c.v = as_lint(r->c);
-    return rng_init(r->seed, r->pass, r->a, b, (uint)c.a[i]);
+    return rng_init(r->seed, r->pass, (uint)a.a[i], b, (uint)c.a[i]);
 }

@@ -44,9 +44,9 @@ __kernel void sample_vv(__global const float* geo, int nper, uint seed, float gl
     LaneF xi[2], u, v, G;
     lane_uniforms(seed, gid, 1, 2, xi);
     LVec x, y;
-    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14],
-                         gl != 0.0f || ge != 0.0f, lane_f(gl), ge, xi[0].v, xi[1].v, &x, &y, &u.v,
-                         &v.v);
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), lane_f(g[13]), g[14],
+                         gl != 0.0f || ge != 0.0f, lane_f(gl), lane_f(ge), xi[0].v, xi[1].v, &x,
+                         &y, &u.v, &v.v);
     out[3 * gid] = u.a[lane];
     out[3 * gid + 1] = v.a[lane];
     out[3 * gid + 2] = G.a[lane];
@@ -89,8 +89,8 @@ __kernel void vv_estimate(__global const Vrl* vrls, __global const EyeSegment* s
     LaneF xi[2], dist, fr, fg, fb;
     lane_uniforms(seed, gid, 3, 2, xi);
     LVec x, y;
-    LVec f = lane_vv_unoccluded_factor(&l, sg, media[sg.medium], h_min, xi[0].v, xi[1].v, &x, &y,
-                                       &dist.v);
+    SegLanes S = seg_lanes_splat(sg, media[sg.medium]);
+    LVec f = lane_vv_unoccluded_factor(&l, &S, h_min, xi[0].v, xi[1].v, &x, &y, &dist.v);
     fr.v = f.x; fg.v = f.y; fb.v = f.z;
     float3 T = hom_transmittance(medium_sigma_t(media[conn[p]]), dist.a[lane]);
     out[3 * gid] = fr.a[lane] * T.x;
@@ -111,7 +111,8 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
     LaneF xi, dist, fr, fg, fb;
     lane_uniforms(seed, gid, 4, 1, &xi);
     LVec y;
-    LVec f = lane_vs_unoccluded_factor(&l, &eh, h_min, xi.v, &y, &dist.v);
+    HitLanes H = hit_lanes_splat(&eh);
+    LVec f = lane_vs_unoccluded_factor(&l, &H, h_min, xi.v, &y, &dist.v);
     fr.v = f.x; fg.v = f.y; fb.v = f.z;
     float3 T = hom_transmittance(medium_sigma_t(media[conn[p]]), dist.a[lane]);
     float3 b = ld3(fs + 3 * p);
@@ -139,19 +140,26 @@ __kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const Ey
     EyeHit eh_vv = eh, eh_vs = eh;
     eh_vv.shape = -1;                  /* no surface end: the vv part alone */
     eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
-    int idx[PAIR_LANES];
+    int idx[PAIR_LANES], zero[PAIR_LANES];
     float w[PAIR_LANES];
     LaneI c;
     for (int i = 0; i < PAIR_LANES; ++i) {
         idx[i] = 0;
+        zero[i] = 0;
         w[i] = 1.0f;
         c.a[i] = i == lane ? 0 : 1 + i;
     }
-    RngLanes r = rng_lanes_init(seed, 0, gid, 5, as_uint8(c.v)), r_parts = r;
+    RngLanes r = rng_lanes_init(seed, 0, (luint)((uint)gid), 5, as_uint8(c.v)), r_parts = r;
     VisBudget b = vis_budget(0.0f);    /* every connection traced, as in the matrix */
-    PairLanes vv = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vv, K, K, &b, &r_parts);
-    PairLanes vs = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vs, K, K, &b, &r_parts);
-    PairLanes pe = pair_estimate_lanes(&s, vrls, idx, w, PAIR_LANES, segs, &eh, K, K, &b, &r);
+    EyeLanes E_vv, E_vs, E;
+    eye_lanes_one(&E_vv, segs, &eh_vv);
+    eye_lanes_one(&E_vs, segs, &eh_vs);
+    eye_lanes_one(&E, segs, &eh);
+    VrlLanes l = vrl_lanes(&s, vrls, idx, PAIR_LANES);
+    lint all = (lint)(-1);
+    PairLanes vv = pair_estimate_lanes(&s, &l, w, all, &E_vv, &b, zero, K, K, &r_parts);
+    PairLanes vs = pair_estimate_lanes(&s, &l, w, all, &E_vs, &b, zero, K, K, &r_parts);
+    PairLanes pe = pair_estimate_lanes(&s, &l, w, all, &E, &b, zero, K, K, &r);
     out[4 * gid] = vv.mean.a[lane];
     out[4 * gid + 1] = vs.mean.a[lane];
     out[4 * gid + 2] = pe.mean.a[lane];
@@ -303,8 +311,8 @@ __kernel void degenerate(__global const float* geo, float gph, __global float* o
     lane_uniforms(1, gid, 10, 2, xi);
     LVec x, y;
     int hg = gph != 0.0f;
-    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), g[13], g[14], hg,
-                         lane_f(gph), gph, xi[0].v, xi[1].v, &x, &y, &u.v, &v.v);
+    G.v = lane_sample_vv(&l, lv_splat(ld3(g + 7)), lv_splat(ld3(g + 10)), lane_f(g[13]), g[14], hg,
+                         lane_f(gph), lane_f(gph), xi[0].v, xi[1].v, &x, &y, &u.v, &v.v);
     Gs.v = lane_sample_vs(&l, lv_splat(ld3(g + 7)), g[14], hg, lane_f(gph), xi[0].v, &vs.v);
     __global float* o = out + 5 * gid;
     o[0] = G.a[0];
@@ -324,7 +332,7 @@ __kernel void rng_lanes_words(uint seed, uint pass, uint a, uint b, __global con
     int gid = get_global_id(0);
     LaneI ci;
     for (int i = 0; i < PAIR_LANES; ++i) ci.a[i] = (int)c[PAIR_LANES * gid + i];
-    RngLanes rl = rng_lanes_init(seed, pass, a, b, as_uint8(ci.v));
+    RngLanes rl = rng_lanes_init(seed, pass, (luint)(a), b, as_uint8(ci.v));
     int W = 4 * nblocks;
     for (int w = 0; w < W; ++w) {
         LaneI v;

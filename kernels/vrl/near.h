@@ -16,14 +16,16 @@
  * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/nearfield.py near_geometry):
  * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float).
  *
- * Lanes: PAIR_LANES VRLs at once (common/lanes.h). The gather's list entries (near_gather) and
- * its sweep over every VRL (near_load) load the same values and go through the same
- * nearness_of, with float contraction off, so a pair gets the same answer in both. The sweep
- * tests only the VRLs that near_tiles.cl found may be near the pixel's tile: a conservative
- * filter, so that every near pair is found. */
+ * Lanes: PAIR_LANES VRLs against one pixel (nearness_lanes: the sample matrix's NEAR output, which
+ * takes near pairs out of the clustering; near_load: near_tiles.cl), or one VRL against
+ * PAIR_LANES pixels (near_px: the gather). The gather's two tests of a pair, its list entry and
+ * its sweep over the VRLs that near_tiles.cl found may be near the pixels' tiles (a conservative
+ * filter, so that every near pair is found), both call near_px on the same values with float
+ * contraction off, so a pair gets the same answer in both: counted once, never twice. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
+#include "vrl/eyelanes.h"
 
 /* Squared distance per lane from point p to the segments o + t·d, t ∈ [0, len]. */
 ALWAYS_INLINE lfloat near_dist2(float3 p, LVec o, LVec d, lfloat len)
@@ -85,9 +87,43 @@ ALWAYS_INLINE lfloat nearness_lanes(__global const float* geo, int stride, const
     return nearness_of(near_gather(geo, stride, idx), segs, eh);
 }
 
-/* Mask (-1 / 0) per lane: is VRL idx[i] near the pixel? */
-ALWAYS_INLINE lint near_lanes(__global const float* geo, int stride, const int* idx,
-                              __global const EyeSegment* segs, const EyeHit* eh, float near2)
+/* ---- Lanes = pixels (the gather, gather.cl): one VRL against PAIR_LANES pixels' anchors ---------- */
+
+/* Squared distance per lane from the points p to the segment o + t·d, t ∈ [0, len]. */
+ALWAYS_INLINE lfloat near_dist2_px(LVec p, float3 o, float3 d, float len)
 {
-    return nearness_lanes(geo, stride, idx, segs, eh) < lane_f(near2);
+#pragma OPENCL FP_CONTRACT OFF
+    lfloat rx = p.x - o.x, ry = p.y - o.y, rz = p.z - o.z;
+    lfloat t = rx * d.x + ry * d.y + rz * d.z;
+    t = lane_min(lane_max(t, lane_f(0.0f)), lane_f(len));
+    rx = rx - t * d.x;
+    ry = ry - t * d.y;
+    rz = rz - t * d.z;
+    return rx * rx + ry * ry + rz * rz;
+}
+
+/* Mask (-1 / 0) per lane: is VRL l (geometry geo, rows of `stride`) near the lane's pixel, whose
+ * anchors are its chain's segment origins (seg[j].e where seg[j].on, in medium seg[j].medium) and
+ * surface end (hit.xs where hit.on, in medium eh[i]->medium)? Both of the gather's tests of a
+ * pair (its list entry and the sweep) call this with the same values, so they agree. */
+ALWAYS_INLINE lint near_px(__global const float* geo, int stride, int l, const SegLanes* seg,
+                           int nseg, const HitLanes* hit, int surface, const EyeHit* eh, float near2)
+{
+    float3 o = (float3)(geo[l], geo[stride + l], geo[2 * stride + l]);
+    float3 d = (float3)(geo[3 * stride + l], geo[4 * stride + l], geo[5 * stride + l]);
+    float len = geo[6 * stride + l], st2 = geo[7 * stride + l], medium = geo[8 * stride + l];
+    lfloat best = lane_f(INFINITY);
+    for (int j = 0; j < nseg; ++j) {
+        LaneF m;
+        for (int i = 0; i < PAIR_LANES; ++i) m.a[i] = (float)seg[j].medium[i];
+        lfloat d2 = near_dist2_px(seg[j].e, o, d, len);
+        best = lane_sel(seg[j].on & (m.v == lane_f(medium)) & (d2 < best), d2, best);
+    }
+    if (surface) {
+        LaneF m;
+        for (int i = 0; i < PAIR_LANES; ++i) m.a[i] = (float)eh[i].medium;
+        lfloat d2 = near_dist2_px(hit->xs, o, d, len);
+        best = lane_sel(hit->on & (m.v == lane_f(medium)) & (d2 < best), d2, best);
+    }
+    return best * st2 < lane_f(near2);
 }

@@ -14,13 +14,15 @@
  * others may be rouletted (VisBudget). Units: radiance W/(m² sr).
  *
  * Lanes (issue 10): the sampling math of vrl/estimator.h (§4.1 steps 1–5, §4.2; the equation
- * references are there) runs on 8 VRLs at once in explicit vector lanes (common/lanes.h), and so
+ * references are there) runs on 8 pairs at once in explicit vector lanes (common/lanes.h), and so
  * do the connection's exponentials (VisFactor); only the shadow rays and the roulette go one lane
- * at a time. Per lane it is the scalar estimator: the same terms, the same draws from the lane's
- * own stream in the same order (xi1, xi2 of each segment, then xi of the surface sample), drawn
- * for all lanes at once (common/lanes.h RngLanes). The roulette draws come from a second stream
- * per lane, (seed, pass, a, b ^ RNG_ROULETTE, c), since only some lanes draw. Idle lanes
- * (n < PAIR_LANES) compute on a copy of lane 0 and give 0. */
+ * at a time. Each lane has its VRL (VrlLanes) and its eye chain (vrl/eyelanes.h): the matrix's
+ * lanes share one pixel, the gather's mostly share one VRL. Per lane it is the scalar estimator:
+ * the same terms, the same draws from the lane's own stream in the same order (xi1, xi2 of each
+ * segment, then xi of the surface sample), drawn for all lanes at once (common/lanes.h RngLanes).
+ * The roulette draws come from a second stream per lane, (seed, pass, a, b ^ RNG_ROULETTE, c),
+ * since only some lanes draw. Lanes outside the caller's mask compute on a copy of another lane
+ * and give 0. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
@@ -28,6 +30,7 @@
 #include "geometry/visibility.h"
 #include "surface/texture.h"
 #include "vrl/estimator.h"
+#include "vrl/eyelanes.h"
 
 #define RNG_ROULETTE 0x80000000u   /* stream-word flag of the roulette draws */
 
@@ -138,6 +141,24 @@ ALWAYS_INLINE VrlLanes vrl_lanes(const Scene* s, __global const Vrl* vrls, const
     return L;
 }
 
+/* VRL vrls[v] in every lane. */
+ALWAYS_INLINE VrlLanes vrl_lanes_one(const Scene* s, __global const Vrl* vrls, int v)
+{
+    Vrl q = vrls[v];
+    Medium m = s->media[q.medium];
+    VrlLanes L;
+    L.s = lv_splat((float3)(q.sx, q.sy, q.sz));
+    L.d = lv_splat((float3)(q.dx, q.dy, q.dz));
+    L.len = lane_f(q.length);
+    L.pr = lane_f(q.pr); L.pg = lane_f(q.pg); L.pb = lane_f(q.pb);
+    L.sr = lane_f(m.sigma_s[0]); L.sg = lane_f(m.sigma_s[1]); L.sb = lane_f(m.sigma_s[2]);
+    L.tr = lane_f(m.sigma_t[0]); L.tg = lane_f(m.sigma_t[1]); L.tb = lane_f(m.sigma_t[2]);
+    L.g = lane_f(medium_g(m));
+    L.any_hg = medium_g(m) != 0.0f;
+    for (int i = 0; i < PAIR_LANES; ++i) L.medium[i] = q.medium;
+    return L;
+}
+
 /* phase_eval per lane. */
 ALWAYS_INLINE lfloat lane_phase(lfloat g, lfloat cos_theta)
 {
@@ -228,14 +249,14 @@ ALWAYS_INLINE lfloat lane_pl_sample(const lfloat* f, lfloat xi, lfloat* inv_pdf)
  * cosine and sine of the start angle (see above for a, b). Returns θ, and *w = Δ · inv_pdf =
  * 1 / p(θ), the factor that takes Δ's place in G (uniform θ: Δ). */
 ALWAYS_INLINE lfloat lane_phase_angle(lfloat delta, lfloat c0, lfloat s0, lfloat al, lfloat bl,
-                                      lfloat gl, float ge, lfloat xi, lfloat* w)
+                                      lfloat gl, lfloat ge, lfloat xi, lfloat* w)
 {
     lfloat cd;
     lfloat sd = lane_sincos(delta * (1.0f / PHASE_SEGS), &cd);
     lfloat f[PHASE_SEGS + 1];
     lfloat ca = c0, sa = s0;
     for (int k = 0; k <= PHASE_SEGS; ++k) {
-        f[k] = lane_phase(gl, ca * al + sa * bl) * lane_phase(lane_f(ge), -sa);
+        f[k] = lane_phase(gl, ca * al + sa * bl) * lane_phase(ge, -sa);
         lfloat cn = ca * cd - sa * sd;
         sa = sa * cd + ca * sd;
         ca = cn;
@@ -249,8 +270,8 @@ ALWAYS_INLINE lfloat lane_phase_angle(lfloat delta, lfloat c0, lfloat s0, lfloat
 /* vrl_sample_vv (estimator.h, §4.1 steps 1–5) per lane, against one eye segment (e, w, U). With
  * `hg`, u | v takes the phase-aware angle (above) for the VRL lanes' HG parameters gl and the eye
  * segment medium's ge. */
-ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, float h_min,
-                                    int hg, lfloat gl, float ge, lfloat xi1, lfloat xi2, LVec* x,
+ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, lfloat U, float h_min,
+                                    int hg, lfloat gl, lfloat ge, lfloat xi1, lfloat xi2, LVec* x,
                                     LVec* y, lfloat* u_out, lfloat* v_out)
 {
     LVec w0 = lv_sub(e, l->s);
@@ -294,11 +315,11 @@ ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, 
         lfloat ir = 1.0f / lane_sqrt(D * D + ty * ty);
         lfloat al = lv_dot(l->d, lv_sub(lv_madd(e, ty, w), yy)) / D;    /* ω_l · n̂ */
         lfloat bl = lv_dot(l->d, w);                                   /* ω_l · ω_j */
-        lfloat dl = lane_equiangular_delta(ty, D, lane_f(U));
+        lfloat dl = lane_equiangular_delta(ty, D, U);
         lfloat th = lane_phase_angle(dl, D * ir, -ty * ir, al, bl, gl, ge, xi2, &da);
-        u = lane_equiangular_at(ty, D, lane_f(U), th);
+        u = lane_equiangular_at(ty, D, U, th);
     } else {
-        u = lane_equiangular(ty, D, lane_f(U), xi2, &da);
+        u = lane_equiangular(ty, D, U, xi2, &da);
     }
     /* step 4/5: the closed-form weight (da: Δα, or 1 / p(α) with the phase) */
     lfloat G = lane_sel(par, l->len * da / D, dA * da * ist);
@@ -309,34 +330,32 @@ ALWAYS_INLINE lfloat lane_sample_vv(const VrlLanes* l, LVec e, LVec w, float U, 
     return G;
 }
 
-/* vrl_vv_unoccluded_factor (estimator.h, F_vv of §4.1 step 4 without T_conn·V) per lane. */
-ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, EyeSegment seg, Medium me,
-                                             float h_min, lfloat xi1, lfloat xi2, LVec* x, LVec* y,
-                                             lfloat* dist)
+/* vrl_vv_unoccluded_factor (estimator.h, F_vv of §4.1 step 4 without T_conn·V) per lane, against
+ * each lane's eye segment in *S. */
+ALWAYS_INLINE LVec lane_vv_unoccluded_factor(const VrlLanes* l, const SegLanes* S, float h_min,
+                                             lfloat xi1, lfloat xi2, LVec* x, LVec* y, lfloat* dist)
 {
-    LVec e = lv_splat((float3)(seg.ox, seg.oy, seg.oz));
-    LVec w = lv_splat((float3)(seg.dx, seg.dy, seg.dz));
     lfloat u, v;
     LVec xx, yy;
-    float ge = medium_g(me);
-    lfloat G = lane_sample_vv(l, e, w, seg.length, h_min, l->any_hg || ge != 0.0f, l->g, ge, xi1,
-                              xi2, &xx, &yy, &u, &v);
+    int hg = l->any_hg || S->any_hg;
+    lfloat G = lane_sample_vv(l, S->e, S->w, S->U, h_min, hg, l->g, S->g, xi1, xi2, &xx, &yy, &u,
+                              &v);
     LVec dxy = lv_sub(xx, yy);
     lfloat d = lane_sqrt(lv_dot(dxy, dxy));
     lfloat fp = lane_f(INV_4PI_F * INV_4PI_F);
-    if (l->any_hg || ge != 0.0f) {
+    if (hg) {
         lint pos = d > 0.0f;
         lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
-        fp = lane_phase(l->g, lv_dot(l->d, dxy) * id) * lane_phase(lane_f(ge), -lv_dot(dxy, w) * id);
+        fp = lane_phase(l->g, lv_dot(l->d, dxy) * id) * lane_phase(S->g, -lv_dot(dxy, S->w) * id);
     }
     LVec Tl = lane_short_vrl_factor(l, v);
     lfloat k = fp * G;
     *x = xx;
     *y = yy;
     *dist = d;
-    LVec f = {l->pr * (seg.tr * me.sigma_s[0]) * l->sr * Tl.x * lane_exp(-me.sigma_t[0] * u) * k,
-              l->pg * (seg.tg * me.sigma_s[1]) * l->sg * Tl.y * lane_exp(-me.sigma_t[1] * u) * k,
-              l->pb * (seg.tb * me.sigma_s[2]) * l->sb * Tl.z * lane_exp(-me.sigma_t[2] * u) * k};
+    LVec f = {l->pr * (S->tr * S->sr) * l->sr * Tl.x * lane_exp(-S->mr * u) * k,
+              l->pg * (S->tg * S->sg) * l->sg * Tl.y * lane_exp(-S->mg * u) * k,
+              l->pb * (S->tb * S->sb) * l->sb * Tl.z * lane_exp(-S->mb * u) * k};
     return f;
 }
 
@@ -356,8 +375,8 @@ ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, int
          * cosine ω_l · ω_{y→x_s} = −sin β is the vv form with a = 0, b = −1 and ge = 0 */
         lfloat ir = 1.0f / lane_sqrt(Ds * Ds + tx * tx);
         lfloat dl = lane_equiangular_delta(tx, Ds, l->len);
-        lfloat th = lane_phase_angle(dl, Ds * ir, -tx * ir, lane_f(0.0f), lane_f(-1.0f), gl, 0.0f,
-                                     xi, &db);
+        lfloat th = lane_phase_angle(dl, Ds * ir, -tx * ir, lane_f(0.0f), lane_f(-1.0f), gl,
+                                     lane_f(0.0f), xi, &db);
         *v = lane_equiangular_at(tx, Ds, l->len, th);
     } else {
         *v = lane_equiangular(tx, Ds, l->len, xi, &db);
@@ -366,33 +385,30 @@ ALWAYS_INLINE lfloat lane_sample_vs(const VrlLanes* l, LVec xs, float h_min, int
 }
 
 /* vrl_vs_unoccluded_factor (estimator.h, F_vs of §4.2 without f_s and T_conn·V)
- * per lane, towards the surface point of *hit. The factor is 0 for a VRL point on the other
+ * per lane, towards each lane's surface point in *H. The factor is 0 for a VRL point on the other
  * side of the surface from the viewer: light that reaches x_s through a transmitting surface (rough
  * glass) from a medium vertex behind it is R's (residual.cl), whose
  * BSDF sampling meets no 1/distance singularity where the light enters the medium under x_s. */
-ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const EyeHit* hit, float h_min,
+ALWAYS_INLINE LVec lane_vs_unoccluded_factor(const VrlLanes* l, const HitLanes* H, float h_min,
                                              lfloat xi, LVec* y, lfloat* dist)
 {
-    LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
-    LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
-    float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
     lfloat v;
-    lfloat G = lane_sample_vs(l, xs, h_min, l->any_hg, l->g, xi, &v);
+    lfloat G = lane_sample_vs(l, H->xs, h_min, l->any_hg, l->g, xi, &v);
     LVec yy = lv_madd(l->s, v, l->d);
-    LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
+    LVec dxy = lv_sub(yy, H->xs);                        /* x_s → y */
     lfloat d = lane_sqrt(lv_dot(dxy, dxy));
     lint pos = d > 0.0f;
     lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
-    lfloat cn = lv_dot(n, dxy) * id;
-    lfloat cosx = lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
+    lfloat cn = lv_dot(H->n, dxy) * id;
+    lfloat cosx = lane_sel(cn * H->co > 0.0f, lane_abs(cn), lane_f(0.0f));
     lfloat fp = lane_f(INV_4PI_F);
     if (l->any_hg) fp = lane_phase(l->g, -lv_dot(l->d, dxy) * id);      /* ω_l · ω_{y→x} */
     LVec Tl = lane_short_vrl_factor(l, v);
     lfloat k = fp * cosx * G;
     *y = yy;
     *dist = d;
-    LVec f = {l->pr * hit->tr * l->sr * Tl.x * k, l->pg * hit->tg * l->sg * Tl.y * k,
-              l->pb * hit->tb * l->sb * Tl.z * k};
+    LVec f = {l->pr * H->tr * l->sr * Tl.x * k, l->pg * H->tg * l->sg * Tl.y * k,
+              l->pb * H->tb * l->sb * Tl.z * k};
     return f;
 }
 
@@ -437,50 +453,52 @@ ALWAYS_INLINE LVec conn_lanes(const ConnLanes* c, LVec f, lfloat dist)
     return r;
 }
 
-/* The pixel's eye chain (segs, *eh) against lanes i < n: VRLs vrls[idx[i]] of weight weight[i] in
- * the pixel's sum (for the budget's roulette), with the streams *rng, from K_vv + K_vs fresh
- * samples. */
-ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* vrls, const int* idx,
-                                            const float* weight, int n,
-                                            __global const EyeSegment* segs, const EyeHit* eh,
-                                            int kvv, int kvs, VisBudget* b, RngLanes* rng)
+/* The lanes in mask `lanes` (-1 / 0): VRL lane i of *l, of weight weight[i] in its pixel's sum (for
+ * the roulette, whose budget is vb[budget[i]]), against lane i's eye
+ * chain in *E (vrl/eyelanes.h), with the streams *rng, from K_vv + K_vs fresh
+ * samples. A lane whose chain has fewer segments than another lane's draws (and ignores) the
+ * words of the missing segments: its draws depend on the lanes it shares, never on their values. */
+ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, const VrlLanes* l, const float* weight,
+                                            lint lanes, const EyeLanes* E, VisBudget* vb,
+                                            const int* budget, int kvv, int kvs, RngLanes* rng)
 {
     Rng rr[PAIR_LANES];
     for (int i = 0; i < PAIR_LANES; ++i) rr[i] = rng_lane(rng, i, rng->b ^ RNG_ROULETTE);
-    VrlLanes l = vrl_lanes(s, vrls, idx, n);
     float h_min = vrl_h_min(s->info);
     const VisFactor none = vis_factor((float3)(0.0f), (float3)(0.0f));
     LVec rgb = lv_splat((float3)(0.0f));
     lfloat xi2 = lane_f(0.0f);
     LaneF xa, xb, xc, ya, yb, yc, fa, fb, fc;
+    LaneI on;
     ConnLanes cn;
-    if (eh->nseg > 0) {
+    if (E->nseg > 0) {
         StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
         LVec acc = rgb;
         for (int k = 0; k < kvv; ++k) {
             LVec sum = lv_splat((float3)(0.0f));
-            for (int j = 0; j < eh->nseg; ++j) {
-                EyeSegment seg = segs[j];
-                Medium me = s->media[seg.medium];
+            for (int j = 0; j < E->nseg; ++j) {
+                SegLanes sgl = eye_seg(E, s, j);
+                const SegLanes* sg = &sgl;
                 lfloat u1 = rng_lanes_next(rng);
                 lfloat u2 = rng_lanes_next(rng);
                 LVec x, y, f;
                 lfloat dist;
-                f = lane_vv_unoccluded_factor(&l, seg, me, h_min, u1, u2, &x, &y, &dist);
+                f = lane_vv_unoccluded_factor(l, sg, h_min, u1, u2, &x, &y, &dist);
                 xa.v = x.x; xb.v = x.y; xc.v = x.z;
                 ya.v = y.x; yb.v = y.y; yc.v = y.z;
                 fa.v = f.x; fb.v = f.y; fc.v = f.z;
+                on.v = lanes & sg->on & ((f.x > 0.0f) | (f.y > 0.0f) | (f.z > 0.0f));
                 for (int i = 0; i < PAIR_LANES; ++i) {
-                    float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
-                    int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
                     VisFactor v = none;
-                    if (on) {
+                    if (on.a[i]) {
+                        VisBudget* b = vb + budget[i];
                         b->weight = weight[i] / (float)kvv;
                         v = pair_visibility(s, (float3)(ya.a[i], yb.a[i], yc.a[i]),
-                                            (float3)(xa.a[i], xb.a[i], xc.a[i]), l.medium[i],
-                                            seg.medium, fi, b, &rr[i]);
+                                            (float3)(xa.a[i], xb.a[i], xc.a[i]), l->medium[i],
+                                            sg->medium[i], (float3)(fa.a[i], fb.a[i], fc.a[i]), b,
+                                            &rr[i]);
                     }
-                    conn_set(&cn, i, on, v);
+                    conn_set(&cn, i, on.a[i], v);
                 }
                 LVec c = conn_lanes(&cn, f, dist);
                 sum.x += c.x; sum.y += c.y; sum.z += c.z;
@@ -492,41 +510,46 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, __global const Vrl* 
         rgb.x += acc.x * ik; rgb.y += acc.y * ik; rgb.z += acc.z * ik;
         xi2 += stat_lanes_xi2(st);
     }
-    if (eh->shape >= 0) {
-        __global const Shape* sh = &s->shapes[eh->shape];
-        __global const Bsdf* bsdf = &s->bsdfs[sh->bsdf];
-        float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
-        float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
-        SurfColor col = surf_color(s, bsdf, eh->shape, eh->prim, xs);
+    if (E->surface) {
+        const EyeHit* last = 0;         /* the chain end whose surface colour `col` is */
+        SurfColor col;
         StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
         LVec acc = lv_splat((float3)(0.0f));
         for (int k = 0; k < kvs; ++k) {
             LaneF dd;
             lfloat u1 = rng_lanes_next(rng);
             LVec y, f;
-            f = lane_vs_unoccluded_factor(&l, eh, h_min, u1, &y, &dd.v);
+            f = lane_vs_unoccluded_factor(l, &E->hit, h_min, u1, &y, &dd.v);
             ya.v = y.x; yb.v = y.y; yc.v = y.z;
             fa.v = f.x; fb.v = f.y; fc.v = f.z;
+            on.v = lanes & E->hit.on & ((f.x > 0.0f) | (f.y > 0.0f) | (f.z > 0.0f));
             for (int i = 0; i < PAIR_LANES; ++i) {
-                float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
-                int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
                 VisFactor v = none;
-                if (on) {
+                int lit = on.a[i];
+                if (lit) {
+                    const EyeHit* eh = E->eh[i];
+                    __global const Shape* sh = &s->shapes[eh->shape];
+                    __global const Bsdf* bsdf = &s->bsdfs[sh->bsdf];
+                    float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
+                    if (eh != last) {
+                        col = surf_color(s, bsdf, eh->shape, eh->prim, xs);
+                        last = eh;
+                    }
                     /* f_s needs the direction to y, which the sampler picked */
                     float3 yi = (float3)(ya.a[i], yb.a[i], yc.a[i]);
                     float3 wi = (yi - xs) / dd.a[i];
-                    float3 fs = bsdf_eval(bsdf, col, nrm, wi, wo);
-                    on = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
-                    if (on) {
+                    float3 fs = bsdf_eval(bsdf, col, nrm, wi, (float3)(eh->wox, eh->woy, eh->woz));
+                    lit = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
+                    if (lit) {
+                        VisBudget* b = vb + budget[i];
                         int medium = medium_after(sh, nrm, wi, eh->medium);
-                        fi *= fs;
                         b->weight = weight[i] / (float)kvs;
-                        v = pair_visibility(s, offset_ray(xs, nrm, wi), yi, medium, l.medium[i],
-                                            fi, b, &rr[i]);
+                        v = pair_visibility(s, offset_ray(xs, nrm, wi), yi, medium, l->medium[i],
+                                            (float3)(fa.a[i], fb.a[i], fc.a[i]) * fs, b, &rr[i]);
                         v.scale *= fs;
                     }
                 }
-                conn_set(&cn, i, on, v);
+                conn_set(&cn, i, lit, v);
             }
             LVec c = conn_lanes(&cn, f, dd.v);
             acc.x += c.x; acc.y += c.y; acc.z += c.z;

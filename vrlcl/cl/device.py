@@ -167,15 +167,17 @@ class DeviceContext:
 LOCAL_SIZE = 64
 
 
-def launch(queue, kernel, n, *args):
+def launch(queue, kernel, n, *args, local_size=LOCAL_SIZE):
     """Enqueue a 1-D ``kernel`` over ``n`` work-items (kernels bounds-check their id).
 
     The global size is rounded up to a multiple of a fixed local size: PoCL specialises and
     compiles a kernel per work-group size, so letting it choose one per launch size would
-    recompile (~0.4 s) whenever the size changes, e.g. for every pass' sample matrix."""
+    recompile (~0.4 s) whenever the size changes, e.g. for every pass' sample matrix. A kernel
+    whose work-item is several pixels (the gather's) takes a smaller one, so that a work-group
+    stays LOCAL_SIZE pixels and the image is shared among the cores as evenly."""
     n = max(1, int(n))
-    g = -(-n // LOCAL_SIZE) * LOCAL_SIZE
-    return kernel(queue, (g,), (LOCAL_SIZE,), *args)
+    g = -(-n // local_size) * local_size
+    return kernel(queue, (g,), (local_size,), *args)
 
 
 def read_only_buffer(ctx, a, dtype):

@@ -358,9 +358,11 @@ def gather_work(near, lane, lanes, work):
     """work[K], K = 0 … work.size − 1: a pixel's gather cost with K clusters, in pairs evaluated
     at full lanes (§11's K counted as the gather spends it, our extension), the mean over rows of
         (K + n_i + lane · L·⌈(K + n_i) / L⌉) / (1 + lane),
-    n_i the row's near pairs (vrl/near.h, evaluated beside its K draws), L = lanes: the gather
-    evaluates a pixel's pairs L at a time, and a batch costs lane × its L pairs' own work
-    whether its lanes are full or not. lane = 0 and no near pairs: work[K] = K, the paper's."""
+    n_i the row's near pairs (vrl/near.h, evaluated beside its K draws), L = lanes: a pixel whose
+    pairs the gather evaluates L at a time on their own, where a batch costs lane × its L pairs'
+    own work whether its lanes are full or not. Where a slice's pixels have alike eye chains the
+    gather fills its lanes across them instead (gather.cl), and lane = 0 describes it. lane = 0
+    and no near pairs: work[K] = K, the paper's."""
     m = max(near.size, 1)
     for k in range(work.size):
         acc = 0.0

@@ -49,9 +49,10 @@ def add_parser(sub):
                         "the pilot; 0: none; unbiased either way)")
     r.add_argument("--lane-cost", type=auto_or(float, zero=True), default=0.0, metavar="X",
                    help="the gather's cost of a batch of 8 lanes beyond its pairs' own work, per 8 "
-                        "pairs, in the clusters' stopping rule (default 0: cost in pairs, the paper's; "
-                        "timed 0.4-1 on PoCL, where counting it did not pay; auto: timed at "
-                        "setup, so that the image depends on the timing)")
+                        "pairs, in the clusters' stopping rule, for pixels whose batches are their "
+                        "own (default 0: cost in pairs, the paper's, and the gather's where it "
+                        "fills lanes across a slice's pixels; auto: timed at setup, so that the "
+                        "image depends on the timing)")
     r.add_argument("--direct-samples", type=auto_or(int), default="auto",
                    help="samples per pixel and pass in the direct layer, each with its own "
                         "camera ray; default auto: chosen for the render by pilot passes from "
