@@ -33,22 +33,18 @@ __kernel void eval_matrix(SCENE_ARGS, __global const Vrl* vrls, int num_vrls,
     int pix = rows[i];
     EyeHit eh = hits[pix];
     if (l0 == 0 && (eh.nseg > 0 || eh.shape >= 0)) atomic_inc(counts + 1);
-    int idx[PAIR_LANES], zero[PAIR_LANES];
+    int idx[PAIR_LANES];
     float w[PAIR_LANES];
     LaneI c;
     for (int k = 0; k < PAIR_LANES; ++k) {
         idx[k] = l0 + (k < n ? k : 0);
-        zero[k] = 0;
         w[k] = 1.0f;
         c.a[k] = idx[k];
     }
     RngLanes rng = rng_lanes_init(seed, pass, (luint)((uint)pix), STREAM_MATRIX, as_uint8(c.v));
     VisBudget vb = vis_budget(0.0f);
     __global const EyeSegment* mysegs = segs + (size_t)pix * max_seg;
-    EyeLanes E;
-    eye_lanes_one(&E, mysegs, &eh);
-    VrlLanes l = vrl_lanes(&s, vrls, idx, n);
-    PairLanes pl = pair_estimate_lanes(&s, &l, w, lane_index() < n, &E, &vb, zero, kvv, kvs, &rng);
+    PairLanes pl = pair_estimate_pixel(&s, vrls, idx, w, n, mysegs, &eh, kvv, kvs, &vb, &rng);
     if (vb.rays > 0) atomic_add(counts + 2, vb.rays);
     LaneF nr;
     nr.v = nearness_lanes(near_geo, near_stride, idx, mysegs, &eh);

@@ -71,9 +71,10 @@ ALWAYS_INLINE void gather_entry(const Scene* s, __global const Vrl* vrls, int v,
         if (bad.a[i]) atomic_inc(counts);
 }
 
-/* The queued pairs in one batch (idle lanes copy lane 0): lane i against the chain of the group's
- * pixel q[i], picked out of E (pixel px[q[i]], budget vb[q[i]]), its VRL loaded lane by lane;
- * adds w[i] · F̂ to lane q[i] of L. */
+/* The queued pairs in one batch (idle lanes copy lane 0): lane i is VRL v[i] of weight w[i]
+ * against the chain of the group's pixel q[i] (pixel px[q[i]], budget vb[q[i]]); adds w[i] · F̂
+ * to lane q[i] of L. A batch of one pixel's pairs reads its chain as the matrix does
+ * (pair_estimate_pixel); a batch of several pixels' pairs picks their lanes out of E. */
 ALWAYS_INLINE void gather_flush(const Scene* s, __global const Vrl* vrls, PairQueue* Q,
                                 const EyeLanes* E, __global const EyeSegment* segs, int max_seg,
                                 const EyeHit* eh, VisBudget* vb, const int* px, int kvv, int kvs,
@@ -91,13 +92,19 @@ ALWAYS_INLINE void gather_flush(const Scene* s, __global const Vrl* vrls, PairQu
         a.a[i] = px[Q->q[i]];
         c.a[i] = Q->v[i];
     }
-    EyeLanes picked;        /* one pixel's pairs: its chain loaded as in the matrix, else picked */
-    if (one) eye_lanes_one(&picked, segs + (size_t)px[Q->q[0]] * max_seg, eh + Q->q[0]);
-    else eye_lanes_pick(&picked, E, Q->q);
-    VrlLanes l = vrl_lanes(s, vrls, Q->v, n);
     RngLanes rng = rng_lanes_init(seed, pass, as_uint8(a.v), STREAM_GATHER, as_uint8(c.v));
     lint on = lane_index() < n;
-    PairLanes pl = pair_estimate_lanes(s, &l, Q->w, on, &picked, vb, Q->q, kvv, kvs, &rng);
+    PairLanes pl;
+    if (one) {
+        int q = Q->q[0];
+        pl = pair_estimate_pixel(s, vrls, Q->v, Q->w, n, segs + (size_t)px[q] * max_seg, eh + q,
+                                 kvv, kvs, vb + q, &rng);
+    } else {
+        EyeLanes picked;
+        eye_lanes_pick(&picked, E, Q->q);
+        VrlLanes l = vrl_lanes(s, vrls, Q->v, n);
+        pl = pair_estimate_lanes(s, &l, Q->w, on, &picked, vb, Q->q, kvv, kvs, &rng);
+    }
     lint fin = ((as_lint(pl.r.v) & 0x7f800000) != 0x7f800000)     /* no channel Inf or NaN */
                & ((as_lint(pl.g.v) & 0x7f800000) != 0x7f800000)
                & ((as_lint(pl.b.v) & 0x7f800000) != 0x7f800000);
@@ -155,8 +162,8 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
     LVec L = lv_splat((float3)(0.0f));
     int pairs = 0, near = 0, rays = 0;
     if (any) {
-        EyeLanes E;
-        eye_lanes_pixels(&E, &s, segs, max_seg, px, eh);
+        EyeLanes E;                 /* the lanes' chains, for groups of alike chains only */
+        if (same) eye_lanes_pixels(&E, &s, segs, max_seg, px, eh);
         int list = pixel_list[first];
         int a0 = offsets[list], m = offsets[list + 1] - a0;
         /* Alike chains: each list entry is one batch, its VRL against the group's pixels. */
@@ -184,20 +191,21 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
          * near tests go through the same function. */
         PairQueue Q;
         Q.n = 0;
-        int q = 0, e = 0, part = 0, wd = 0, ch = 0, base = 0;
+        int q = 0, e = 0, part = 0, wd = 0, ch = 0, base = 0;     /* base: VRL of bits' bit 0 */
         uint bits = 0u;
-        while (1) {
+        for (int done = 0; !done;) {
             int iq[PAIR_LANES], iv[PAIR_LANES], cnt = 0, is_near = 1;
             float iw[PAIR_LANES];
             if (!same) {
-                if (q >= PAIR_LANES) break;
-                __global const EyeSegment* qsegs = segs + (size_t)px[q] * max_seg;
-                if (!work.a[q] || (part == 1 && (near2 <= 0.0f || wd >= near_words))) {
+                if (q >= PAIR_LANES) done = 1;
+                __global const EyeSegment* qsegs =
+                    segs + (size_t)px[min(q, PAIR_LANES - 1)] * max_seg;
+                if (done) {
+                } else if (!work.a[q] || (part == 1 && (near2 <= 0.0f || wd >= near_words))) {
                     ++q;
                     e = part = wd = ch = 0;
                     continue;
-                }
-                if (part == 0) {                    /* the list, PAIR_LANES entries */
+                } else if (part == 0) {                    /* the list, PAIR_LANES entries */
                     if (e >= m) {
                         part = 1;
                         continue;
@@ -235,20 +243,25 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                         iw[cnt++] = 1.0f;
                     }
                 }
+            } else if (near2 <= 0.0f || (bits == 0u && wd >= near_words)) {
+                done = 1;
+            } else if (bits == 0u) {                /* the union of the tiles' next word */
+                for (int i = 0; i < PAIR_LANES; ++i)
+                    if (i == 0 || tile[i] != tile[i - 1])
+                        bits |= near_mask[(size_t)tile[i] * near_words + wd];
+                base = 32 * wd++;
+                continue;
             } else {
-                if (near2 <= 0.0f) break;
-                if (bits == 0u) {                   /* the union of the tiles' next word */
-                    if (wd >= near_words) break;
-                    for (int i = 0; i < PAIR_LANES; ++i)
-                        if (i == 0 || tile[i] != tile[i - 1])
-                            bits |= near_mask[(size_t)tile[i] * near_words + wd];
-                    base = 32 * wd++;
-                    continue;
+                while (!(bits & 0xffu)) {           /* to the next set bit (bits != 0) */
+                    bits >>= 8;
+                    base += 8;
                 }
-                int b = 0;
-                for (uint x = bits; !(x & 1u); x >>= 1) ++b;
-                bits &= bits - 1u;
-                int v = base + b;
+                while (!(bits & 1u)) {
+                    bits >>= 1;
+                    ++base;
+                }
+                bits >>= 1;
+                int v = base++;
                 if (v >= num_vrls) {
                     bits = 0u;
                     continue;
@@ -263,9 +276,10 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                     iw[cnt++] = 1.0f;
                 }
             }
-            /* a batch is full, or (unlike chains) holds one pixel's pairs only */
-            for (int k = 0; k < cnt;) {
-                if (Q.n == PAIR_LANES || (!same && Q.n > 0 && Q.q[0] != iq[k])) {
+            /* a batch is full, or (unlike chains) holds one pixel's pairs only, or the last */
+            for (int k = 0; k < cnt || (done && Q.n > 0);) {
+                if (Q.n == PAIR_LANES || (k < cnt && !same && Q.n > 0 && Q.q[0] != iq[k])
+                    || k >= cnt) {
                     gather_flush(&s, vrls, &Q, &E, segs, max_seg, eh, vb, px, kvv, kvs, seed, pass,
                                  &L, counts);
                     continue;
@@ -276,9 +290,6 @@ __kernel void gather(SCENE_ARGS, __global const Vrl* vrls, __global const EyeSeg
                 ++k;
             }
         }
-        if (Q.n > 0)
-            gather_flush(&s, vrls, &Q, &E, segs, max_seg, eh, vb, px, kvv, kvs, seed, pass, &L,
-                         counts);
         for (int i = 0; i < PAIR_LANES; ++i) rays += vb[i].rays;
     }
     LaneF r, gg, b;

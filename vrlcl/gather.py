@@ -10,7 +10,9 @@ from .stage import PixelStage
 
 def pixel_groups(lists):
     """The gather's work-items: the pixels of each list in image order, PAIR_LANES at a time
-    (one per lane), as a (groups, PAIR_LANES) int32 array padded with -1."""
+    (one per lane), as a (groups, PAIR_LANES) int32 array padded with -1; the groups in the image
+    order of their first pixels, so that a run of work-groups covers a region of the image, not
+    one slice (slices can differ in cost many times over, and the cores take runs)."""
     lists = np.asarray(lists, np.int32).ravel()
     order = np.argsort(lists, kind="stable")
     run = np.r_[0, np.cumsum(lists[order][1:] != lists[order][:-1])]       # list run per pixel
@@ -20,7 +22,7 @@ def pixel_groups(lists):
     first_group = np.r_[0, np.cumsum(-(-size // PAIR_LANES))]
     groups = np.full((first_group[-1], PAIR_LANES), -1, np.int32)
     groups[first_group[run] + pos // PAIR_LANES, pos % PAIR_LANES] = order
-    return groups
+    return groups[np.argsort(groups[:, 0], kind="stable")]
 
 
 class PixelLists:

@@ -123,7 +123,7 @@ __kernel void vs_estimate(__global const Vrl* vrls, __global const EyeHit* hits,
 
 /* §5 matrix entry of one pair (vrls[0], its eye chain segs[0 .. hits[0].nseg), end hits[0]) from
  * K_vv = K_vs = K samples, repeated once per work-item, by the production estimator
- * (vrl/pair.h pair_estimate_lanes, as eval_matrix.cl and gather.cl call it) in the scene
+ * (vrl/pair.h pair_estimate_pixel, as eval_matrix.cl and gather.cl call it) in the scene
  * SCENE_ARGS, with the pair in lane gid % PAIR_LANES of a full set of lanes whose other lanes hold
  * the same VRL on other streams (so that a lane's result must not depend on its neighbours).
  * out[4 gid ..] = mean_vv, mean_vs, Â, ξ̂² (luminance). Â and ξ̂² come from one call on the whole
@@ -140,26 +140,19 @@ __kernel void pair_entry(SCENE_ARGS, __global const Vrl* vrls, __global const Ey
     EyeHit eh_vv = eh, eh_vs = eh;
     eh_vv.shape = -1;                  /* no surface end: the vv part alone */
     eh_vs.nseg = 0;                    /* no eye segments: the vs part alone */
-    int idx[PAIR_LANES], zero[PAIR_LANES];
+    int idx[PAIR_LANES];
     float w[PAIR_LANES];
     LaneI c;
     for (int i = 0; i < PAIR_LANES; ++i) {
         idx[i] = 0;
-        zero[i] = 0;
         w[i] = 1.0f;
         c.a[i] = i == lane ? 0 : 1 + i;
     }
     RngLanes r = rng_lanes_init(seed, 0, (luint)((uint)gid), 5, as_uint8(c.v)), r_parts = r;
     VisBudget b = vis_budget(0.0f);    /* every connection traced, as in the matrix */
-    EyeLanes E_vv, E_vs, E;
-    eye_lanes_one(&E_vv, segs, &eh_vv);
-    eye_lanes_one(&E_vs, segs, &eh_vs);
-    eye_lanes_one(&E, segs, &eh);
-    VrlLanes l = vrl_lanes(&s, vrls, idx, PAIR_LANES);
-    lint all = (lint)(-1);
-    PairLanes vv = pair_estimate_lanes(&s, &l, w, all, &E_vv, &b, zero, K, K, &r_parts);
-    PairLanes vs = pair_estimate_lanes(&s, &l, w, all, &E_vs, &b, zero, K, K, &r_parts);
-    PairLanes pe = pair_estimate_lanes(&s, &l, w, all, &E, &b, zero, K, K, &r);
+    PairLanes vv = pair_estimate_pixel(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vv, K, K, &b, &r_parts);
+    PairLanes vs = pair_estimate_pixel(&s, vrls, idx, w, PAIR_LANES, segs, &eh_vs, K, K, &b, &r_parts);
+    PairLanes pe = pair_estimate_pixel(&s, vrls, idx, w, PAIR_LANES, segs, &eh, K, K, &b, &r);
     out[4 * gid] = vv.mean.a[lane];
     out[4 * gid + 1] = vs.mean.a[lane];
     out[4 * gid + 2] = pe.mean.a[lane];

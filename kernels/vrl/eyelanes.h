@@ -1,12 +1,12 @@
-/* The eye chains of PAIR_LANES lanes, loaded into lanes once per work-item (issue 10).
- * Lane i evaluates its VRL against its own eye chain (trace_eye.cl: segments in media, maybe a
- * surface end). The sample matrix (eval_matrix.cl) puts one pixel's chain in every lane and 8
- * VRLs across them; the gather (gather.cl) puts 8 pixels of one slice across the lanes and one VRL
- * of the slice's list in all of them, so that a slice's k clusters cost k batches per 8 pixels
- * instead of ⌈k/8⌉ per pixel (a batch costs about as much idle as full), and picks lanes out of
- * them for its other batches (eye_lanes_pick). Every batch reads the chains from here
- * (vrl/pair.h pair_estimate_lanes, vrl/near.h near_px). Units: scene units, 1/scene unit for σ,
- * unitless throughputs. */
+/* The eye chains of PAIR_LANES lanes, each lane its own pixel's, loaded into lanes once per
+ * gather work-item (issue 10; trace_eye.cl: segments in media, maybe a surface end). The gather
+ * (gather.cl) puts 8 pixels of one slice across the lanes and one VRL of the slice's list in all
+ * of them, so that a slice's k clusters cost k batches per 8 pixels instead of ⌈k/8⌉ per pixel (a
+ * batch costs about as much idle as full), and picks lanes out of them for batches of several
+ * pixels' near pairs (eye_lanes_pick). Read by vrl/pair.h pair_estimate_lanes and vrl/near.h
+ * near_px; lanes that share one pixel's chain (the matrix, a pixel's own batches) use
+ * pair_estimate_pixel instead, which broadcasts it from global memory. Units: scene units,
+ * 1/scene unit for σ, unitless throughputs. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
@@ -40,8 +40,7 @@ typedef struct {
 #endif
 
 typedef struct {
-    SegLanes seg[EYE_SEGMENTS];     /* segment j of every lane's chain, j < nseg (not `one`) */
-    __global const EyeSegment* one; /* every lane on this one chain: its segments, read as needed */
+    SegLanes seg[EYE_SEGMENTS];     /* segment j of every lane's chain, j < nseg */
     HitLanes hit;
     int nseg;                       /* the most segments of any lane */
     int surface;                    /* some lane's chain has a surface end */
@@ -75,16 +74,6 @@ ALWAYS_INLINE HitLanes hit_lanes_splat(const EyeHit* h)
     return H;
 }
 
-/* One pixel's chain (segs, *eh) in every lane (the matrix, the tests, a gather batch of one
- * pixel's pairs): its segments are broadcast when read (eye_seg), not stored. */
-ALWAYS_INLINE void eye_lanes_one(EyeLanes* E, __global const EyeSegment* segs, const EyeHit* eh)
-{
-    E->one = segs;
-    E->nseg = min(eh->nseg, EYE_SEGMENTS);
-    E->surface = eh->shape >= 0;
-    if (E->surface) E->hit = hit_lanes_splat(eh);
-    for (int i = 0; i < PAIR_LANES; ++i) E->eh[i] = eh;
-}
 
 /* Lane i on pixel px[i]'s chain: segments segs + px[i]·max_seg, end eh[i]. Every lane names a
  * pixel (the caller repeats one in lanes it leaves idle). */
@@ -97,7 +86,6 @@ ALWAYS_INLINE void eye_lanes_pixels(EyeLanes* E, const Scene* s, __global const 
         surface |= eh[i].shape >= 0;
         E->eh[i] = eh + i;
     }
-    E->one = 0;
     E->nseg = min(nseg, EYE_SEGMENTS);
     E->surface = surface;
     for (int j = 0; j < E->nseg; ++j) {
@@ -186,7 +174,6 @@ ALWAYS_INLINE void eye_lanes_pick(EyeLanes* out, const EyeLanes* E, const int* s
         nseg = max(nseg, out->eh[i]->nseg);
         surface |= out->eh[i]->shape >= 0;
     }
-    out->one = 0;
     out->nseg = min(nseg, E->nseg);
     out->surface = surface;
     for (int j = 0; j < out->nseg; ++j) {
@@ -212,11 +199,4 @@ ALWAYS_INLINE void eye_lanes_pick(EyeLanes* out, const EyeLanes* E, const int* s
         b->tr = lane_pick(a->tr, sel); b->tg = lane_pick(a->tg, sel); b->tb = lane_pick(a->tb, sel);
         b->on = lane_pick_i(a->on, sel);
     }
-}
-
-/* Segment j of every lane's chain (j < E->nseg). */
-ALWAYS_INLINE SegLanes eye_seg(const EyeLanes* E, const Scene* s, int j)
-{
-    if (E->one) return seg_lanes_splat(E->one[j], s->media[E->one[j].medium]);
-    return E->seg[j];
 }

@@ -477,8 +477,7 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, const VrlLanes* l, c
         for (int k = 0; k < kvv; ++k) {
             LVec sum = lv_splat((float3)(0.0f));
             for (int j = 0; j < E->nseg; ++j) {
-                SegLanes sgl = eye_seg(E, s, j);
-                const SegLanes* sg = &sgl;
+                const SegLanes* sg = &E->seg[j];
                 lfloat u1 = rng_lanes_next(rng);
                 lfloat u2 = rng_lanes_next(rng);
                 LVec x, y, f;
@@ -550,6 +549,174 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, const VrlLanes* l, c
                     }
                 }
                 conn_set(&cn, i, lit, v);
+            }
+            LVec c = conn_lanes(&cn, f, dd.v);
+            acc.x += c.x; acc.y += c.y; acc.z += c.z;
+            stat_lanes_add(&st, lv_luminance(c));
+        }
+        float ik = 1.0f / (float)kvs;
+        rgb.x += acc.x * ik; rgb.y += acc.y * ik; rgb.z += acc.z * ik;
+        xi2 += stat_lanes_xi2(st);
+    }
+    PairLanes pl;
+    pl.r.v = rgb.x; pl.g.v = rgb.y; pl.b.v = rgb.z;
+    pl.mean.v = lv_luminance(rgb);
+    pl.xi2.v = xi2;
+    return pl;
+}
+
+/* ---- Lanes that share one pixel's chain ---------------------------------------------------- */
+
+/* lane_vv_unoccluded_factor for every lane on one eye segment (seg, in medium me). */
+ALWAYS_INLINE LVec lane_vv_factor_pixel(const VrlLanes* l, EyeSegment seg, Medium me,
+                                       float h_min, lfloat xi1, lfloat xi2, LVec* x, LVec* y,
+                                             lfloat* dist)
+{
+    LVec e = lv_splat((float3)(seg.ox, seg.oy, seg.oz));
+    LVec w = lv_splat((float3)(seg.dx, seg.dy, seg.dz));
+    lfloat u, v;
+    LVec xx, yy;
+    float ge = medium_g(me);
+    lfloat G = lane_sample_vv(l, e, w, lane_f(seg.length), h_min, l->any_hg || ge != 0.0f, l->g,
+                              lane_f(ge), xi1, xi2, &xx, &yy, &u, &v);
+    LVec dxy = lv_sub(xx, yy);
+    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
+    lfloat fp = lane_f(INV_4PI_F * INV_4PI_F);
+    if (l->any_hg || ge != 0.0f) {
+        lint pos = d > 0.0f;
+        lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
+        fp = lane_phase(l->g, lv_dot(l->d, dxy) * id) * lane_phase(lane_f(ge), -lv_dot(dxy, w) * id);
+    }
+    LVec Tl = lane_short_vrl_factor(l, v);
+    lfloat k = fp * G;
+    *x = xx;
+    *y = yy;
+    *dist = d;
+    LVec f = {l->pr * (seg.tr * me.sigma_s[0]) * l->sr * Tl.x * lane_exp(-me.sigma_t[0] * u) * k,
+              l->pg * (seg.tg * me.sigma_s[1]) * l->sg * Tl.y * lane_exp(-me.sigma_t[1] * u) * k,
+              l->pb * (seg.tb * me.sigma_s[2]) * l->sb * Tl.z * lane_exp(-me.sigma_t[2] * u) * k};
+    return f;
+}
+
+/* lane_vs_unoccluded_factor for every lane on one surface end *hit. */
+ALWAYS_INLINE LVec lane_vs_factor_pixel(const VrlLanes* l, const EyeHit* hit, float h_min,
+                                       lfloat xi, LVec* y, lfloat* dist)
+{
+    LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
+    LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
+    float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
+    lfloat v;
+    lfloat G = lane_sample_vs(l, xs, h_min, l->any_hg, l->g, xi, &v);
+    LVec yy = lv_madd(l->s, v, l->d);
+    LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
+    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
+    lint pos = d > 0.0f;
+    lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
+    lfloat cn = lv_dot(n, dxy) * id;
+    lfloat cosx = lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
+    lfloat fp = lane_f(INV_4PI_F);
+    if (l->any_hg) fp = lane_phase(l->g, -lv_dot(l->d, dxy) * id);      /* ω_l · ω_{y→x} */
+    LVec Tl = lane_short_vrl_factor(l, v);
+    lfloat k = fp * cosx * G;
+    *y = yy;
+    *dist = d;
+    LVec f = {l->pr * hit->tr * l->sr * Tl.x * k, l->pg * hit->tg * l->sg * Tl.y * k,
+              l->pb * hit->tb * l->sb * Tl.z * k};
+    return f;
+}
+
+/* One pixel's eye chain (segs, *eh) in every lane against lanes i < n: VRLs vrls[idx[i]] of weight
+ * weight[i] in the pixel's sum (for the budget's roulette), with the streams *rng, from K_vv + K_vs
+ * fresh samples: pair_estimate_lanes for lanes that share one chain (the matrix; the gather's
+ * batches of one pixel), which broadcasts the chain as it reads it, as fast as before the lanes
+ * had chains of their own (the general form costs 6-20 % more per batch here). */
+ALWAYS_INLINE PairLanes pair_estimate_pixel(const Scene* s, __global const Vrl* vrls, const int* idx,
+                                            const float* weight, int n,
+                                            __global const EyeSegment* segs, const EyeHit* eh,
+                                            int kvv, int kvs, VisBudget* b, RngLanes* rng)
+{
+    Rng rr[PAIR_LANES];
+    for (int i = 0; i < PAIR_LANES; ++i) rr[i] = rng_lane(rng, i, rng->b ^ RNG_ROULETTE);
+    VrlLanes l = vrl_lanes(s, vrls, idx, n);
+    float h_min = vrl_h_min(s->info);
+    const VisFactor none = vis_factor((float3)(0.0f), (float3)(0.0f));
+    LVec rgb = lv_splat((float3)(0.0f));
+    lfloat xi2 = lane_f(0.0f);
+    LaneF xa, xb, xc, ya, yb, yc, fa, fb, fc;
+    ConnLanes cn;
+    if (eh->nseg > 0) {
+        StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
+        LVec acc = rgb;
+        for (int k = 0; k < kvv; ++k) {
+            LVec sum = lv_splat((float3)(0.0f));
+            for (int j = 0; j < eh->nseg; ++j) {
+                EyeSegment seg = segs[j];
+                Medium me = s->media[seg.medium];
+                lfloat u1 = rng_lanes_next(rng);
+                lfloat u2 = rng_lanes_next(rng);
+                LVec x, y, f;
+                lfloat dist;
+                f = lane_vv_factor_pixel(&l, seg, me, h_min, u1, u2, &x, &y, &dist);
+                xa.v = x.x; xb.v = x.y; xc.v = x.z;
+                ya.v = y.x; yb.v = y.y; yc.v = y.z;
+                fa.v = f.x; fb.v = f.y; fc.v = f.z;
+                for (int i = 0; i < PAIR_LANES; ++i) {
+                    float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
+                    int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
+                    VisFactor v = none;
+                    if (on) {
+                        b->weight = weight[i] / (float)kvv;
+                        v = pair_visibility(s, (float3)(ya.a[i], yb.a[i], yc.a[i]),
+                                            (float3)(xa.a[i], xb.a[i], xc.a[i]), l.medium[i],
+                                            seg.medium, fi, b, &rr[i]);
+                    }
+                    conn_set(&cn, i, on, v);
+                }
+                LVec c = conn_lanes(&cn, f, dist);
+                sum.x += c.x; sum.y += c.y; sum.z += c.z;
+            }
+            acc.x += sum.x; acc.y += sum.y; acc.z += sum.z;
+            stat_lanes_add(&st, lv_luminance(sum));
+        }
+        float ik = 1.0f / (float)kvv;
+        rgb.x += acc.x * ik; rgb.y += acc.y * ik; rgb.z += acc.z * ik;
+        xi2 += stat_lanes_xi2(st);
+    }
+    if (eh->shape >= 0) {
+        __global const Shape* sh = &s->shapes[eh->shape];
+        __global const Bsdf* bsdf = &s->bsdfs[sh->bsdf];
+        float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
+        float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
+        SurfColor col = surf_color(s, bsdf, eh->shape, eh->prim, xs);
+        StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
+        LVec acc = lv_splat((float3)(0.0f));
+        for (int k = 0; k < kvs; ++k) {
+            LaneF dd;
+            lfloat u1 = rng_lanes_next(rng);
+            LVec y, f;
+            f = lane_vs_factor_pixel(&l, eh, h_min, u1, &y, &dd.v);
+            ya.v = y.x; yb.v = y.y; yc.v = y.z;
+            fa.v = f.x; fb.v = f.y; fc.v = f.z;
+            for (int i = 0; i < PAIR_LANES; ++i) {
+                float3 fi = (float3)(fa.a[i], fb.a[i], fc.a[i]);
+                int on = i < n && (fi.x > 0.0f || fi.y > 0.0f || fi.z > 0.0f);
+                VisFactor v = none;
+                if (on) {
+                    /* f_s needs the direction to y, which the sampler picked */
+                    float3 yi = (float3)(ya.a[i], yb.a[i], yc.a[i]);
+                    float3 wi = (yi - xs) / dd.a[i];
+                    float3 fs = bsdf_eval(bsdf, col, nrm, wi, wo);
+                    on = fs.x > 0.0f || fs.y > 0.0f || fs.z > 0.0f;
+                    if (on) {
+                        int medium = medium_after(sh, nrm, wi, eh->medium);
+                        fi *= fs;
+                        b->weight = weight[i] / (float)kvs;
+                        v = pair_visibility(s, offset_ray(xs, nrm, wi), yi, medium, l.medium[i],
+                                            fi, b, &rr[i]);
+                        v.scale *= fs;
+                    }
+                }
+                conn_set(&cn, i, on, v);
             }
             LVec c = conn_lanes(&cn, f, dd.v);
             acc.x += c.x; acc.y += c.y; acc.z += c.z;
