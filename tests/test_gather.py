@@ -69,12 +69,13 @@ def _paired_test(diff, alpha=0.01, image_se=None):
 
 
 def test_the_unclustered_gather_across_pixels_agrees_with_the_matrix():
-    """glass-medium at 24², whose gather groups have alike chains and unlike ones (the sphere's
-    edge): per pass, the luminance of the gather of every VRL with weight 1 (roulette on) and
-    Σ_l Â_jl of the matrix of every pixel are independent estimates (other streams) of the same
-    pixel value given the pass' VRLs and eye chains, so their paired difference has mean 0."""
+    """glass-medium at 23 × 21 (the last group short), whose gather groups have alike chains and
+    unlike ones (the sphere's edge): per pass, the luminance of the gather of every VRL with
+    weight 1 (roulette on) and Σ_l Â_jl of the matrix of every pixel are independent estimates
+    (other streams) of the same pixel value given the pass' VRLs and eye chains, so their paired
+    difference has mean 0."""
     scene = vrlcl.load_scene(str(GLASS_MEDIUM))
-    scene.camera.width = scene.camera.height = 24
+    scene.camera.width, scene.camera.height = 23, 21
     r = Renderer(scene, Settings(method="unclustered", seed=2, vrls=48, components=("vrl",)))
     matrix = SampleMatrix(r.dctx, r.dscene, r.eye)
     near = NearField(r.dctx, r.eye, [m.sigma_t.max() for m in scene.media])
