@@ -10,8 +10,7 @@ from .stage import Pending
 class SampleMatrix:
     def __init__(self, dctx, dscene, eye):
         self.dctx, self.dscene, self.eye = dctx, dscene, eye
-        self.kernel = dctx.program("eval_matrix.cl", (f"-DEYE_SEGMENTS={eye.max_segments}",)).kernel(
-            "eval_matrix")
+        self.kernel = dctx.program("eval_matrix.cl").kernel("eval_matrix")
         self._counts = cl.Buffer(dctx.ctx, cl.mem_flags.READ_WRITE, 12)
         self.nonfinite = 0
 

@@ -16,12 +16,13 @@
  * Input: geo, the pass' VRLs in structure-of-arrays layout (vrlcl/nearfield.py near_geometry):
  * rows of `stride` floats sx, sy, sz, dx, dy, dz, length, σt,max², medium (as a float).
  *
- * Lanes: PAIR_LANES VRLs against one pixel (nearness_lanes: the sample matrix's NEAR output, which
- * takes near pairs out of the clustering; near_load: near_tiles.cl), or one VRL against
- * PAIR_LANES pixels (near_px: the gather). The gather's two tests of a pair, its list entry and
- * its sweep over the VRLs that near_tiles.cl found may be near the pixels' tiles (a conservative
- * filter, so that every near pair is found), both call near_px on the same values with float
- * contraction off, so a pair gets the same answer in both: counted once, never twice. */
+ * Lanes: PAIR_LANES VRLs against one pixel (nearness_lanes, nearness_of: the sample matrix's NEAR
+ * output, which takes near pairs out of the clustering, and the gather's pixels whose batches are
+ * their own), or one VRL against PAIR_LANES pixels (near_px: the gather's groups of alike chains).
+ * The gather's two tests of a pair, its list entry and its sweep over the VRLs that
+ * near_tiles.cl found may be near the pixels' tiles (a conservative filter, so that every near
+ * pair is found), go through the same function on the same values with float contraction off,
+ * so a pair gets the same answer in both: counted once, never twice. */
 #pragma once
 #include "common/lanes.h"
 #include "common/scene.h"
