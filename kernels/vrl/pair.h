@@ -567,69 +567,12 @@ ALWAYS_INLINE PairLanes pair_estimate_lanes(const Scene* s, const VrlLanes* l, c
 
 /* ---- Lanes that share one pixel's chain ---------------------------------------------------- */
 
-/* lane_vv_unoccluded_factor for every lane on one eye segment (seg, in medium me). */
-ALWAYS_INLINE LVec lane_vv_factor_pixel(const VrlLanes* l, EyeSegment seg, Medium me,
-                                       float h_min, lfloat xi1, lfloat xi2, LVec* x, LVec* y,
-                                             lfloat* dist)
-{
-    LVec e = lv_splat((float3)(seg.ox, seg.oy, seg.oz));
-    LVec w = lv_splat((float3)(seg.dx, seg.dy, seg.dz));
-    lfloat u, v;
-    LVec xx, yy;
-    float ge = medium_g(me);
-    lfloat G = lane_sample_vv(l, e, w, lane_f(seg.length), h_min, l->any_hg || ge != 0.0f, l->g,
-                              lane_f(ge), xi1, xi2, &xx, &yy, &u, &v);
-    LVec dxy = lv_sub(xx, yy);
-    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
-    lfloat fp = lane_f(INV_4PI_F * INV_4PI_F);
-    if (l->any_hg || ge != 0.0f) {
-        lint pos = d > 0.0f;
-        lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
-        fp = lane_phase(l->g, lv_dot(l->d, dxy) * id) * lane_phase(lane_f(ge), -lv_dot(dxy, w) * id);
-    }
-    LVec Tl = lane_short_vrl_factor(l, v);
-    lfloat k = fp * G;
-    *x = xx;
-    *y = yy;
-    *dist = d;
-    LVec f = {l->pr * (seg.tr * me.sigma_s[0]) * l->sr * Tl.x * lane_exp(-me.sigma_t[0] * u) * k,
-              l->pg * (seg.tg * me.sigma_s[1]) * l->sg * Tl.y * lane_exp(-me.sigma_t[1] * u) * k,
-              l->pb * (seg.tb * me.sigma_s[2]) * l->sb * Tl.z * lane_exp(-me.sigma_t[2] * u) * k};
-    return f;
-}
-
-/* lane_vs_unoccluded_factor for every lane on one surface end *hit. */
-ALWAYS_INLINE LVec lane_vs_factor_pixel(const VrlLanes* l, const EyeHit* hit, float h_min,
-                                       lfloat xi, LVec* y, lfloat* dist)
-{
-    LVec xs = lv_splat((float3)(hit->px, hit->py, hit->pz));
-    LVec n = lv_splat((float3)(hit->nx, hit->ny, hit->nz));
-    float co = hit->nx * hit->wox + hit->ny * hit->woy + hit->nz * hit->woz;
-    lfloat v;
-    lfloat G = lane_sample_vs(l, xs, h_min, l->any_hg, l->g, xi, &v);
-    LVec yy = lv_madd(l->s, v, l->d);
-    LVec dxy = lv_sub(yy, xs);                           /* x_s → y */
-    lfloat d = lane_sqrt(lv_dot(dxy, dxy));
-    lint pos = d > 0.0f;
-    lfloat id = lane_sel(pos, 1.0f / lane_sel(pos, d, lane_f(1.0f)), lane_f(0.0f));
-    lfloat cn = lv_dot(n, dxy) * id;
-    lfloat cosx = lane_sel(cn * co > 0.0f, lane_abs(cn), lane_f(0.0f));
-    lfloat fp = lane_f(INV_4PI_F);
-    if (l->any_hg) fp = lane_phase(l->g, -lv_dot(l->d, dxy) * id);      /* ω_l · ω_{y→x} */
-    LVec Tl = lane_short_vrl_factor(l, v);
-    lfloat k = fp * cosx * G;
-    *y = yy;
-    *dist = d;
-    LVec f = {l->pr * hit->tr * l->sr * Tl.x * k, l->pg * hit->tg * l->sg * Tl.y * k,
-              l->pb * hit->tb * l->sb * Tl.z * k};
-    return f;
-}
-
 /* One pixel's eye chain (segs, *eh) in every lane against lanes i < n: VRLs vrls[idx[i]] of weight
  * weight[i] in the pixel's sum (for the budget's roulette), with the streams *rng, from K_vv + K_vs
  * fresh samples: pair_estimate_lanes for lanes that share one chain (the matrix; the gather's
- * batches of one pixel), which broadcasts the chain as it reads it, as fast as before the lanes
- * had chains of their own (the general form costs 6-20 % more per batch here). */
+ * batches of one pixel), which broadcasts each segment as it reads it instead of reading stored
+ * lanes (EyeLanes), and sets the surface end up once per batch: pair_estimate_lanes on a
+ * broadcast EyeLanes costs 6-20 % more per batch here (BENCHMARKS.md). */
 ALWAYS_INLINE PairLanes pair_estimate_pixel(const Scene* s, __global const Vrl* vrls, const int* idx,
                                             const float* weight, int n,
                                             __global const EyeSegment* segs, const EyeHit* eh,
@@ -656,7 +599,8 @@ ALWAYS_INLINE PairLanes pair_estimate_pixel(const Scene* s, __global const Vrl* 
                 lfloat u2 = rng_lanes_next(rng);
                 LVec x, y, f;
                 lfloat dist;
-                f = lane_vv_factor_pixel(&l, seg, me, h_min, u1, u2, &x, &y, &dist);
+                SegLanes sl = seg_lanes_splat(seg, me);
+                f = lane_vv_unoccluded_factor(&l, &sl, h_min, u1, u2, &x, &y, &dist);
                 xa.v = x.x; xb.v = x.y; xc.v = x.z;
                 ya.v = y.x; yb.v = y.y; yc.v = y.z;
                 fa.v = f.x; fb.v = f.y; fc.v = f.z;
@@ -688,13 +632,14 @@ ALWAYS_INLINE PairLanes pair_estimate_pixel(const Scene* s, __global const Vrl* 
         float3 xs = (float3)(eh->px, eh->py, eh->pz), nrm = (float3)(eh->nx, eh->ny, eh->nz);
         float3 wo = (float3)(eh->wox, eh->woy, eh->woz);
         SurfColor col = surf_color(s, bsdf, eh->shape, eh->prim, xs);
+        HitLanes hl = hit_lanes_splat(eh);
         StatLanes st = {lane_f(0.0f), lane_f(0.0f), lane_f(0.0f)};
         LVec acc = lv_splat((float3)(0.0f));
         for (int k = 0; k < kvs; ++k) {
             LaneF dd;
             lfloat u1 = rng_lanes_next(rng);
             LVec y, f;
-            f = lane_vs_factor_pixel(&l, eh, h_min, u1, &y, &dd.v);
+            f = lane_vs_unoccluded_factor(&l, &hl, h_min, u1, &y, &dd.v);
             ya.v = y.x; yb.v = y.y; yc.v = y.z;
             fa.v = f.x; fb.v = f.y; fc.v = f.z;
             for (int i = 0; i < PAIR_LANES; ++i) {
